@@ -1,0 +1,73 @@
+"""Input checks shared by every parameter object: one message style everywhere.
+
+Each check raises ``ValueError`` with a one-line message that names the field and
+the allowed range, e.g. ``"masses[1] must be a finite number > 0, got -1.0"``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def finite(name: str, value, *, low: float | None = None, high: float | None = None,
+           low_open: bool = False, high_open: bool = False) -> float:
+    """Return ``value`` as float after checking it is finite and inside the range."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number{_range(low, high, low_open, high_open)}, "
+                         f"got {value!r}") from None
+    ok = math.isfinite(x)
+    if ok and low is not None:
+        ok = x > low if low_open else x >= low
+    if ok and high is not None:
+        ok = x < high if high_open else x <= high
+    if not ok:
+        raise ValueError(f"{name} must be a finite number{_range(low, high, low_open, high_open)}, "
+                         f"got {value!r}")
+    return x
+
+
+def positive(name: str, value) -> float:
+    return finite(name, value, low=0.0, low_open=True)
+
+
+def nonnegative(name: str, value) -> float:
+    return finite(name, value, low=0.0)
+
+
+def pair(name: str, value, check=finite, **kw) -> tuple[float, float]:
+    """A per-joint pair ``(v1, v2)``; each entry checked with ``check``."""
+    if isinstance(value, str) or np.ndim(value) != 1 or len(value) != 2:
+        raise ValueError(f"{name} must be a pair of numbers (one per joint), got {value!r}")
+    return tuple(check(f"{name}[{i}]", v, **kw) for i, v in enumerate(value))
+
+
+def choice(name: str, value, allowed) -> str:
+    if value not in allowed:
+        raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {value!r}")
+    return value
+
+
+def vector(name: str, value, size: int) -> np.ndarray:
+    """A finite float vector of shape ``(size,)``."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an array of {size} numbers, got {value!r}") from None
+    if arr.shape != (size,):
+        raise ValueError(f"{name} must have shape ({size},), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite (no NaN or inf), got {arr.tolist()}")
+    return arr
+
+
+def _range(low, high, low_open, high_open) -> str:
+    parts = []
+    if low is not None:
+        parts.append(f"{'>' if low_open else '>='} {low:g}")
+    if high is not None:
+        parts.append(f"{'<' if high_open else '<='} {high:g}")
+    return (" " + " and ".join(parts)) if parts else ""

@@ -1,0 +1,1 @@
+"""Physical core: arm parameters and dynamics, friction, disturbances, kinematics, motor."""
