@@ -4,9 +4,23 @@ Sliding-mode, super-twisting and adaptive-fuzzy controllers for a two-link arm,
 a compiled closed-loop simulator, and a reproduction of the 2022 AF-STSMC thesis.
 """
 
+from smcarm.control.afsmc import AFSMC
+from smcarm.control.afstsmc import AFSTSMC
+from smcarm.control.ctc import CTC
+from smcarm.control.fuzzy import FuzzyBasis
+from smcarm.control.pid import PID
+from smcarm.control.references import Quintic, Sinusoid, Step
+from smcarm.control.registry import CONTROLLERS
+from smcarm.control.smc import SMC
+from smcarm.control.stsmc import STSMC
 from smcarm.model.arm import Arm
 from smcarm.model.disturbance import Disturbance
 from smcarm.model.friction import Friction
+from smcarm.simulate.result import Result
+from smcarm.simulate.run import SolverWarning, simulate, simulate_batch
+from smcarm.simulate.settings import Continuous, Sampled
 
-__all__ = ["Arm", "Disturbance", "Friction"]
+__all__ = ["AFSMC", "AFSTSMC", "CONTROLLERS", "CTC", "PID", "SMC", "STSMC", "Arm", "Continuous",
+           "Disturbance", "Friction", "FuzzyBasis", "Quintic", "Result", "Sampled", "Sinusoid",
+           "SolverWarning", "Step", "simulate", "simulate_batch"]
 __version__ = "0.1.0"

@@ -1,0 +1,1 @@
+"""Controllers, references and their building blocks."""

@@ -1,0 +1,1 @@
+"""Closed-loop simulation: compiled kernels, settings, and the result object."""

@@ -1,0 +1,52 @@
+"""One compiled entry point for all controllers: dispatch on the controller code.
+
+Branching on an integer inside the compiled loop costs nothing measurable and keeps
+one cacheable kernel for every controller (numba cannot cache closures).
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from smcarm.control import afsmc, afstsmc, ctc, pid, smc, stsmc
+from smcarm.control.base import TAU_MAX
+
+
+@njit(cache=True)
+def _clip(x, limit):
+    if x > limit:
+        return limit
+    if x < -limit:
+        return -limit
+    return x
+
+
+@njit(cache=True)
+def controller_output(code, cp, t, q1, q2, dq1, dq2, ref, xc):
+    """(tau1, tau2, F̂1, F̂2, s1, s2): the applied (saturated) torque and diagnostics."""
+    if code == smc.CODE:
+        r = smc.output(cp, t, q1, q2, dq1, dq2, ref, xc)
+    elif code == stsmc.CODE:
+        r = stsmc.output(cp, t, q1, q2, dq1, dq2, ref, xc)
+    elif code == afsmc.CODE:
+        r = afsmc.output(cp, t, q1, q2, dq1, dq2, ref, xc)
+    elif code == afstsmc.CODE:
+        r = afstsmc.output(cp, t, q1, q2, dq1, dq2, ref, xc)
+    elif code == pid.CODE:
+        r = pid.output(cp, t, q1, q2, dq1, dq2, ref, xc)
+    else:
+        r = ctc.output(cp, t, q1, q2, dq1, dq2, ref, xc)
+    return (_clip(r[0], cp[TAU_MAX]), _clip(r[1], cp[TAU_MAX + 1]), r[2], r[3], r[4], r[5])
+
+
+@njit(cache=True)
+def controller_derivative(code, cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
+    """Write the controller-state derivative into ``dxc`` (same length as ``xc``)."""
+    if code == stsmc.CODE:
+        stsmc.derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc)
+    elif code == afsmc.CODE:
+        afsmc.derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc)
+    elif code == afstsmc.CODE:
+        afstsmc.derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc)
+    elif code == pid.CODE:
+        pid.derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc)

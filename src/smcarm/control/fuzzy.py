@@ -1,0 +1,157 @@
+"""Adaptive fuzzy approximator of the joint friction (thesis 4.8–4.12, 4.32–4.33).
+
+Per joint i, Gaussian sets on x = dq_i (NB NS ZO PS PB by default):
+
+    mu_l(x) = exp(−((x − x̄_l) / sigma)²)
+    xi_l(x) = mu_l / (Σ_k mu_k + epsilon)           normalised basis
+    F̂_i     = θ_iᵀ xi(x)
+    dθ_i/dt = −Γ_i⁻¹ s_i xi(x)                       adaptive law (4.32)
+
+The text gives sigma = π/4 (5.2) and epsilon = 0; the appendix code uses sigma = π/24
+and epsilon = 0.001. Both are named here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from smcarm import _validate as v
+
+#: Centres of NB NS ZO PS PB (thesis 5.2).
+THESIS_CENTRES = (-math.pi / 6, -math.pi / 12, 0.0, math.pi / 12, math.pi / 6)
+WIDTH_TEXT = math.pi / 4
+WIDTH_CODE = math.pi / 24
+
+
+@dataclass(frozen=True, kw_only=True)
+class FuzzyBasis:
+    """Gaussian membership functions and their normalisation."""
+
+    centres: tuple[float, ...] = THESIS_CENTRES
+    width: float = WIDTH_TEXT
+    epsilon: float = 0.0
+
+    def __post_init__(self):
+        c = tuple(v.finite(f"centres[{i}]", x) for i, x in enumerate(self.centres))
+        if not c:
+            raise ValueError("centres must hold at least one number")
+        object.__setattr__(self, "centres", c)
+        object.__setattr__(self, "width", v.positive("width", self.width))
+        object.__setattr__(self, "epsilon", v.nonnegative("epsilon", self.epsilon))
+
+    @classmethod
+    def text(cls) -> "FuzzyBasis":
+        """sigma = π/4, epsilon = 0 (thesis 5.2)."""
+        return cls(width=WIDTH_TEXT, epsilon=0.0)
+
+    @classmethod
+    def code(cls) -> "FuzzyBasis":
+        """sigma = π/24, epsilon = 0.001 (appendix code)."""
+        return cls(width=WIDTH_CODE, epsilon=0.001)
+
+    @property
+    def size(self) -> int:
+        return len(self.centres)
+
+    def memberships(self, x) -> np.ndarray:
+        """mu_l(x) for each set; shape (len(x), size)."""
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        return np.exp(-(((x[:, None] - np.asarray(self.centres)) / self.width) ** 2))
+
+    def basis(self, x) -> np.ndarray:
+        """xi_l(x); shape (len(x), size)."""
+        out = np.empty((np.size(x), self.size))
+        centres = np.asarray(self.centres)
+        for k, xk in enumerate(np.atleast_1d(np.asarray(x, dtype=float))):
+            normaliser = membership_sum(centres, self.width, self.epsilon, xk)
+            for l in range(self.size):
+                out[k, l] = membership(centres[l], self.width, xk) / normaliser
+        return out
+
+
+@njit(cache=True)
+def membership(centre, width, x):
+    y = (x - centre) / width
+    return math.exp(-y * y)
+
+
+@njit(cache=True)
+def membership_sum(centres, width, epsilon, x):
+    """Σ_l mu_l(x) + epsilon, the basis normaliser.
+
+    Far outside the sets every mu_l underflows to 0; with epsilon = 0 the basis is
+    then taken as 0 (no rule fires) rather than 0/0.
+    """
+    total = epsilon
+    for l in range(centres.shape[0]):
+        total += membership(centres[l], width, x)
+    return total if total > 0.0 else 1.0
+
+
+@njit(cache=True)
+def estimate(centres, width, epsilon, theta, x):
+    """F̂ = θᵀ xi(x) for one joint; ``theta`` has the shape of ``centres``."""
+    normaliser = membership_sum(centres, width, epsilon, x)
+    f = 0.0
+    for l in range(centres.shape[0]):
+        f += theta[l] * membership(centres[l], width, x)
+    return f / normaliser
+
+
+@njit(cache=True)
+def adapt(centres, width, epsilon, gamma, s, x, dtheta):
+    """Write dθ/dt = −Γ⁻¹ s xi(x) for one joint into ``dtheta``."""
+    gain = -s / (gamma * membership_sum(centres, width, epsilon, x))
+    for l in range(centres.shape[0]):
+        dtheta[l] = gain * membership(centres[l], width, x)
+
+
+# -- the adaptive-fuzzy compensation as packed for the compiled controllers ----------------
+
+#: Layout from offset F in ``cp``: n, width, epsilon, gamma1, gamma2, theta0, centres[n].
+FUZZY_HEAD = 6
+
+
+def pack_fuzzy(basis: FuzzyBasis, gamma, theta0) -> list[float]:
+    return [basis.size, basis.width, basis.epsilon, *gamma, theta0, *basis.centres]
+
+
+@njit(cache=True)
+def compensation(cp, off, xc, xoff, x1, x2):
+    """(F̂1, F̂2) with weights θ1 = xc[xoff:xoff+n], θ2 = xc[xoff+n:xoff+2n]."""
+    n = int(cp[off])
+    width, eps = cp[off + 1], cp[off + 2]
+    centres = cp[off + FUZZY_HEAD:off + FUZZY_HEAD + n]
+    return (estimate(centres, width, eps, xc[xoff:xoff + n], x1),
+            estimate(centres, width, eps, xc[xoff + n:xoff + 2 * n], x2))
+
+
+@njit(cache=True)
+def adaptation(cp, off, s1, s2, x1, x2, dxc, xoff):
+    """Write both joints' dθ/dt = −Γ⁻¹ s xi(x) into dxc[xoff:xoff+2n]."""
+    n = int(cp[off])
+    width, eps = cp[off + 1], cp[off + 2]
+    centres = cp[off + FUZZY_HEAD:off + FUZZY_HEAD + n]
+    adapt(centres, width, eps, cp[off + 3], s1, x1, dxc[xoff:xoff + n])
+    adapt(centres, width, eps, cp[off + 4], s2, x2, dxc[xoff + n:xoff + 2 * n])
+
+
+@njit(cache=True)
+def adaptive_law_inputs(c1, c2, q1, q2, dq1, dq2, ref, bits):
+    """(s1, s2, x1, x2) that drive the adaptive law, with the code's quirks 1–2 if set.
+
+    Correct: s from dq - dqd, memberships on (dq1, dq2). Quirk 1 (bit 1): memberships
+    on (q1, dq1) and e2 = dq1 - qd2. Quirk 2 (bit 2): de = qd - dqd.
+    """
+    qd1, qd2, dqd1, dqd2 = ref[0], ref[1], ref[2], ref[3]
+    x1, x2, p2 = dq1, dq2, q2
+    if bits & 1:
+        x1, x2, p2 = q1, dq1, dq1
+    de1, de2 = dq1 - dqd1, dq2 - dqd2
+    if bits & 2:
+        de1, de2 = qd1 - dqd1, qd2 - dqd2
+    return de1 + c1 * (q1 - qd1), de2 + c2 * (p2 - qd2), x1, x2

@@ -1,0 +1,63 @@
+"""Sliding surface, reference-error terms and switching functions (thesis 4.14–4.19).
+
+Error convention: e = q − q_d (thesis 4.1 and the appendix code; 4.14 flips it).
+
+    s = de + c e,    dq_r = dq_d − c e,    ddq_r = ddq_d − c de
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from smcarm.model.dynamics import coriolis_coefficient, coriolis_matrix, gravity_vector, mass_matrix
+from smcarm.model.friction import sgn  # one sgn for plant and control
+
+
+@njit(cache=True)
+def sat(x, phi):
+    """Boundary-layer saturation sat(x/phi); phi = 0 gives sgn(x)."""
+    if phi <= 0.0:
+        return sgn(x)
+    y = x / phi
+    if y > 1.0:
+        return 1.0
+    if y < -1.0:
+        return -1.0
+    return y
+
+
+@njit(cache=True)
+def sqrt_sgn(x):
+    """|x|^½ sgn(x), the super-twisting term."""
+    return math.sqrt(abs(x)) * sgn(x)
+
+
+@njit(cache=True)
+def surface(c, e, de):
+    """s = de + c e for one joint."""
+    return de + c * e
+
+
+@njit(cache=True)
+def equivalent_control(cp, c1, c2, q1, q2, dq1, dq2, ref, quirk_c21):
+    """M ddq_r + C dq_r + G from the controller's own arm model ``cp[0:8]`` (4.34).
+
+    Returns ``(u1, u2, s1, s2)``. ``ref`` is (qd1, qd2, dqd1, dqd2, ddqd1, ddqd2).
+    With ``quirk_c21`` the C21 entry is built from q1 instead of dq1 (SPEC §5, 3).
+    """
+    qd1, qd2, dqd1, dqd2, ddqd1, ddqd2 = ref
+    e1, e2 = q1 - qd1, q2 - qd2
+    de1, de2 = dq1 - dqd1, dq2 - dqd2
+    dqr1, dqr2 = dqd1 - c1 * e1, dqd2 - c2 * e2
+    ddqr1, ddqr2 = ddqd1 - c1 * de1, ddqd2 - c2 * de2
+    p = cp[:8]
+    m11, m12, m22 = mass_matrix(p, q2)
+    k11, k12, k21, k22 = coriolis_matrix(p, q2, dq1, dq2)
+    if quirk_c21:
+        k21 = coriolis_coefficient(p, q2) * q1
+    g1, g2 = gravity_vector(p, q1, q2)
+    u1 = m11 * ddqr1 + m12 * ddqr2 + k11 * dqr1 + k12 * dqr2 + g1
+    u2 = m12 * ddqr1 + m22 * ddqr2 + k21 * dqr1 + k22 * dqr2 + g2
+    return u1, u2, surface(c1, e1, de1), surface(c2, e2, de2)

@@ -1,0 +1,355 @@
+"""The compiled closed loop: right-hand side, RK stages, and the two run loops.
+
+State vector of one run (``n = 4 + nc + NQ``)::
+
+    x[0:4]          plant: q1, q2, dq1, dq2
+    x[4:4+nc]       controller state (super-twisting z, adaptive weights θ, ...)
+    x[4+nc:]        running integrals of the indices along the solution (`QUAD`),
+                    so that the "dense" indices are exact to the solver's order;
+                    they are excluded from step-size control
+
+Each run writes rows of `COLUMNS` (then its controller state) at its output times,
+and a vector of statistics (`STATS`). A batch is a loop over runs in one compiled
+call (threaded with ``prange``); a single run is a batch of one.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from smcarm.control.dispatch import controller_derivative, controller_output
+from smcarm.control.references import reference
+from smcarm.model.disturbance import disturbance_torque
+from smcarm.model.dynamics import forward_dynamics
+from smcarm.model.friction import friction_torque
+
+COLUMNS = ("t", "q1", "q2", "dq1", "dq2", "qd1", "qd2", "dqd1", "dqd2", "tau1", "tau2",
+           "fhat1", "fhat2", "f1", "f2", "s1", "s2")
+QUAD = ("IAE1", "IAE2", "ITAE1", "ITAE2", "ISE1", "ISE2", "ITSE1", "ITSE2",
+        "work1", "work2", "effort1", "effort2")
+NCOL = len(COLUMNS)
+NQ = len(QUAD)
+
+STATS = ("status", "t_status", "joint", "steps", "rejected", "evaluations", "h_min", "t_h_min",
+         "collapsed_steps", "t_first_collapse", "stiff_component", "rows")
+(S_STATUS, S_T_STATUS, S_JOINT, S_STEPS, S_REJECTED, S_EVALS, S_H_MIN, S_T_H_MIN,
+ S_COLLAPSED, S_T_COLLAPSE, S_STIFF, S_ROWS) = range(len(STATS))
+
+#: Run status codes.
+OK, DIVERGED, STEP_BUDGET, STEP_TOO_SMALL = 0, 1, 2, 3
+
+SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0  # scipy's RK45 step control
+
+
+@njit(cache=True)
+def rhs(t, x, dx, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
+    """dx/dt of the closed loop. With ``held`` the torque is (th1, th2), held by a
+    sampled-data controller, and the controller state does not move."""
+    q1, q2, dq1, dq2 = x[0], x[1], x[2], x[3]
+    ref = reference(rp, t)
+    if held:
+        tau1, tau2 = th1, th2
+        for i in range(nc):
+            dx[4 + i] = 0.0
+    else:
+        out = controller_output(code, cp, t, q1, q2, dq1, dq2, ref, x[4:4 + nc])
+        tau1, tau2 = out[0], out[1]
+        controller_derivative(code, cp, t, q1, q2, dq1, dq2, ref, x[4:4 + nc], dx[4:4 + nc])
+    f1, f2 = friction_torque(fp, dq1, dq2)
+    d1, d2 = disturbance_torque(dp, t)
+    ddq1, ddq2 = forward_dynamics(pp, q1, q2, dq1, dq2, tau1 + d1 - f1, tau2 + d2 - f2)
+    dx[0], dx[1], dx[2], dx[3] = dq1, dq2, ddq1, ddq2
+    e1, e2 = q1 - ref[0], q2 - ref[1]
+    k = 4 + nc
+    dx[k], dx[k + 1] = abs(e1), abs(e2)
+    dx[k + 2], dx[k + 3] = t * abs(e1), t * abs(e2)
+    dx[k + 4], dx[k + 5] = e1 * e1, e2 * e2
+    dx[k + 6], dx[k + 7] = t * e1 * e1, t * e2 * e2
+    dx[k + 8], dx[k + 9] = tau1 * dq1, tau2 * dq2
+    dx[k + 10], dx[k + 11] = tau1 * tau1, tau2 * tau2
+
+
+@njit(cache=True)
+def rk_stages(A, C, t, x, h, K, xs, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
+    """Fill K[1:len(C)] given K[0] = f(t, x): the generic explicit RK step."""
+    n = x.shape[0]
+    for s in range(1, C.shape[0]):
+        for i in range(n):
+            acc = 0.0
+            for j in range(s):
+                acc += A[s, j] * K[j, i]
+            xs[i] = x[i] + h * acc
+        rhs(t + C[s] * h, xs, K[s], nc, held, th1, th2, pp, fp, dp, code, cp, rp)
+
+
+@njit(cache=True)
+def record(row, t, x, nc, code, cp, rp, fp):
+    """Write one output row: state, reference, the applied torque and diagnostics."""
+    q1, q2, dq1, dq2 = x[0], x[1], x[2], x[3]
+    ref = reference(rp, t)
+    out = controller_output(code, cp, t, q1, q2, dq1, dq2, ref, x[4:4 + nc])
+    record_held(row, t, x, nc, ref, out, fp)
+
+
+@njit(cache=True)
+def record_held(row, t, x, nc, ref, out, fp):
+    f1, f2 = friction_torque(fp, x[2], x[3])
+    row[0] = t
+    for i in range(4):
+        row[1 + i] = x[i]
+        row[5 + i] = ref[i]
+    for i in range(6):
+        row[9 + i if i < 4 else 11 + i] = out[i]
+    row[13], row[14] = f1, f2
+    for i in range(NQ):
+        row[NCOL + i] = x[4 + nc + i]
+    for i in range(nc):
+        row[NCOL + NQ + i] = x[4 + i]
+
+
+@njit(cache=True)
+def check_state(x, nc, q_max, dq_max):
+    """0 if the state is finite and inside its bounds, else the offending joint
+    (1 or 2), or 3 for a non-finite controller state."""
+    for j in range(2):
+        if not (abs(x[j]) <= q_max) or not (abs(x[2 + j]) <= dq_max):
+            return j + 1
+    for i in range(nc):
+        if not math.isfinite(x[4 + i]):
+            return 3
+    return 0
+
+
+@njit(cache=True)
+def _norm(v, m):
+    acc = 0.0
+    for i in range(m):
+        acc += v[i] * v[i]
+    return math.sqrt(acc / m)
+
+
+@njit(cache=True)
+def run_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
+                   q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
+                   out, stats):
+    """Adaptive Dormand–Prince 5(4) with scipy's RK45 step control and dense output."""
+    n = x0.shape[0]
+    m = 4 + nc  # components under error control
+    ns = B.shape[0]
+    K = np.zeros((ns + 1, n))
+    xs = np.empty(n)
+    xn = np.empty(n)
+    scaled = np.empty(m)
+    x = x0.copy()
+    t_end = t_eval[-1]
+    t = t_eval[0]
+    for i in range(stats.shape[0]):
+        stats[i] = 0.0
+    stats[S_H_MIN] = math.inf
+    stats[S_T_COLLAPSE] = math.nan
+    stats[S_STIFF] = -1.0
+    rhs(t, x, K[0], nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
+    evals = 1
+    record(out[0], t, x, nc, code, cp, rp, fp)
+    k_out = 1
+    # initial step as scipy's select_initial_step (error order 4)
+    if first_step > 0.0:
+        h = first_step
+    else:
+        for i in range(m):
+            scaled[i] = x[i] / (atol + abs(x[i]) * rtol)
+        d0 = _norm(scaled, m)
+        for i in range(m):
+            scaled[i] = K[0, i] / (atol + abs(x[i]) * rtol)
+        d1 = _norm(scaled, m)
+        h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+        h0 = min(h0, t_end - t)
+        for i in range(n):
+            xs[i] = x[i] + h0 * K[0, i]
+        rhs(t + h0, xs, K[1], nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
+        evals += 1
+        for i in range(m):
+            scaled[i] = (K[1, i] - K[0, i]) / (atol + abs(x[i]) * rtol)
+        d2 = _norm(scaled, m) / h0
+        if d1 <= 1e-15 and d2 <= 1e-15:
+            h1 = max(1e-6, h0 * 1e-3)
+        else:
+            h1 = (0.01 / max(d1, d2)) ** 0.2
+        h = min(100.0 * h0, h1, t_end - t, max_step)
+    status = OK
+    steps = 0
+    rejected = 0
+    while t < t_end:
+        if steps >= max_steps:
+            status = STEP_BUDGET
+            break
+        min_step = 10.0 * (np.nextafter(t, math.inf) - t)
+        if h > max_step:
+            h = max_step
+        elif h < min_step:
+            h = min_step
+        step_rejected = False
+        accepted = False
+        while not accepted:
+            if h < min_step:
+                status = STEP_TOO_SMALL
+                break
+            t_new = t + h
+            if t_new > t_end:
+                t_new = t_end
+            hh = t_new - t
+            rk_stages(A, C, t, x, hh, K, xs, nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
+            for i in range(n):
+                acc = 0.0
+                for j in range(ns):
+                    acc += B[j] * K[j, i]
+                xn[i] = x[i] + hh * acc
+            rhs(t_new, xn, K[ns], nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
+            evals += ns
+            worst = 0
+            wmax = -1.0
+            for i in range(m):
+                acc = 0.0
+                for j in range(ns + 1):
+                    acc += E[j] * K[j, i]
+                scaled[i] = hh * acc / (atol + max(abs(x[i]), abs(xn[i])) * rtol)
+                if abs(scaled[i]) > wmax:
+                    wmax = abs(scaled[i])
+                    worst = i
+            err = _norm(scaled, m)
+            if err < 1.0:
+                if err == 0.0:
+                    factor = MAX_FACTOR
+                else:
+                    factor = min(MAX_FACTOR, SAFETY * err ** -0.2)
+                if step_rejected:
+                    factor = min(1.0, factor)
+                accepted = True
+                # dense output at every output time in (t, t_new]
+                while k_out < t_eval.shape[0] and t_eval[k_out] <= t_new:
+                    theta = (t_eval[k_out] - t) / hh
+                    for i in range(n):
+                        acc = 0.0
+                        pw = theta
+                        for c in range(P.shape[1]):
+                            qc = 0.0
+                            for j in range(ns + 1):
+                                qc += K[j, i] * P[j, c]
+                            acc += qc * pw
+                            pw *= theta
+                        xs[i] = x[i] + hh * acc
+                    record(out[k_out], t_eval[k_out], xs, nc, code, cp, rp, fp)
+                    k_out += 1
+                if hh < stats[S_H_MIN] and t_new < t_end:
+                    stats[S_H_MIN] = hh
+                    stats[S_T_H_MIN] = t
+                    stats[S_STIFF] = worst
+                if hh < collapse_h and t_new < t_end:
+                    if stats[S_COLLAPSED] == 0.0:
+                        stats[S_T_COLLAPSE] = t
+                    stats[S_COLLAPSED] += 1.0
+                t = t_new
+                for i in range(n):
+                    x[i] = xn[i]
+                    K[0, i] = K[ns, i]
+                h = hh * factor
+                steps += 1
+            else:
+                h = hh * max(MIN_FACTOR, SAFETY * err ** -0.2)
+                step_rejected = True
+                rejected += 1
+        if status != OK:
+            break
+        joint = check_state(x, nc, q_max, dq_max)
+        if joint:
+            status = DIVERGED
+            stats[S_JOINT] = joint
+            break
+    stats[S_STATUS] = status
+    stats[S_T_STATUS] = t
+    stats[S_STEPS] = steps
+    stats[S_REJECTED] = rejected
+    stats[S_EVALS] = evals
+    stats[S_ROWS] = k_out
+
+
+@njit(cache=True)
+def run_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
+                pp, fp, dp, code, cp, rp, C, A, B, out, stats):
+    """Sampled-data loop: the controller runs every ``period`` with zero-order hold
+    and advances its own state by forward Euler, as a discrete-time implementation
+    does; the plant is integrated between samples by ``substeps`` fixed RK steps."""
+    n = x0.shape[0]
+    ns = B.shape[0]
+    K = np.zeros((ns, n))
+    xs = np.empty(n)
+    dxc = np.zeros(max(nc, 1))
+    x = x0.copy()
+    for i in range(stats.shape[0]):
+        stats[i] = 0.0
+    stats[S_H_MIN] = period / substeps
+    stats[S_T_COLLAPSE] = math.nan
+    stats[S_STIFF] = -1.0
+    samples = int(round(t_end / period))
+    h = period / substeps
+    k_out = 0
+    evals = 0
+    status = OK
+    t = 0.0
+    for k in range(samples + 1):
+        t = k * period
+        q1, q2, dq1, dq2 = x[0], x[1], x[2], x[3]
+        ref = reference(rp, t)
+        u = controller_output(code, cp, t, q1, q2, dq1, dq2, ref, x[4:4 + nc])
+        if k % output_every == 0 and k_out < out.shape[0]:
+            record_held(out[k_out], t, x, nc, ref, u, fp)
+            k_out += 1
+        if k == samples:
+            break
+        controller_derivative(code, cp, t, q1, q2, dq1, dq2, ref, x[4:4 + nc], dxc)
+        for sub in range(substeps):
+            ts = t + sub * h
+            rhs(ts, x, K[0], nc, True, u[0], u[1], pp, fp, dp, code, cp, rp)
+            rk_stages(A, C, ts, x, h, K, xs, nc, True, u[0], u[1], pp, fp, dp, code, cp, rp)
+            for i in range(n):
+                acc = 0.0
+                for j in range(ns):
+                    acc += B[j] * K[j, i]
+                x[i] += h * acc
+            evals += ns
+        for i in range(nc):
+            x[4 + i] += period * dxc[i]
+        joint = check_state(x, nc, q_max, dq_max)
+        if joint:
+            status = DIVERGED
+            stats[S_JOINT] = joint
+            t = (k + 1) * period
+            break
+    stats[S_STATUS] = status
+    stats[S_T_STATUS] = t
+    stats[S_STEPS] = samples * substeps
+    stats[S_EVALS] = evals
+    stats[S_ROWS] = k_out
+
+
+@njit(cache=True, parallel=True)
+def batch_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
+                     q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
+                     out, stats):
+    """`run_continuous` over the leading (batch) axis of every per-run array."""
+    for b in prange(x0.shape[0]):
+        run_continuous(x0[b], nc, t_eval, rtol, atol, max_step, first_step, max_steps,
+                       q_max, dq_max, collapse_h, pp[b], fp[b], dp[b], code, cp[b], rp[b],
+                       C, A, B, E, P, out[b], stats[b])
+
+
+@njit(cache=True, parallel=True)
+def batch_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
+                  pp, fp, dp, code, cp, rp, C, A, B, out, stats):
+    """`run_sampled` over the leading (batch) axis of every per-run array."""
+    for b in prange(x0.shape[0]):
+        run_sampled(x0[b], nc, t_end, period, substeps, output_every, q_max, dq_max,
+                    pp[b], fp[b], dp[b], code, cp[b], rp[b], C, A, B, out[b], stats[b])

@@ -1,0 +1,168 @@
+"""The result of one closed-loop run: signals, solver statistics, status, metrics."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from smcarm import metrics as mx
+from smcarm.simulate.kernel import NCOL, NQ, QUAD
+
+STATUS = {0: "ok", 1: "diverged", 2: "step-budget", 3: "step-too-small"}
+
+
+@dataclass(frozen=True, kw_only=True)
+class Result:
+    """Signals at the output times (arrays of shape (N,) or (N, 2) per joint).
+
+    ``tau`` is the torque actually applied at each output time (after saturation;
+    held by the sampled-data controller), ``fhat`` the controller's friction
+    estimate, ``friction`` the plant's true friction, ``integrals`` the running
+    index integrals (`QUAD`) carried by the solver.
+    """
+
+    controller: str
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    qd: np.ndarray
+    dqd: np.ndarray
+    tau: np.ndarray
+    fhat: np.ndarray
+    friction: np.ndarray
+    s: np.ndarray
+    integrals: np.ndarray
+    controller_state: np.ndarray
+    state_labels: tuple[str, ...]
+    status: str
+    message: str
+    stats: dict
+    settings: dict = field(default_factory=dict)
+
+    @classmethod
+    def from_rows(cls, controller, rows, stats_vec, labels, settings, message, stats_names):
+        n = int(stats_vec[stats_names.index("rows")])
+        r = rows[:n]
+        stats = {k: float(x) for k, x in zip(stats_names, stats_vec)}
+        for k in ("status", "joint", "steps", "rejected", "evaluations", "collapsed_steps", "rows",
+                  "stiff_component"):
+            stats[k] = int(stats[k])
+        return cls(controller=controller, t=r[:, 0], q=r[:, 1:3], dq=r[:, 3:5], qd=r[:, 5:7],
+                   dqd=r[:, 7:9], tau=r[:, 9:11], fhat=r[:, 11:13], friction=r[:, 13:15],
+                   s=r[:, 15:17], integrals=r[:, NCOL:NCOL + NQ],
+                   controller_state=r[:, NCOL + NQ:], state_labels=tuple(labels),
+                   status=STATUS[stats["status"]], message=message, stats=stats,
+                   settings=settings)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def e(self) -> np.ndarray:
+        """Tracking error e = q − q_d, (N, 2)."""
+        return self.q - self.qd
+
+    @property
+    def de(self) -> np.ndarray:
+        return self.dq - self.dqd
+
+    @property
+    def friction_error(self) -> np.ndarray:
+        """F − F̂, (N, 2)."""
+        return self.friction - self.fhat
+
+    def integral(self, name: str) -> np.ndarray:
+        """Final value of a solver-carried integral, per joint: e.g. "IAE", "work"."""
+        return np.array([self.integrals[-1, QUAD.index(f"{name}{j}")] for j in (1, 2)])
+
+    # -- metrics ------------------------------------------------------------------------
+
+    def metrics(self, *, grid: float = mx.THESIS_GRID, transient: float = 2.0,
+                threshold: float = 0.01) -> list[dict]:
+        """Records {"controller", "joint", "metric", "grid", "value"} (SPEC §6).
+
+        grid "dense": indices integrated by the solver along the solution, TV over
+        all output samples; grid "0.05": trapezoid/TV on the thesis's 0.05 s grid.
+        """
+        out = []
+        idx = mx.grid_indices(self.t, grid)
+        tg = self.t[idx]
+        e, eg = self.e, self.e[idx]
+        gname = f"{grid:g}"
+        for j in range(2):
+            def add(metric, g, value):
+                out.append({"controller": self.controller, "joint": j + 1, "metric": metric,
+                            "grid": g, "value": float(value)})
+            for name in ("IAE", "ITAE", "ISE", "ITSE"):
+                add(name, "dense", self.integrals[-1, QUAD.index(f"{name}{j + 1}")])
+            for name, value in mx.integral_indices(tg, eg[:, j]).items():
+                add(name, gname, value)
+            add("TV", "dense", mx.total_variation(self.tau[:, j]))
+            add("TV", gname, mx.total_variation(self.tau[idx, j]))
+            add("energy", "dense", self.integrals[-1, QUAD.index(f"work{j + 1}")])
+            add("effort", "dense", self.integrals[-1, QUAD.index(f"effort{j + 1}")])
+            add("rms_error", "dense", mx.rms(e[:, j]))
+            add("max_error", "dense", np.max(np.abs(e[:, j])))
+            add("max_error_after_transient", "dense", mx.max_abs_after(self.t, e[:, j], transient))
+            add("reaching_time", "dense", mx.reaching_time(self.t, self.s[:, j], threshold))
+        return out
+
+    def metric(self, metric: str, joint: int, grid: str = "dense", **kw) -> float:
+        for r in self.metrics(**kw):
+            if r["metric"] == metric and r["joint"] == joint and r["grid"] == grid:
+                return r["value"]
+        raise ValueError(f"metric must be one of the names Result.metrics() returns, got {metric!r}")
+
+    # -- export -------------------------------------------------------------------------
+
+    def columns(self) -> dict[str, np.ndarray]:
+        cols = {"t": self.t}
+        for j in range(2):
+            n = j + 1
+            cols.update({f"q{n}": self.q[:, j], f"dq{n}": self.dq[:, j], f"qd{n}": self.qd[:, j],
+                         f"dqd{n}": self.dqd[:, j], f"e{n}": self.e[:, j], f"s{n}": self.s[:, j],
+                         f"tau{n}": self.tau[:, j], f"fhat{n}": self.fhat[:, j],
+                         f"friction{n}": self.friction[:, j]})
+        for k, name in enumerate(QUAD):
+            cols[f"int_{name}"] = self.integrals[:, k]
+        for k, name in enumerate(self.state_labels):
+            cols[name] = self.controller_state[:, k]
+        return cols
+
+    def to_pandas(self):
+        import pandas as pd
+        return pd.DataFrame(self.columns())
+
+    def save(self, path) -> tuple[Path, Path]:
+        """Write the trajectories to ``path`` (.npz) and the metrics beside it
+        (``<stem>.metrics.json``), each atomically: complete or not at all."""
+        path = Path(path).with_suffix(".npz")
+        meta = {"controller": self.controller, "status": self.status, "message": self.message,
+                "stats": self.stats, "settings": self.settings}
+        atomic_write(path, lambda f: np.savez_compressed(f, meta=json.dumps(meta), **self.columns()))
+        mpath = path.with_name(path.stem + ".metrics.json")
+        records = self.metrics() if self.ok else []
+        atomic_write(mpath, lambda f: f.write(json.dumps({**meta, "metrics": records}, indent=1).encode()))
+        return path, mpath
+
+
+def atomic_write(path, write) -> None:
+    """Call ``write(binary_file)`` on a temporary file, then rename it over ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+

@@ -1,0 +1,160 @@
+"""Assemble closed loops and run them through the compiled kernels.
+
+`simulate` runs one parameter set; `simulate_batch` runs many (plants, gains,
+initial states) in one compiled call. Both take the same arguments, the batch
+taking sequences where a single run takes one value.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+
+import numpy as np
+
+from smcarm import _validate as v
+from smcarm.control.base import Controller
+from smcarm.control.references import Reference, Sinusoid
+from smcarm.model.arm import Arm
+from smcarm.model.disturbance import Disturbance
+from smcarm.model.friction import Friction
+from smcarm.simulate import kernel as k
+from smcarm.simulate.result import Result
+from smcarm.simulate.settings import Continuous, Sampled
+from smcarm.simulate.tableaux import DP5, FIXED_STEP
+
+
+class SolverWarning(UserWarning):
+    """The adaptive step collapsed: the loop is sliding or chattering."""
+
+
+STATE_NAMES = ("q1", "q2", "dq1", "dq2")
+
+
+def simulate(arm: Arm, controller: Controller, *, reference: Reference | None = None,
+             friction: Friction | None = None, disturbance: Disturbance | None = None,
+             settings: Continuous | Sampled | None = None, t_final: float = 10.0,
+             x0=None) -> Result:
+    """Simulate one closed loop from ``x0`` (q1, q2, dq1, dq2; default rest at 0).
+
+    Defaults: the thesis reference, no friction, no disturbance, sampled-data at 1 kHz.
+    """
+    return simulate_batch([arm], [controller], reference=reference, friction=friction,
+                          disturbance=disturbance, settings=settings, t_final=t_final,
+                          x0=None if x0 is None else [x0])[0]
+
+
+def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] | Controller, *,
+                   reference=None, friction=None, disturbance=None,
+                   settings: Continuous | Sampled | None = None, t_final: float = 10.0,
+                   x0=None) -> list[Result]:
+    """Run a batch in one compiled call; each argument is one value or a sequence of
+    length B (one per run). All controllers must be of one class and state size."""
+    settings = Sampled() if settings is None else settings
+    if not isinstance(settings, (Continuous, Sampled)):
+        raise ValueError("settings must be smcarm.Continuous or smcarm.Sampled, "
+                         f"got {type(settings).__name__}")
+    t_final = v.positive("t_final", t_final)
+    arms, controllers, refs, frics, dists = (
+        _as_list(arms, "arms"), _as_list(controllers, "controllers"),
+        _as_list(reference if reference is not None else Sinusoid.thesis(), "reference"),
+        _as_list(friction if friction is not None else Friction(), "friction"),
+        _as_list(disturbance if disturbance is not None else Disturbance(), "disturbance"))
+    x0s = [None] if x0 is None else list(x0)
+    size = max(map(len, (arms, controllers, refs, frics, dists, x0s)))
+    arms, controllers, refs, frics, dists, x0s = (
+        _broadcast(a, size, name) for a, name in
+        ((arms, "arms"), (controllers, "controllers"), (refs, "reference"), (frics, "friction"),
+         (dists, "disturbance"), (x0s, "x0")))
+    first = controllers[0]
+    for c in controllers:
+        if not isinstance(c, Controller):
+            raise ValueError(f"controllers must be smcarm controllers, got {type(c).__name__}")
+        if type(c) is not type(first) or c.state_size != first.state_size:
+            raise ValueError("controllers of one batch must share one class and state size")
+    for a in arms:
+        if not isinstance(a, Arm):
+            raise ValueError(f"arms must be smcarm.Arm, got {type(a).__name__}")
+    nc = first.state_size
+    n = 4 + nc + k.NQ
+    X0 = np.zeros((size, n))
+    for b in range(size):
+        if x0s[b] is not None:
+            X0[b, :4] = v.vector("x0", x0s[b], 4)
+        X0[b, 4:4 + nc] = controllers[b].initial_state()
+    pp = np.stack([a.pack() for a in arms])
+    fp = np.stack([f.pack() for f in frics])
+    dp = np.stack([d.pack() for d in dists])
+    cp = np.stack([c.pack(a) for c, a in zip(controllers, arms)])
+    rp = np.stack([r.pack(a) for r, a in zip(refs, arms)])
+    stats = np.zeros((size, len(k.STATS)))
+    code = first.code
+    if isinstance(settings, Continuous):
+        steps = int(round(t_final / settings.output_dt))
+        t_eval = np.linspace(0.0, t_final, steps + 1)
+        rows = np.full((size, steps + 1, k.NCOL + k.NQ + nc), np.nan)
+        k.batch_continuous(X0, nc, t_eval, settings.rtol, settings.atol, settings.max_step,
+                           settings.first_step or 0.0, int(settings.max_steps), settings.q_max,
+                           settings.dq_max, settings.collapse_step, pp, fp, dp, code, cp, rp,
+                           DP5.C, DP5.A, DP5.B, DP5.E, DP5.P, rows, stats)
+    else:
+        samples = int(round(t_final * settings.rate))
+        if not math.isclose(samples / settings.rate, t_final, rel_tol=1e-9):
+            raise ValueError(f"t_final must be a whole number of controller periods "
+                             f"(1/rate = {settings.period:g} s), got {t_final:g}")
+        tab = FIXED_STEP[settings.method]
+        rows = np.full((size, samples // settings.output_every + 1, k.NCOL + k.NQ + nc), np.nan)
+        k.batch_sampled(X0, nc, t_final, settings.period, int(settings.substeps),
+                        int(settings.output_every), settings.q_max, settings.dq_max,
+                        pp, fp, dp, code, cp, rp, tab.C, tab.A, tab.B, rows, stats)
+    described = {**settings.describe(), "t_final": t_final}
+    results = []
+    for b in range(size):
+        message = _message(stats[b], settings, nc, first.state_labels())
+        if stats[b, k.S_COLLAPSED] > 0:
+            warnings.warn(message, SolverWarning, stacklevel=2)
+        results.append(Result.from_rows(first.name, rows[b], stats[b], first.state_labels(),
+                                        described, message, list(k.STATS)))
+    return results
+
+
+def _message(st, settings, nc, labels) -> str:
+    status = int(st[k.S_STATUS])
+    t = st[k.S_T_STATUS]
+    if status == k.DIVERGED:
+        joint = int(st[k.S_JOINT])
+        what = (f"joint {joint} left |q| <= {settings.q_max:g} rad, |dq| <= {settings.dq_max:g} "
+                f"rad/s or turned NaN" if joint in (1, 2) else "the controller state turned NaN")
+        return (f"diverged at t = {t:.4g} s: {what}; check gains and model, or reduce the step "
+                f"(sampled rate / rtol)")
+    if status == k.STEP_BUDGET:
+        return (f"step budget of {settings.max_steps} steps spent at t = {t:.4g} s; the step "
+                f"collapsed (smallest {st[k.S_H_MIN]:.3g} s at t = {st[k.S_T_H_MIN]:.4g} s); use "
+                f"sampled-data simulation, a boundary layer, or a looser rtol")
+    if status == k.STEP_TOO_SMALL:
+        return f"step size fell below machine precision at t = {t:.4g} s"
+    if int(st[k.S_COLLAPSED]) > 0:
+        comp = int(st[k.S_STIFF])
+        names = list(STATE_NAMES) + list(labels)
+        where = names[comp] if 0 <= comp < len(names) else "?"
+        return (f"completed, but the step collapsed below {settings.collapse_step:g} s on "
+                f"{int(st[k.S_COLLAPSED])} steps (first at t = {st[k.S_T_COLLAPSE]:.4g} s; "
+                f"smallest {st[k.S_H_MIN]:.3g} s at t = {st[k.S_T_H_MIN]:.4g} s, limited by "
+                f"{where}): the loop slides or chatters on a switching surface (sgn(s) or "
+                f"Coulomb friction at dq = 0)")
+    return "completed"
+
+
+def _as_list(x, name):
+    if isinstance(x, (list, tuple)) and not (x and isinstance(x[0], (int, float))):
+        return list(x)
+    return [x]
+
+
+def _broadcast(items, size, name):
+    if len(items) == size:
+        return items
+    if len(items) == 1:
+        return items * size
+    raise ValueError(f"{name} must hold 1 or {size} entries (the batch size), got {len(items)}")
