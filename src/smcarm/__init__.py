@@ -16,9 +16,9 @@ from smcarm.control.stsmc import STSMC
 from smcarm.model.arm import Arm
 from smcarm.model.disturbance import Disturbance
 from smcarm.model.friction import Friction
-from smcarm.simulate.result import Result
-from smcarm.simulate.run import SolverWarning, simulate, simulate_batch
-from smcarm.simulate.settings import Continuous, Sampled
+from smcarm.simulation.result import Result
+from smcarm.simulation.run import SolverWarning, simulate, simulate_batch
+from smcarm.simulation.settings import Continuous, Sampled
 
 __all__ = ["AFSMC", "AFSTSMC", "CONTROLLERS", "CTC", "PID", "SMC", "STSMC", "Arm", "Continuous",
            "Disturbance", "Friction", "FuzzyBasis", "Quintic", "Result", "Sampled", "Sinusoid",

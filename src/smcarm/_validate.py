@@ -40,7 +40,11 @@ def nonnegative(name: str, value) -> float:
 
 def pair(name: str, value, check=finite, **kw) -> tuple[float, float]:
     """A per-joint pair ``(v1, v2)``; each entry checked with ``check``."""
-    if isinstance(value, str) or np.ndim(value) != 1 or len(value) != 2:
+    try:
+        flat = not isinstance(value, str) and np.ndim(value) == 1 and len(value) == 2
+    except (TypeError, ValueError):  # ragged nesting such as ((1, 2), 3)
+        flat = False
+    if not flat:
         raise ValueError(f"{name} must be a pair of numbers (one per joint), got {value!r}")
     return tuple(check(f"{name}[{i}]", v, **kw) for i, v in enumerate(value))
 
@@ -71,3 +75,10 @@ def _range(low, high, low_open, high_open) -> str:
     if high is not None:
         parts.append(f"{'<' if high_open else '<='} {high:g}")
     return (" " + " and ".join(parts)) if parts else ""
+
+
+def integer(name: str, value, *, low: int = 0) -> int:
+    """An integer (not a bool) >= ``low``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+    return int(value)

@@ -2,7 +2,7 @@
 
 The thesis evaluates its indices on a 0.05 s grid; here a grid index is the
 trapezoidal rule on that grid. The "dense" indices come from integrals carried along
-the solution by the solver itself (`smcarm.simulate.kernel.QUAD`), exact to its order.
+the solution by the solver itself (`smcarm.simulation.kernel.QUAD`), exact to its order.
 """
 
 from __future__ import annotations

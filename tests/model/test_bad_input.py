@@ -69,8 +69,6 @@ def test_unknown_model_in_thesis_preset():
         Arm.thesis(model="code")
 
 
-@pytest.mark.xfail(strict=True, reason="known bug: _validate.pair lets numpy's inhomogeneous-shape "
-                   "ValueError through, without the field's name")
 def test_ragged_pair_names_the_field():
     with pytest.raises(ValueError, match=msg("masses", PAIR)):
         arm(masses=((1.0, 2.0), 1.5))
@@ -194,7 +192,8 @@ DISTURBANCE_CASES = {
     "nan phase": ({"phase": NAN}, msg("phase", r"must be a finite number, got nan")),
     "negative start": ({"kind": "step", "start": -1.0}, msg("start", NONNEGATIVE + "-1.0")),
     "inf start": ({"start": INF}, msg("start", NONNEGATIVE + "inf")),
-    "negative seed": ({"kind": "noise", "seed": -1}, msg("seed", NONNEGATIVE + "-1")),
+    "negative seed": ({"kind": "noise", "seed": -1}, msg("seed", "must be an integer >= 0, got -1")),
+    "fractional seed": ({"kind": "noise", "seed": 1.7}, msg("seed", "must be an integer >= 0, got 1.7")),
 }
 
 

@@ -49,8 +49,8 @@ class Arm:
     def thesis(cls, model: str = "physical") -> "Arm":
         """Table 5.2: m = (1, 1.5) kg, l = (1, 0.8) m, I = (12, 26) kg·m², g = 9.8.
 
-        For ``model="thesis-code"`` the inertias are unused (the code has none) and
-        set to zero, as are the gravity's g (the code omits it).
+        For ``model="thesis-code"`` the inertias are set to zero (the code has none);
+        g is kept at 9.8 but unused, since the code's gravity vector omits it.
         """
         v.choice("model", model, tuple(dyn.MODELS))
         if model == "thesis-code":

@@ -51,7 +51,7 @@ def disturbance_torque(dp, t):
 
 @dataclass(frozen=True, kw_only=True)
 class Disturbance:
-    """Joint torque disturbance; ``amplitude`` (N·m) per joint bounds |tau_d|."""
+    """Joint torque disturbance; ``amplitude`` (N·m, signed) per joint bounds |tau_d| by |amplitude|."""
 
     kind: str = "none"
     amplitude: tuple[float, float] = (0.0, 0.0)
@@ -66,15 +66,21 @@ class Disturbance:
         object.__setattr__(self, "frequency", v.positive("frequency", self.frequency))
         object.__setattr__(self, "phase", v.finite("phase", self.phase))
         object.__setattr__(self, "start", v.nonnegative("start", self.start))
-        object.__setattr__(self, "seed", int(v.nonnegative("seed", self.seed)))
+        object.__setattr__(self, "seed", v.integer("seed", self.seed))
+        object.__setattr__(self, "_packed", self._pack())
 
     def pack(self) -> np.ndarray:
+        """The packed parameter vector used by the compiled kernel (read-only)."""
+        return self._packed
+
+    def _pack(self) -> np.ndarray:
         out = np.zeros(_HEAD + 3 * NOISE_TERMS)
         out[:_HEAD] = (KINDS[self.kind], *self.amplitude, self.frequency,
                        self.start if self.kind == "step" else self.phase)
         rng = np.random.default_rng(self.seed)
         out[_HEAD:_HEAD + NOISE_TERMS] = self.frequency * (np.arange(NOISE_TERMS) + rng.random(NOISE_TERMS)) / NOISE_TERMS
         out[_HEAD + NOISE_TERMS:] = rng.uniform(0.0, 2.0 * math.pi, 2 * NOISE_TERMS)
+        out.setflags(write=False)
         return out
 
     def torque(self, t: float) -> np.ndarray:

@@ -63,6 +63,9 @@ class Friction:
         object.__setattr__(self, "coulomb", v.pair("coulomb", self.coulomb, v.nonnegative))
         v.choice("law", self.law, tuple(LAWS))
         object.__setattr__(self, "epsilon", v.positive("epsilon", self.epsilon))
+        packed = np.array([*self.viscous, *self.coulomb, LAWS[self.law], self.epsilon])
+        packed.setflags(write=False)
+        object.__setattr__(self, "_packed", packed)
 
     @classmethod
     def thesis(cls, law: str = "sgn") -> "Friction":
@@ -70,7 +73,8 @@ class Friction:
         return cls(viscous=(15.0, 15.0), coulomb=(6.0, 6.0), law=law)
 
     def pack(self) -> np.ndarray:
-        return np.array([*self.viscous, *self.coulomb, LAWS[self.law], self.epsilon])
+        """The packed parameter vector used by the compiled kernel (read-only)."""
+        return self._packed
 
     def torque(self, dq) -> np.ndarray:
         """Friction torque (2,) at joint velocity ``dq`` (2,)."""

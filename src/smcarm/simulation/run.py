@@ -19,10 +19,10 @@ from smcarm.control.references import Reference, Sinusoid
 from smcarm.model.arm import Arm
 from smcarm.model.disturbance import Disturbance
 from smcarm.model.friction import Friction
-from smcarm.simulate import kernel as k
-from smcarm.simulate.result import Result
-from smcarm.simulate.settings import Continuous, Sampled
-from smcarm.simulate.tableaux import DP5, FIXED_STEP
+from smcarm.simulation import kernel as k
+from smcarm.simulation.result import Result
+from smcarm.simulation.settings import Continuous, Sampled
+from smcarm.simulation.tableaux import DP5, FIXED_STEP
 
 
 class SolverWarning(UserWarning):

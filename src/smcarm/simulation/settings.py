@@ -6,7 +6,7 @@ import math
 from dataclasses import asdict, dataclass
 
 from smcarm import _validate as v
-from smcarm.simulate.tableaux import FIXED_STEP
+from smcarm.simulation.tableaux import FIXED_STEP
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from smcarm import metrics as mx
-from smcarm.simulate.kernel import NCOL, NQ, QUAD
+from smcarm.simulation.kernel import NCOL, NQ, QUAD
 
 STATUS = {0: "ok", 1: "diverged", 2: "step-budget", 3: "step-too-small"}
 
