@@ -19,6 +19,7 @@ import numpy as np
 from numba import njit
 
 from smcarm import _validate as v
+from smcarm.model.kinematics import ELBOWS, SINGULAR_TOL, cartesian_to_joint, cartesian_to_joint_kernel
 
 SIZE = 16
 SINUSOID, STEP, QUINTIC, CIRCLE, LINE = range(5)
@@ -60,8 +61,32 @@ def reference(rp, t):
 
 
 @njit(cache=True)
+def cartesian_path(rp, t):
+    """End-effector (x, y, dx, dy, ddx, ddy) of a Cartesian reference."""
+    kind = int(rp[0])
+    if kind == CIRCLE:
+        cx, cy, radius, w, phase = rp[1], rp[2], rp[3], rp[4], rp[5]
+        a = w * t + phase
+        c, s = math.cos(a), math.sin(a)
+        return (cx + radius * c, cy + radius * s, -radius * w * s, radius * w * c,
+                -radius * w * w * c, -radius * w * w * s)
+    s, ds, dds = quintic_profile(t, rp[5], rp[6])
+    dx, dy = rp[3] - rp[1], rp[4] - rp[2]
+    return rp[1] + dx * s, rp[2] + dy * s, dx * ds, dy * ds, dx * dds, dy * dds
+
+
+@njit(cache=True)
 def cartesian_reference(rp, t):
-    return math.nan, math.nan, math.nan, math.nan, math.nan, math.nan
+    """Joint reference of a Cartesian path through IK and the Jacobian (SPEC §2).
+
+    Lengths and elbow branch sit at rp[12:15]; an unreachable or singular point
+    gives NaN, which the simulator reports as divergence (paths are checked when
+    packed, so this only guards the kernel)."""
+    x, y, dx, dy, ddx, ddy = cartesian_path(rp, t)
+    r = cartesian_to_joint_kernel(rp[12], rp[13], x, y, dx, dy, ddx, ddy, rp[14], SINGULAR_TOL)
+    if r[6] != 0:
+        return math.nan, math.nan, math.nan, math.nan, math.nan, math.nan
+    return r[0], r[1], r[2], r[3], r[4], r[5]
 
 
 class Reference:
@@ -147,4 +172,80 @@ class Quintic(Reference):
         return [*self.start, *self.end, self.t0, self.duration]
 
 
-REFERENCES = {"sinusoid": Sinusoid, "step": Step, "quintic": Quintic}
+class Cartesian(Reference):
+    """A task-space path followed through inverse kinematics on one elbow branch."""
+
+    def _path(self) -> list[float]:
+        raise NotImplementedError
+
+    def _params(self, arm):
+        if arm is None:
+            raise ValueError(f"{type(self).__name__}.pack needs the arm (its link lengths)")
+        v.choice("elbow", self.elbow, tuple(ELBOWS))
+        params = self._path()
+        params += [0.0] * (11 - len(params)) + [*arm.lengths, ELBOWS[self.elbow]]
+        # check the whole path once, so that the compiled loop never meets a bad point
+        rp = np.zeros(SIZE)
+        rp[0], rp[1:1 + len(params)] = self.kind, params
+        for t in np.linspace(0.0, self._check_span(), 2001):
+            x, y, dx, dy, ddx, ddy = cartesian_path(rp, t)
+            cartesian_to_joint(arm.lengths, (x, y), (dx, dy), (ddx, ddy), self.elbow)
+        return params
+
+    def _check_span(self) -> float:
+        raise NotImplementedError
+
+
+@dataclass(frozen=True, kw_only=True)
+class CartesianCircle(Cartesian):
+    """End effector on a circle: centre (m), radius (m), angular rate (rad/s), phase."""
+
+    kind: ClassVar[int] = CIRCLE
+    centre: tuple[float, float] = (1.0, 0.6)
+    radius: float = 0.3
+    rate: float = 1.0
+    phase: float = 0.0
+    elbow: str = "down"
+
+    def __post_init__(self):
+        object.__setattr__(self, "centre", v.pair("centre", self.centre))
+        object.__setattr__(self, "radius", v.positive("radius", self.radius))
+        object.__setattr__(self, "rate", v.finite("rate", self.rate))
+        object.__setattr__(self, "phase", v.finite("phase", self.phase))
+        v.choice("elbow", self.elbow, tuple(ELBOWS))
+
+    def _path(self):
+        return [*self.centre, self.radius, self.rate, self.phase]
+
+    def _check_span(self):
+        return 2.0 * math.pi / abs(self.rate) if self.rate else 0.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class CartesianLine(Cartesian):
+    """Rest-to-rest straight line from ``start`` to ``end`` (m) over
+    [``t0``, ``t0 + duration``] (s), with a quintic time law."""
+
+    kind: ClassVar[int] = LINE
+    start: tuple[float, float] = (1.2, 0.3)
+    end: tuple[float, float] = (0.6, 1.0)
+    t0: float = 0.0
+    duration: float = 2.0
+    elbow: str = "down"
+
+    def __post_init__(self):
+        object.__setattr__(self, "start", v.pair("start", self.start))
+        object.__setattr__(self, "end", v.pair("end", self.end))
+        object.__setattr__(self, "t0", v.nonnegative("t0", self.t0))
+        object.__setattr__(self, "duration", v.positive("duration", self.duration))
+        v.choice("elbow", self.elbow, tuple(ELBOWS))
+
+    def _path(self):
+        return [*self.start, *self.end, self.t0, self.duration]
+
+    def _check_span(self):
+        return self.t0 + self.duration
+
+
+REFERENCES = {"sinusoid": Sinusoid, "step": Step, "quintic": Quintic,
+              "cartesian-circle": CartesianCircle, "cartesian-line": CartesianLine}

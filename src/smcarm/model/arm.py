@@ -8,6 +8,7 @@ import numpy as np
 
 from smcarm import _validate as v
 from smcarm.model import dynamics as dyn
+from smcarm.model import kinematics as kin
 from smcarm.model.disturbance import Disturbance, disturbance_torque
 from smcarm.model.friction import Friction, friction_torque
 
@@ -74,6 +75,26 @@ class Arm:
         """Inner and outer radius of the reachable annulus, |l1 − l2| and l1 + l2."""
         l1, l2 = self.lengths
         return abs(l1 - l2), l1 + l2
+
+    # -- kinematics (SPEC §2; see smcarm.model.kinematics) -----------------------------
+
+    def forward_kinematics(self, q) -> np.ndarray:
+        """End-effector pose T_2^0, shape (4, 4) (thesis 3.11)."""
+        return kin.forward_kinematics(self.lengths, q)
+
+    def jacobian(self, q) -> np.ndarray:
+        """Planar position Jacobian, shape (2, 2) (thesis 3.19)."""
+        return kin.jacobian(self.lengths, q)
+
+    def jacobian_dot(self, q, dq) -> np.ndarray:
+        return kin.jacobian_dot(self.lengths, q, dq)
+
+    def inverse_kinematics(self, target, elbow: str = "down") -> np.ndarray:
+        """Joint angles (2,) that put the end effector at ``target`` = (x, y).
+
+        ``elbow="down"`` gives q2 in [0, π], ``"up"`` q2 in [−π, 0]; an unreachable
+        target raises ValueError naming it and the reachable annulus."""
+        return kin.inverse_kinematics(self.lengths, target, elbow)
 
     # -- dynamics ---------------------------------------------------------------------
 
