@@ -22,9 +22,9 @@ from smcarm.model.disturbance import Disturbance
 from smcarm.model.friction import Friction
 from smcarm.simulation.result import Result
 from smcarm.simulation.run import SolverWarning, simulate, simulate_batch
-from smcarm.simulation.settings import Continuous, Sampled
+from smcarm.simulation.settings import Continuous, MeasurementNoise, Sampled
 
 __all__ = ["AFSMC", "AFSTSMC", "CartesianCircle", "CartesianLine", "CONTROLLERS", "CTC", "PID", "SMC", "STSMC", "Arm", "Continuous",
-           "Disturbance", "Friction", "FuzzyBasis", "Quintic", "Result", "Sampled", "Sinusoid",
+           "Disturbance", "Friction", "FuzzyBasis", "MeasurementNoise", "Quintic", "Result", "Sampled", "Sinusoid",
            "SolverWarning", "Step", "simulate", "simulate_batch"]
 __version__ = "0.1.0"

@@ -278,10 +278,14 @@ def run_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
 
 @njit(cache=True)
 def run_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                pp, fp, dp, code, cp, rp, C, A, B, out, stats):
+                pp, fp, dp, code, cp, rp, noise, C, A, B, out, stats):
     """Sampled-data loop: the controller runs every ``period`` with zero-order hold
     and advances its own state by forward Euler, as a discrete-time implementation
-    does; the plant is integrated between samples by ``substeps`` fixed RK steps."""
+    does; the plant is integrated between samples by ``substeps`` fixed RK steps.
+
+    ``noise`` = (std of q, std of dq, seed): white Gaussian measurement noise on what
+    the controller sees, drawn from a generator seeded per run (so a run repeats
+    exactly, in a batch too: one run never changes thread)."""
     n = x0.shape[0]
     ns = B.shape[0]
     K = np.zeros((ns, n))
@@ -295,6 +299,9 @@ def run_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
     stats[S_STIFF] = -1.0
     samples = int(round(t_end / period))
     h = period / substeps
+    noisy = noise[0] > 0.0 or noise[1] > 0.0
+    if noisy:
+        np.random.seed(int(noise[2]))
     k_out = 0
     evals = 0
     status = OK
@@ -302,6 +309,11 @@ def run_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
     for k in range(samples + 1):
         t = k * period
         q1, q2, dq1, dq2 = x[0], x[1], x[2], x[3]
+        if noisy:
+            q1 += noise[0] * np.random.standard_normal()
+            q2 += noise[0] * np.random.standard_normal()
+            dq1 += noise[1] * np.random.standard_normal()
+            dq2 += noise[1] * np.random.standard_normal()
         ref = reference(rp, t)
         u = controller_output(code, cp, t, q1, q2, dq1, dq2, ref, x[4:4 + nc])
         if k % output_every == 0 and k_out < out.shape[0]:
@@ -348,8 +360,8 @@ def batch_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps
 
 @njit(cache=True, parallel=True)
 def batch_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                  pp, fp, dp, code, cp, rp, C, A, B, out, stats):
+                  pp, fp, dp, code, cp, rp, noise, C, A, B, out, stats):
     """`run_sampled` over the leading (batch) axis of every per-run array."""
     for b in prange(x0.shape[0]):
         run_sampled(x0[b], nc, t_end, period, substeps, output_every, q_max, dq_max,
-                    pp[b], fp[b], dp[b], code, cp[b], rp[b], C, A, B, out[b], stats[b])
+                    pp[b], fp[b], dp[b], code, cp[b], rp[b], noise[b], C, A, B, out[b], stats[b])

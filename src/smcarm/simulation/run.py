@@ -21,7 +21,7 @@ from smcarm.model.disturbance import Disturbance
 from smcarm.model.friction import Friction
 from smcarm.simulation import kernel as k
 from smcarm.simulation.result import Result
-from smcarm.simulation.settings import Continuous, Sampled
+from smcarm.simulation.settings import Continuous, MeasurementNoise, Sampled
 from smcarm.simulation.tableaux import DP5, FIXED_STEP
 
 
@@ -34,19 +34,21 @@ STATE_NAMES = ("q1", "q2", "dq1", "dq2")
 
 def simulate(arm: Arm, controller: Controller, *, reference: Reference | None = None,
              friction: Friction | None = None, disturbance: Disturbance | None = None,
+             noise: MeasurementNoise | None = None,
              settings: Continuous | Sampled | None = None, t_final: float = 10.0,
              x0=None) -> Result:
     """Simulate one closed loop from ``x0`` (q1, q2, dq1, dq2; default rest at 0).
 
-    Defaults: the thesis reference, no friction, no disturbance, sampled-data at 1 kHz.
+    Defaults: the thesis reference, no friction, no disturbance, no measurement
+    noise, sampled-data at 1 kHz.
     """
     return simulate_batch([arm], [controller], reference=reference, friction=friction,
-                          disturbance=disturbance, settings=settings, t_final=t_final,
-                          x0=None if x0 is None else [x0])[0]
+                          disturbance=disturbance, noise=noise, settings=settings,
+                          t_final=t_final, x0=None if x0 is None else [x0])[0]
 
 
 def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] | Controller, *,
-                   reference=None, friction=None, disturbance=None,
+                   reference=None, friction=None, disturbance=None, noise=None,
                    settings: Continuous | Sampled | None = None, t_final: float = 10.0,
                    x0=None) -> list[Result]:
     """Run a batch in one compiled call; each argument is one value or a sequence of
@@ -61,12 +63,16 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
         _as_list(reference if reference is not None else Sinusoid.thesis(), "reference"),
         _as_list(friction if friction is not None else Friction(), "friction"),
         _as_list(disturbance if disturbance is not None else Disturbance(), "disturbance"))
+    noises = _as_list(noise if noise is not None else MeasurementNoise(), "noise")
     x0s = [None] if x0 is None else list(x0)
-    size = max(map(len, (arms, controllers, refs, frics, dists, x0s)))
-    arms, controllers, refs, frics, dists, x0s = (
+    size = max(map(len, (arms, controllers, refs, frics, dists, noises, x0s)))
+    arms, controllers, refs, frics, dists, noises, x0s = (
         _broadcast(a, size, name) for a, name in
         ((arms, "arms"), (controllers, "controllers"), (refs, "reference"), (frics, "friction"),
-         (dists, "disturbance"), (x0s, "x0")))
+         (dists, "disturbance"), (noises, "noise"), (x0s, "x0")))
+    if isinstance(settings, Continuous) and any(n.active for n in noises):
+        raise ValueError("noise needs sampled-data simulation (settings=Sampled(...)): "
+                         "a continuous solver cannot integrate white measurement noise")
     first = controllers[0]
     for c in controllers:
         if not isinstance(c, Controller):
@@ -105,9 +111,10 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
                              f"(1/rate = {settings.period:g} s), got {t_final:g}")
         tab = FIXED_STEP[settings.method]
         rows = np.full((size, samples // settings.output_every + 1, k.NCOL + k.NQ + nc), np.nan)
+        noise_p = np.array([n.pack() for n in noises])
         k.batch_sampled(X0, nc, t_final, settings.period, int(settings.substeps),
                         int(settings.output_every), settings.q_max, settings.dq_max,
-                        pp, fp, dp, code, cp, rp, tab.C, tab.A, tab.B, rows, stats)
+                        pp, fp, dp, code, cp, rp, noise_p, tab.C, tab.A, tab.B, rows, stats)
     described = {**settings.describe(), "t_final": t_final}
     results = []
     for b in range(size):

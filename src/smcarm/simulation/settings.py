@@ -84,3 +84,25 @@ class Sampled:
 
     def describe(self) -> dict:
         return {"mode": self.mode, **asdict(self)}
+
+
+@dataclass(frozen=True, kw_only=True)
+class MeasurementNoise:
+    """White Gaussian noise on the q (rad) and dq (rad/s) the controller measures,
+    drawn at each controller sample (sampled-data mode only); ``seed`` repeats it."""
+
+    q_std: float = 0.0
+    dq_std: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self):
+        v.nonnegative("q_std", self.q_std)
+        v.nonnegative("dq_std", self.dq_std)
+        v.integer("seed", self.seed)
+
+    @property
+    def active(self) -> bool:
+        return self.q_std > 0 or self.dq_std > 0
+
+    def pack(self):
+        return [float(self.q_std), float(self.dq_std), float(self.seed)]
