@@ -1,0 +1,447 @@
+"""Scenario files: one TOML file describes a whole experiment (SPEC §1–§6).
+
+The schema is read off the parameter classes themselves -- a section's keys are
+the fields of the class it builds (`Arm`, `Friction`, a controller, ...) -- so
+there is no second list of names to keep in sync. Errors name the file, the
+field, and the line where it stands::
+
+    physical.toml:12: arm.masses[0] must be a finite number > 0, got -1.0
+
+Sections::
+
+    name, description           strings
+    [arm]                       smcarm.Arm fields (the nominal plant)
+    [friction]                  smcarm.Friction fields
+    [disturbance]               smcarm.Disturbance fields
+    [noise]                     smcarm.MeasurementNoise fields (sampled mode)
+    [mismatch]                  controller model = nominal × scales; payload on the plant
+    [reference]                 kind = "sinusoid" | "step" | ...; that class's fields
+    [simulation]                preset (named setting), mode, t_final, that mode's fields
+    [metrics]                   grid, transient, threshold
+    [outputs]                   figures, formats, animation
+    [controllers.LABEL]         type (registry name, default LABEL), preset, gains
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from smcarm import _validate as v
+from smcarm.control.base import QUIRKS, Controller
+from smcarm.control.fuzzy import FuzzyBasis
+from smcarm.control.references import REFERENCES, Reference
+from smcarm.control.registry import CONTROLLERS
+from smcarm.model.arm import Arm
+from smcarm.model.disturbance import Disturbance
+from smcarm.model.friction import Friction
+from smcarm.simulation.settings import Continuous, MeasurementNoise, Sampled
+
+PRESETS_DIR = Path(__file__).parent / "presets"
+
+#: Named simulation settings.
+SETTINGS: dict[str, Continuous | Sampled] = {
+    # converged for the continuous controllers (ST-SMC, AF-STSMC) to well under 1 %
+    "converged": Sampled(rate=10_000.0, output_every=10),
+    # what the thesis ran: ode45 at its default tolerances
+    "ode45": Continuous(rtol=1e-3, atol=1e-6, max_steps=20_000_000),
+    # a typical hardware loop
+    "hardware-1k": Sampled(rate=1_000.0),
+}
+MODES = {"sampled": Sampled, "continuous": Continuous}
+BASIS_NAMES = {"text": FuzzyBasis.text, "code": FuzzyBasis.code}
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be built; the message is one line for the user."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class MetricsOptions:
+    grid: float = 0.05
+    transient: float = 2.0
+    threshold: float = 0.01
+
+    def __post_init__(self):
+        v.positive("grid", self.grid)
+        v.nonnegative("transient", self.transient)
+        v.positive("threshold", self.threshold)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Outputs:
+    figures: bool = True
+    formats: tuple[str, ...] = ("png", "svg")
+    animation: bool = False
+
+    def __post_init__(self):
+        for name in ("figures", "animation"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
+        formats = tuple(self.formats)
+        for f in formats:
+            v.choice("formats", f, ("png", "svg", "pdf"))
+        object.__setattr__(self, "formats", formats)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Mismatch:
+    """The controller's model is the nominal arm scaled by these factors; the plant
+    carries an extra ``payload`` (kg) at its tip that the model does not know."""
+
+    mass_scale: tuple[float, float] = (1.0, 1.0)
+    length_scale: tuple[float, float] = (1.0, 1.0)
+    inertia_scale: tuple[float, float] = (1.0, 1.0)
+    payload: float = 0.0
+
+    def __post_init__(self):
+        for name in ("mass_scale", "length_scale", "inertia_scale"):
+            object.__setattr__(self, name, v.pair(name, getattr(self, name), v.positive))
+        object.__setattr__(self, "payload", v.nonnegative("payload", self.payload))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario:
+    """A validated experiment; build one with `load` or `from_dict`."""
+
+    name: str
+    description: str
+    arm: Arm                   # the nominal arm
+    plant: Arm                 # the nominal arm with the payload
+    model: Arm                 # what the controllers believe
+    friction: Friction
+    disturbance: Disturbance
+    noise: MeasurementNoise
+    mismatch: Mismatch
+    reference: Reference
+    controllers: dict[str, Controller]
+    settings: Continuous | Sampled
+    setting_name: str
+    t_final: float
+    metrics: MetricsOptions
+    outputs: Outputs
+    source: str = "<dict>"
+    raw: dict = field(default_factory=dict, repr=False)
+
+    def with_settings(self, settings: Continuous | Sampled, name: str) -> "Scenario":
+        return dataclasses.replace(self, settings=settings, setting_name=name)
+
+    def resolved(self) -> dict:
+        """The whole scenario with every default filled in, as TOML-ready data."""
+        sim = {"preset": self.setting_name, "mode": self.settings.mode, "t_final": self.t_final,
+               **_fields(self.settings)}
+        return {
+            "name": self.name, "description": self.description,
+            "arm": _fields(self.arm), "friction": _fields(self.friction),
+            "disturbance": _fields(self.disturbance), "noise": _fields(self.noise),
+            "mismatch": _fields(self.mismatch),
+            "reference": {"kind": _reference_kind(self.reference), **_fields(self.reference)},
+            "simulation": sim, "metrics": _fields(self.metrics), "outputs": _fields(self.outputs),
+            "controllers": {label: {"type": c.name, **_fields(c, skip=("model",))}
+                            for label, c in self.controllers.items()},
+        }
+
+
+# -- loading ----------------------------------------------------------------------------
+
+def preset_names() -> list[str]:
+    return sorted(p.stem for p in PRESETS_DIR.glob("*.toml"))
+
+
+def locate(name_or_path: str) -> Path:
+    """A shipped preset by name, or a path to a TOML file."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise ScenarioError(f"scenario file {name_or_path} does not exist")
+        return path
+    if name_or_path in preset_names():
+        return PRESETS_DIR / f"{name_or_path}.toml"
+    close = difflib.get_close_matches(name_or_path, preset_names(), n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    raise ScenarioError(f"scenario must be a preset ({', '.join(preset_names())}) or a .toml "
+                        f"file, got {name_or_path!r}{hint}")
+
+
+def load(name_or_path: str, overrides: list[str] = ()) -> Scenario:
+    """Read, override (``KEY=VALUE`` strings, as ``--set``) and validate a scenario."""
+    path = locate(name_or_path)
+    text = path.read_text()
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path.name}: invalid TOML: {exc}") from None
+    for item in overrides:
+        apply_override(data, item)
+    return from_dict(data, source=path.name, text=text)
+
+
+def apply_override(data: dict, item: str) -> None:
+    """Apply one ``KEY=VALUE`` (dotted key; VALUE in TOML syntax, bare words as strings)."""
+    key, sep, value = item.partition("=")
+    key = key.strip()
+    if not sep or not key or not re.fullmatch(r"[A-Za-z0-9_\-]+(\.[A-Za-z0-9_\-]+)*", key):
+        raise ScenarioError(f"--set needs KEY=VALUE with a dotted KEY such as arm.masses=[1, 1.5], "
+                            f"got {item!r}")
+    try:
+        parsed = tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        if not re.fullmatch(r"[A-Za-z0-9_.\-+]+", value.strip()):
+            raise ScenarioError(f"--set {key}: value {value!r} is not valid TOML "
+                                f"(quote strings, write lists as [1, 2])") from None
+        parsed = value.strip()
+    node = data
+    parts = key.split(".")
+    for part in parts[:-1]:
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise ScenarioError(f"--set {key}: {part} is not a table")
+    node[parts[-1]] = parsed
+
+
+def from_dict(data: dict, *, source: str = "<dict>", text: str = "") -> Scenario:
+    """Validate raw scenario data (as parsed from TOML) into a `Scenario`."""
+    ctx = _Context(source, text)
+    top = {"name", "description", "arm", "friction", "disturbance", "noise", "mismatch",
+           "reference", "simulation", "metrics", "outputs", "controllers"}
+    ctx.unknown(data, top, "")
+    name = ctx.typed(data, "name", str, "", default=Path(source).stem)
+    description = ctx.typed(data, "description", str, "", default="")
+    arm = ctx.build(Arm, ctx.section(data, "arm"), "arm",
+                    defaults=dict(masses=(1.0, 1.5), lengths=(1.0, 0.8)))
+    friction = ctx.build(Friction, ctx.section(data, "friction"), "friction")
+    disturbance = ctx.build(Disturbance, ctx.section(data, "disturbance"), "disturbance")
+    noise = ctx.build(MeasurementNoise, ctx.section(data, "noise"), "noise")
+    mismatch = ctx.build(Mismatch, ctx.section(data, "mismatch"), "mismatch")
+    plant = dataclasses.replace(arm, masses=(arm.masses[0], arm.masses[1] + mismatch.payload))
+    model = dataclasses.replace(
+        arm, masses=tuple(m * k for m, k in zip(arm.masses, mismatch.mass_scale)),
+        lengths=tuple(m * k for m, k in zip(arm.lengths, mismatch.length_scale)),
+        inertias=tuple(m * k for m, k in zip(arm.inertias, mismatch.inertia_scale)))
+
+    ref_raw = dict(ctx.section(data, "reference"))
+    kind = ctx.choice(ref_raw.pop("kind", "sinusoid"), tuple(REFERENCES), "reference.kind")
+    reference = ctx.build(REFERENCES[kind], ref_raw, "reference", extra={"kind"})
+    try:
+        reference.pack(plant)
+    except ValueError as exc:
+        raise ctx.error("reference", str(exc)) from None
+
+    sim = dict(ctx.section(data, "simulation"))
+    setting_name = ctx.choice(sim.pop("preset", "converged"), tuple(SETTINGS) + ("custom",),
+                              "simulation.preset")
+    base = SETTINGS.get(setting_name, SETTINGS["converged"])
+    mode = ctx.choice(sim.pop("mode", base.mode), tuple(MODES), "simulation.mode")
+    t_final = ctx.number(sim.pop("t_final", 10.0), "simulation.t_final", low=0.0, low_open=True)
+    cls = MODES[mode]
+    start = _fields(base) if isinstance(base, cls) else {}
+    settings = ctx.build(cls, {**start, **sim}, "simulation", raw=sim,
+                         extra={"preset", "mode", "t_final"})
+    if sim and setting_name != "custom" and any(start.get(k) != x for k, x in sim.items()):
+        setting_name = f"{setting_name}+overrides"
+
+    metrics = ctx.build(MetricsOptions, ctx.section(data, "metrics"), "metrics")
+    outputs = ctx.build(Outputs, ctx.section(data, "outputs"), "outputs")
+
+    ctrl_raw = ctx.section(data, "controllers")
+    if not ctrl_raw:
+        raise ctx.error("controllers", "the scenario needs at least one [controllers.NAME] table "
+                        f"(NAME one of {', '.join(CONTROLLERS)})")
+    controllers = {label: ctx.controller(label, body, model) for label, body in ctrl_raw.items()}
+    scenario = Scenario(name=name, description=description, arm=arm, plant=plant, model=model,
+                        friction=friction, disturbance=disturbance, noise=noise, mismatch=mismatch,
+                        reference=reference, controllers=controllers, settings=settings,
+                        setting_name=setting_name, t_final=t_final, metrics=metrics,
+                        outputs=outputs, source=source, raw=data)
+    if isinstance(settings, Continuous) and noise.active:
+        raise ctx.error("noise", "measurement noise needs simulation.mode = \"sampled\"")
+    if isinstance(settings, Sampled) and not math.isclose(round(t_final * settings.rate),
+                                                          t_final * settings.rate, rel_tol=1e-9):
+        raise ctx.error("simulation.t_final", f"simulation.t_final must be a whole number of controller periods "
+                        f"(1/rate = {1 / settings.rate:g} s), got {t_final:g}")
+    return scenario
+
+
+# -- validation helpers -----------------------------------------------------------------
+
+class _Context:
+    def __init__(self, source: str, text: str):
+        self.source = source
+        self.lines = text.splitlines()
+
+    def error(self, dotted: str, message: str) -> ScenarioError:
+        line = self._line(dotted)
+        where = f"{self.source}:{line}" if line else self.source
+        return ScenarioError(f"{where}: {message}")
+
+    def _line(self, dotted: str) -> int | None:
+        """Line of ``key`` under its table header, or of the header (best effort)."""
+        parts = dotted.split(".")
+        key = re.sub(r"\[\d+\]$", "", parts[-1])
+        table = ".".join(parts[:-1])
+        current = ""
+        header_line = None
+        for no, raw in enumerate(self.lines, 1):
+            s = raw.strip()
+            m = re.match(r"^\[+\s*([^\]]+?)\s*\]+", s)
+            if m:
+                current = m.group(1).replace('"', "").replace(" ", "")
+                if current == dotted:
+                    header_line = no
+                continue
+            if current == table and re.match(rf"^{re.escape(key)}\s*=", s):
+                return no
+        return header_line
+
+    def unknown(self, raw: dict, allowed, prefix: str) -> None:
+        for key in raw:
+            if key not in allowed:
+                close = _suggest(key, allowed)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                dotted = f"{prefix}.{key}" if prefix else key
+                raise self.error(dotted, f"{dotted}: unknown key{hint}; allowed: "
+                                 f"{', '.join(sorted(allowed))}")
+
+    def section(self, data: dict, name: str) -> dict:
+        value = data.get(name, {})
+        if not isinstance(value, dict):
+            raise self.error(name, f"{name} must be a table ([{name}]), got {value!r}")
+        return value
+
+    def typed(self, data, key, kind, prefix, default):
+        value = data.get(key, default)
+        if not isinstance(value, kind):
+            raise self.error(key, f"{key} must be a {kind.__name__}, got {value!r}")
+        return value
+
+    def choice(self, value, allowed, dotted):
+        if value not in allowed:
+            close = _suggest(value, allowed)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise self.error(dotted, f"{dotted} must be one of {', '.join(map(repr, allowed))}, "
+                             f"got {value!r}{hint}")
+        return value
+
+    def number(self, value, dotted, **kw):
+        if isinstance(value, bool):
+            raise self.error(dotted, f"{dotted} must be a number, got {value!r}")
+        try:
+            return v.finite(dotted, value, **kw)
+        except ValueError as exc:
+            raise self.error(dotted, str(exc)) from None
+
+    def build(self, cls, body: dict, prefix: str, *, defaults=None, extra=(), raw=None):
+        """``cls(**body)`` after checking keys and value types against its fields."""
+        names = {f.name: f for f in dataclasses.fields(cls) if f.init and not f.name.startswith("_")}
+        names.pop("model", None) if issubclass(cls, Controller) else None
+        self.unknown(raw if raw is not None else body, set(names) | set(extra), prefix)
+        kwargs = dict(defaults or {})
+        for key, value in body.items():
+            if key in extra:
+                continue
+            kwargs[key] = self.convert(value, names[key], f"{prefix}.{key}")
+        try:
+            return cls(**kwargs)
+        except ValueError as exc:
+            first = re.sub(r"\[\d+\]$", "", str(exc).split(" ", 1)[0])
+            dotted = f"{prefix}.{first}"
+            raise self.error(dotted, f"{prefix}.{exc}") from None
+
+    def convert(self, value, f: dataclasses.Field, dotted: str) -> Any:
+        """Check ``value`` against the field's annotation; lists become tuples."""
+        kind = str(f.type).replace(" ", "")
+        if isinstance(value, FuzzyBasis):  # from a controller preset
+            return value
+        if kind == "FuzzyBasis":
+            if isinstance(value, str):
+                return BASIS_NAMES[self.choice(value, tuple(BASIS_NAMES), dotted)]()
+            if not isinstance(value, dict):
+                raise self.error(dotted, f"{dotted} must be \"text\", \"code\" or a table with "
+                                 f"centres, width, epsilon; got {value!r}")
+            return self.build(FuzzyBasis, value, dotted)
+        if kind.startswith("tuple[str"):
+            if not isinstance(value, (list, tuple)) or not all(isinstance(x, str) for x in value):
+                raise self.error(dotted, f"{dotted} must be a list of names, got {value!r}")
+            if f.name == "quirks":
+                for q in value:
+                    self.choice(q, tuple(QUIRKS), dotted)
+            return tuple(value)
+        if kind.startswith("tuple["):
+            if not isinstance(value, (list, tuple)):
+                raise self.error(dotted, f"{dotted} must be a list such as [1.0, 2.0], got {value!r}")
+            for i, x in enumerate(value):
+                if isinstance(x, bool) or not isinstance(x, (int, float)):
+                    raise self.error(dotted, f"{dotted}[{i}] must be a number, got {x!r}")
+            return tuple(float(x) for x in value)
+        if kind == "bool":
+            if not isinstance(value, bool):
+                raise self.error(dotted, f"{dotted} must be true or false, got {value!r}")
+            return value
+        if kind == "str":
+            if not isinstance(value, str):
+                raise self.error(dotted, f"{dotted} must be a string, got {value!r}")
+            return value
+        if kind == "int":
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise self.error(dotted, f"{dotted} must be an integer, got {value!r}")
+            return value
+        if kind.startswith("float"):
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise self.error(dotted, f"{dotted} must be a number, got {value!r}")
+            return float(value)
+        return value
+
+    def controller(self, label: str, body, model: Arm) -> Controller:
+        prefix = f"controllers.{label}"
+        if not isinstance(body, dict):
+            raise self.error(prefix, f"{prefix} must be a table, got {body!r}")
+        body = dict(body)
+        kind = body.pop("type", label)
+        if kind not in CONTROLLERS:
+            close = difflib.get_close_matches(str(kind), list(CONTROLLERS), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise self.error(f"{prefix}.type" if "type" in (body or {}) else prefix,
+                             f"{prefix}: controller type must be one of {', '.join(CONTROLLERS)}, "
+                             f"got {kind!r}{hint}")
+        cls = CONTROLLERS[kind]
+        preset = body.pop("preset", None)
+        start = {}
+        if preset is not None:
+            start = dict(cls.presets.get(self.choice(preset, tuple(cls.presets), f"{prefix}.preset")))
+        allowed = {f.name for f in dataclasses.fields(cls) if f.init} - {"model"}
+        self.unknown({k: 1 for k in body if k not in allowed}, allowed | {"type", "preset"}, prefix)
+        built = self.build(cls, {**start, **body}, prefix, raw=body)
+        return dataclasses.replace(built, model=model)
+
+
+def _suggest(value, allowed) -> list[str]:
+    """Closest allowed names: spelling neighbours, or names that ``value`` begins."""
+    allowed = [str(a) for a in allowed]
+    close = difflib.get_close_matches(str(value), allowed, n=1)
+    return close or [a for a in allowed if a.startswith(str(value))][:1]
+
+
+def _fields(obj, skip=()) -> dict:
+    out = {}
+    for f in dataclasses.fields(obj):
+        if not f.init or f.name.startswith("_") or f.name in skip:
+            continue
+        value = getattr(obj, f.name)
+        if value is None:
+            continue
+        if isinstance(value, FuzzyBasis):
+            value = _fields(value)
+        elif isinstance(value, tuple):
+            value = list(value)
+        out[f.name] = value
+    return out
+
+
+def _reference_kind(ref) -> str:
+    return next(k for k, c in REFERENCES.items() if isinstance(ref, c))
