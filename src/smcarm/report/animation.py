@@ -4,23 +4,43 @@ The links are drawn from q (solid), the reference pose from q_d (faint, dashed),
 the end effector leaves a trace. Positions come from the model's forward-kinematics
 kernel (`smcarm.model.kinematics.fk_kernel`, thesis 3.12–3.13), so the equation lives
 in one place. Frames are grabbed by matplotlib's `PillowWriter` from one figure whose
-artists are updated in place (``set_data``), never redrawn from scratch.
+artists are updated in place (``set_data``): the static background (axes, grid,
+legend) is rendered once and each frame only blits the moving artists onto it.
 """
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 from matplotlib.animation import PillowWriter
+from PIL import Image
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from smcarm import _validate as v
 from smcarm.model.kinematics import fk_kernel
-from smcarm.report.figures import CONTROLLER_COLOURS, controller_label
+from smcarm.report.figures import CONTROLLER_COLOURS, atomic_target, controller_label
+
+
+class _BlitPillowWriter(PillowWriter):
+    """`PillowWriter` that grabs the canvas as last blitted instead of re-rendering
+    the whole figure through ``savefig`` for every frame (about 20× faster)."""
+
+    def grab_frame(self, **savefig_kwargs):
+        canvas = self.fig.canvas
+        size = canvas.get_width_height(physical=True)
+        frame = Image.frombuffer("RGBA", size, canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
+        self._frames.append(frame.convert("RGB"))
+
+    def finish(self):
+        # One palette for all frames, taken from the last (which shows every colour:
+        # arm, reference, the full trace), mapped without dithering: an adaptive
+        # quantisation of every frame would take most of the time.
+        palette = self._frames[-1].quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+        frames = [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in self._frames]
+        frames[0].save(self.outfile, format="GIF", save_all=True, append_images=frames[1:],
+                       duration=int(round(1000 / self.fps)), loop=0)
 
 
 def frame_indices(t, fps: float, duration: float | None = None) -> np.ndarray:
@@ -77,7 +97,7 @@ def animate(result, arm_lengths, path, fps: float = 25, duration: float | None =
 
     reach = 1.1 * (lengths[0] + lengths[1])
     fig = Figure(figsize=(size, size), dpi=dpi, layout="constrained")
-    FigureCanvasAgg(fig)
+    FigureCanvasAgg(fig)  # an Agg canvas of its own: no pyplot, no GUI
     ax = fig.add_subplot()
     ax.set_xlim(-reach, reach)
     ax.set_ylim(-reach, reach)
@@ -89,20 +109,23 @@ def animate(result, arm_lengths, path, fps: float = 25, duration: float | None =
     ax.grid(True, linewidth=0.4, alpha=0.6)
     ax.plot([0.0], [0.0], "ks", markersize=6)
     colour = CONTROLLER_COLOURS.get(result.controller, "C0")
-    (ref_line,) = ax.plot([], [], "o--", color="0.55", alpha=0.6, linewidth=2.0, markersize=4,
-                          label="reference pose ($q_d$)")
+    (ref_line,) = ax.plot([], [], "o--", color="0.25", alpha=0.6, linewidth=1.5, markersize=3,
+                          label="reference pose ($q_d$)", animated=True)
     (trace_line,) = ax.plot([], [], "-", color=colour, alpha=0.5, linewidth=0.8,
-                            label="end-effector trace")
+                            label="end-effector trace", animated=True)
     (arm_line,) = ax.plot([], [], "o-", color=colour, linewidth=3.0, markersize=6,
-                          label=f"arm ($q$), {label}")
-    clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", family="monospace")
+                          label=f"arm ($q$), {label}", animated=True)
+    clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", family="monospace",
+                    animated=True)
     ax.legend(loc="lower right", fontsize="small")
+    moving = (trace_line, arm_line, ref_line, clock)  # the faint reference on top
+    canvas = fig.canvas
+    canvas.draw()  # lays out and renders everything but the moving artists, once
+    fig.set_layout_engine("none")
+    background = canvas.copy_from_bbox(fig.bbox)
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp.gif")
-    os.close(fd)
-    try:
-        writer = PillowWriter(fps=fps)
+    writer = _BlitPillowWriter(fps=fps)
+    with atomic_target(path) as tmp:
         with writer.saving(fig, tmp, dpi):
             for k, i in enumerate(idx):
                 arm_line.set_data([0.0, elbow[k, 0], tip[k, 0]], [0.0, elbow[k, 1], tip[k, 1]])
@@ -110,9 +133,8 @@ def animate(result, arm_lengths, path, fps: float = 25, duration: float | None =
                                   [0.0, elbow_d[k, 1], tip_d[k, 1]])
                 trace_line.set_data(trace[: i + 1, 0], trace[: i + 1, 1])
                 clock.set_text(f"t = {t[i]:5.2f} s")
+                canvas.restore_region(background)
+                for artist in moving:
+                    ax.draw_artist(artist)
                 writer.grab_frame()
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return path

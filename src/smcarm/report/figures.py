@@ -16,7 +16,10 @@ arguments that draw it, and `thesis_figure` / `save_thesis_figures` draw them al
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import tempfile
 from collections.abc import Callable, Iterable, Mapping
 from fractions import Fraction
 from pathlib import Path
@@ -25,7 +28,6 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from smcarm.control.fuzzy import FuzzyBasis
-from smcarm.simulation.result import atomic_write
 
 #: Default figure size (inches) and PNG resolution (dots per inch).
 FIGSIZE = (6.4, 3.6)
@@ -43,7 +45,8 @@ CONTROLLER_LABELS = {"smc": "SMC", "stsmc": "ST-SMC", "afsmc": "AF-SMC",
 CONTROLLER_COLOURS = {"smc": "C0", "stsmc": "C1", "afsmc": "C2", "afstsmc": "C3",
                       "pid": "C4", "ctc": "C5"}
 
-REFERENCE_STYLE = {"color": "k", "linestyle": "--", "linewidth": LW}
+#: The reference: dashed black, drawn above the tracking lines so it stays visible.
+REFERENCE_STYLE = {"color": "k", "linestyle": "--", "linewidth": LW, "zorder": 3}
 
 #: Names of the fuzzy sets, in the order of the thesis's centres.
 SET_NAMES = ("NB", "NS", "ZO", "PS", "PB")
@@ -139,7 +142,7 @@ def membership_functions(basis: FuzzyBasis | None = None, x=None, *, ax=None,
     ax.set_xlabel(r"joint velocity $\dot q_i$ (rad/s)")
     ax.set_ylabel(r"degree of membership $\mu$ (–)")
     ax.grid(True, linewidth=0.4, alpha=0.6)
-    ax.legend(loc="lower center", fontsize="small", ncols=min(basis.size, 5))
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize="small")
     return fig
 
 
@@ -375,10 +378,41 @@ def save_figure(fig: Figure, path_without_suffix, formats=("png", "svg"), *,
     for fmt in formats:
         fmt = str(fmt).lower().lstrip(".")
         path = base.with_name(f"{base.name}.{fmt}")
-        metadata = {"Date": None} if fmt in ("svg", "pdf") else None
-        atomic_write(path, lambda f: fig.savefig(f, format=fmt, dpi=dpi, metadata=metadata))
+        metadata = {"Date": None} if fmt in ("svg", "pdf") else None  # reproducible files
+        with atomic_target(path) as tmp:
+            fig.savefig(tmp, format=fmt, dpi=dpi, metadata=metadata)
         paths.append(path)
     return paths
+
+
+def _umask() -> int:
+    """The process umask, read without changing it (os.umask would race other threads)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    return 0o022
+
+
+@contextlib.contextmanager
+def atomic_target(path):
+    """Yield a temporary path beside ``path``; on success rename it over ``path``
+    (``os.replace``), on failure remove it. The file gets the permissions an ordinary
+    ``open`` would give (``mkstemp`` creates it private)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        yield tmp
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def save_thesis_figures(results, folder, *, basis: FuzzyBasis | None = None,

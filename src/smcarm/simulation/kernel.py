@@ -347,7 +347,7 @@ def run_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
     stats[S_ROWS] = k_out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def batch_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
                      q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
                      out, stats):
@@ -358,7 +358,7 @@ def batch_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps
                        C, A, B, E, P, out[b], stats[b])
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def batch_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
                   pp, fp, dp, code, cp, rp, noise, C, A, B, out, stats):
     """`run_sampled` over the leading (batch) axis of every per-run array."""
