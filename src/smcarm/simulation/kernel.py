@@ -131,7 +131,7 @@ def _norm(v, m):
     return math.sqrt(acc / m)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
                    q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
                    out, stats):
@@ -276,7 +276,7 @@ def run_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
     stats[S_ROWS] = k_out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
                 pp, fp, dp, code, cp, rp, noise, C, A, B, out, stats):
     """Sampled-data loop: the controller runs every ``period`` with zero-order hold

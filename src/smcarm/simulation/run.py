@@ -100,10 +100,17 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
         steps = int(round(t_final / settings.output_dt))
         t_eval = np.linspace(0.0, t_final, steps + 1)
         rows = np.full((size, steps + 1, k.NCOL + k.NQ + nc), np.nan)
-        k.batch_continuous(X0, nc, t_eval, settings.rtol, settings.atol, settings.max_step,
-                           settings.first_step or 0.0, int(settings.max_steps), settings.q_max,
-                           settings.dq_max, settings.collapse_step, pp, fp, dp, code, cp, rp,
-                           DP5.C, DP5.A, DP5.B, DP5.E, DP5.P, rows, stats)
+        common = (t_eval, settings.rtol, settings.atol, settings.max_step,
+                  settings.first_step or 0.0, int(settings.max_steps), settings.q_max,
+                  settings.dq_max, settings.collapse_step)
+        tableau = (DP5.C, DP5.A, DP5.B, DP5.E, DP5.P)
+        if size == 1:
+            # one run goes straight to the serial kernel: threads may run several at
+            # once, and numba's default threading layer cannot nest parallel regions
+            k.run_continuous(X0[0], nc, *common, pp[0], fp[0], dp[0], code, cp[0], rp[0],
+                             *tableau, rows[0], stats[0])
+        else:
+            k.batch_continuous(X0, nc, *common, pp, fp, dp, code, cp, rp, *tableau, rows, stats)
     else:
         samples = int(round(t_final * settings.rate))
         if not math.isclose(samples / settings.rate, t_final, rel_tol=1e-9):
@@ -112,9 +119,14 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
         tab = FIXED_STEP[settings.method]
         rows = np.full((size, samples // settings.output_every + 1, k.NCOL + k.NQ + nc), np.nan)
         noise_p = np.array([n.pack() for n in noises])
-        k.batch_sampled(X0, nc, t_final, settings.period, int(settings.substeps),
-                        int(settings.output_every), settings.q_max, settings.dq_max,
-                        pp, fp, dp, code, cp, rp, noise_p, tab.C, tab.A, tab.B, rows, stats)
+        common = (t_final, settings.period, int(settings.substeps), int(settings.output_every),
+                  settings.q_max, settings.dq_max)
+        if size == 1:
+            k.run_sampled(X0[0], nc, *common, pp[0], fp[0], dp[0], code, cp[0], rp[0], noise_p[0],
+                          tab.C, tab.A, tab.B, rows[0], stats[0])
+        else:
+            k.batch_sampled(X0, nc, *common, pp, fp, dp, code, cp, rp, noise_p,
+                            tab.C, tab.A, tab.B, rows, stats)
     described = {**settings.describe(), "t_final": t_final}
     results = []
     for b in range(size):

@@ -1,0 +1,85 @@
+"""Run a scenario: every controller on its plant, with the scenario's settings.
+
+Runs share the machine's cores (the compiled kernels release the GIL), and each
+result carries the records that `metrics.json` lists.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Callable, Iterable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+from smcarm.scenario.schema import Scenario
+from smcarm.simulation.result import Result
+from smcarm.simulation.run import SolverWarning, simulate
+from smcarm.simulation.settings import Continuous, Sampled
+
+Progress = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class Run:
+    """One controller of one scenario under one simulation setting."""
+
+    scenario: Scenario
+    label: str
+    result: Result
+    setting: str
+
+    @property
+    def controller(self) -> str:
+        return self.scenario.controllers[self.label].name
+
+    def records(self) -> list[dict]:
+        """metrics.json records: scenario, controller (registry name), label, joint,
+        metric, grid, value."""
+        if not self.result.ok:
+            return []
+        m = self.scenario.metrics
+        out = []
+        for r in self.result.metrics(grid=m.grid, transient=m.transient, threshold=m.threshold):
+            out.append({"scenario": self.scenario.name, "controller": self.controller,
+                        "label": self.label, "setting": self.setting, "joint": r["joint"],
+                        "metric": r["metric"], "grid": r["grid"], "value": r["value"]})
+        return out
+
+
+def run_one(scenario: Scenario, label: str, settings: Continuous | Sampled | None = None,
+            setting: str | None = None) -> Run:
+    settings = settings or scenario.settings
+    with warnings.catch_warnings():
+        # the collapse is reported in the result's message and the report
+        warnings.simplefilter("ignore", SolverWarning)
+        result = simulate(scenario.plant, scenario.controllers[label], reference=scenario.reference,
+                          friction=scenario.friction, disturbance=scenario.disturbance,
+                          noise=scenario.noise if isinstance(settings, Sampled) else None,
+                          settings=settings, t_final=scenario.t_final)
+    return Run(scenario, label, result, setting or scenario.setting_name)
+
+
+def run_many(jobs: Iterable[tuple], progress: Progress | None = None,
+             workers: int | None = None) -> list[Run]:
+    """Run ``(scenario, label, settings, setting_name)`` jobs on all cores, in order."""
+    jobs = list(jobs)
+    workers = workers or max(1, min(len(jobs), os.cpu_count() or 1))
+    done = []
+
+    def work(job):
+        run = run_one(*job)
+        done.append(run)
+        if progress:
+            progress(f"[{len(done)}/{len(jobs)}] {run.scenario.name} {run.label} "
+                     f"({run.setting}): {run.result.status}")
+        return run
+
+    with ThreadPoolExecutor(workers) as pool:
+        return list(pool.map(work, jobs))
+
+
+def run_scenario(scenario: Scenario, labels: Iterable[str] | None = None,
+                 progress: Progress | None = None) -> list[Run]:
+    labels = list(labels) if labels is not None else list(scenario.controllers)
+    return run_many([(scenario, label, None, None) for label in labels], progress)
