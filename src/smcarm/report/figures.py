@@ -16,10 +16,7 @@ arguments that draw it, and `thesis_figure` / `save_thesis_figures` draw them al
 
 from __future__ import annotations
 
-import contextlib
 import math
-import os
-import tempfile
 from collections.abc import Callable, Iterable, Mapping
 from fractions import Fraction
 from pathlib import Path
@@ -27,6 +24,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from smcarm._io import atomic_target
 from smcarm.control.fuzzy import FuzzyBasis
 
 #: Default figure size (inches) and PNG resolution (dots per inch).
@@ -383,36 +381,6 @@ def save_figure(fig: Figure, path_without_suffix, formats=("png", "svg"), *,
             fig.savefig(tmp, format=fmt, dpi=dpi, metadata=metadata)
         paths.append(path)
     return paths
-
-
-def _umask() -> int:
-    """The process umask, read without changing it (os.umask would race other threads)."""
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith("Umask:"):
-                    return int(line.split()[1], 8)
-    except (OSError, ValueError):
-        pass
-    return 0o022
-
-
-@contextlib.contextmanager
-def atomic_target(path):
-    """Yield a temporary path beside ``path``; on success rename it over ``path``
-    (``os.replace``), on failure remove it. The file gets the permissions an ordinary
-    ``open`` would give (``mkstemp`` creates it private)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        yield tmp
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def save_thesis_figures(results, folder, *, basis: FuzzyBasis | None = None,

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from smcarm import metrics as mx
+from smcarm._io import atomic_write
 from smcarm.simulation.kernel import NCOL, NQ, QUAD
 
 STATUS = {0: "ok", 1: "diverged", 2: "step-budget", 3: "step-too-small"}
@@ -150,26 +149,3 @@ class Result:
         records = self.metrics() if self.ok else []
         atomic_write(mpath, lambda f: f.write(json.dumps({**meta, "metrics": records}, indent=1).encode()))
         return path, mpath
-
-
-def atomic_write(path, write) -> None:
-    """Call ``write(binary_file)`` on a temporary file, then rename it over ``path``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-        os.chmod(tmp, 0o644 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask

@@ -1,0 +1,50 @@
+"""Atomic file writes: a file appears complete or not at all."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+
+def _umask() -> int:
+    """The process umask, read without changing it (os.umask would race other threads)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    return 0o022
+
+
+@contextlib.contextmanager
+def atomic_target(path):
+    """Yield a temporary path beside ``path``; on success rename it over ``path``
+    (``os.replace``), on failure remove it. The file gets the permissions an ordinary
+    ``open`` would give (``mkstemp`` creates it private)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        yield tmp
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def atomic_write(path, write) -> Path:
+    """Call ``write(binary_file)`` on a temporary file, then rename it over ``path``."""
+    with atomic_target(path) as tmp:
+        with open(tmp, "wb") as f:
+            write(f)
+    return Path(path)
+
+
+def atomic_text(path, text: str) -> Path:
+    return atomic_write(path, lambda f: f.write(text.encode()))
