@@ -1,0 +1,297 @@
+"""The thesis reproduction: runs, convergence study, quirk effects, claims, checks.
+
+Everything the report shows is computed here from simulations; the report layer
+only renders it. Claims are decided from the numbers, never written in.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from smcarm import thesis
+from smcarm.experiment import Progress, Run, run_many
+from smcarm.scenario.schema import Scenario, load
+from smcarm.simulation.settings import Continuous, Sampled
+
+DEFAULT_PRESETS = ("thesis-code", "thesis-corrected", "physical")
+
+#: The convergence study: no conclusion may rest on one solver setting.
+CONVERGENCE = {
+    "sampled 1 kHz": Sampled(rate=1_000.0),
+    "sampled 10 kHz": Sampled(rate=10_000.0, output_every=10),
+    "sampled 100 kHz": Sampled(rate=100_000.0, output_every=100),
+    "ode45 rtol 1e-3": Continuous(rtol=1e-3, atol=1e-6, max_steps=2_000_000),
+    # a tighter tolerance on a short step budget: shows where the step collapses
+    "rtol 1e-6": Continuous(rtol=1e-6, atol=1e-9, max_steps=50_000),
+}
+#: Two settings whose indices must agree for a number to count as converged.
+CONVERGED_PAIR = ("sampled 10 kHz", "sampled 100 kHz")
+CONVERGED_RTOL = 0.01
+
+QUIRK_TEXT = {
+    "adaptive-inputs": "1: adaptive law takes memberships from q1 and dq1 (and e2 = dq1 - qd2)",
+    "adaptive-error-rate": "2: adaptive law uses de = qd - dqd",
+    "coriolis-c21": "3: equivalent control builds C21 = h q1 instead of h dq1",
+    "twisting-joint2": "6: super-twisting sqrt term lost on joint 2 (MATLAB broadcasting)",
+}
+
+
+@dataclass
+class Claim:
+    preset: str
+    text: str
+    supported: bool | None
+    evidence: str
+
+
+@dataclass
+class Reproduction:
+    presets: tuple[str, ...]
+    scenarios: dict[str, Scenario]
+    runs: dict[tuple[str, str], Run]
+    convergence: dict[tuple[str, str, str], Run]
+    quirk_runs: dict[str, Run]
+    reading_runs: dict[str, Run]
+    claims: list[Claim] = field(default_factory=list)
+    elapsed: float = 0.0
+
+    def records(self) -> list[dict]:
+        return [r for run in self.runs.values() for r in run.records()]
+
+    def converged(self, preset: str, label: str) -> bool | None:
+        a, b = (self.convergence.get((preset, label, s)) for s in CONVERGED_PAIR)
+        if a is None or b is None or not (a.result.ok and b.result.ok):
+            return None
+        return all(_close(a.result.metric(m, j), b.result.metric(m, j), CONVERGED_RTOL)
+                   for m in ("IAE", "ISE") for j in (1, 2))
+
+
+def reproduce(presets=DEFAULT_PRESETS, overrides=(), progress: Progress | None = None,
+              convergence: bool = True) -> Reproduction:
+    start = time.perf_counter()
+    scenarios = {name: load(name, list(overrides)) for name in presets}
+    jobs, keys = [], []
+    for name, sc in scenarios.items():
+        for label in sc.controllers:
+            jobs.append((sc, label, None, None))
+            keys.append(("run", name, label, None))
+            if convergence:
+                for sname, st in CONVERGENCE.items():
+                    jobs.append((sc, label, st, sname))
+                    keys.append(("conv", name, label, sname))
+    quirk_jobs = _quirk_jobs(scenarios) if convergence else {}
+    reading_jobs = _reading_jobs(scenarios) if convergence else {}
+    for key, job in quirk_jobs.items():
+        jobs.append(job)
+        keys.append(("quirk", key, None, None))
+    for key, job in reading_jobs.items():
+        jobs.append(job)
+        keys.append(("reading", key, None, None))
+    # the long runs first, so the two cores finish together
+    order = sorted(range(len(jobs)), key=lambda i: -_cost(jobs[i]))
+    done = run_many([jobs[i] for i in order], progress)
+    runs, conv, quirks, readings = {}, {}, {}, {}
+    for i, run in zip(order, done):
+        kind, a, b, c = keys[i]
+        if kind == "run":
+            runs[(a, b)] = run
+        elif kind == "conv":
+            conv[(a, b, c)] = run
+        elif kind == "quirk":
+            quirks[a] = run
+        else:
+            readings[a] = run
+    rep = Reproduction(tuple(presets), scenarios, runs, conv, quirks, readings)
+    rep.claims = [c for name in presets for c in claims(rep, name)]
+    rep.elapsed = time.perf_counter() - start
+    return rep
+
+
+def _cost(job) -> float:
+    sc, label, st, _ = job
+    st = st or sc.settings
+    return st.rate if isinstance(st, Sampled) else 5e4 / st.rtol ** 0.2
+
+
+def _quirk_jobs(scenarios) -> dict[str, tuple]:
+    """thesis-corrected AF-STSMC with one published coding error put back at a time,
+    all of them, and the plant and parameter choices of quirks 4 and 5 changed."""
+    if "thesis-corrected" not in scenarios:
+        return {}
+    base = scenarios["thesis-corrected"]
+    proposed = base.controllers["afstsmc"]
+    jobs = {}
+    for quirk in QUIRK_TEXT:
+        sc = _with_controller(base, dataclasses.replace(proposed, quirks=(quirk,)))
+        jobs[quirk] = (sc, "afstsmc", None, "quirk " + quirk)
+    sc = _with_controller(base, dataclasses.replace(proposed, quirks=tuple(QUIRK_TEXT)))
+    jobs["all"] = (sc, "afstsmc", None, "all coding errors")
+    physical_g = load("thesis-corrected", ["arm.model=physical"])
+    jobs["4: physical gravity and Coriolis"] = (physical_g, "afstsmc", None, "physical G, C")
+    text_sets = load("thesis-corrected", ["controllers.afstsmc.basis=text"])
+    jobs["5: text's fuzzy sets (pi/4, eps 0)"] = (text_sets, "afstsmc", None, "sigma pi/4")
+    sin_friction = load("thesis-corrected", ["friction.law=sin"])
+    jobs["5: text's friction 6 sin(dq)"] = (sin_friction, "afstsmc", None, "sin friction")
+    return jobs
+
+
+def _reading_jobs(scenarios) -> dict[str, tuple]:
+    """Both readings of the super-twisting gain names on the code's corrected plant."""
+    if "thesis-corrected" not in scenarios:
+        return {}
+    out = {}
+    for kind, preset in (("stsmc", "table-5.4"), ("stsmc", "table-5.4-code-reading"),
+                         ("afstsmc", "table-5.3"), ("afstsmc", "table-5.3-code-reading"),
+                         ("afstsmc", "appendix")):
+        sc = load("thesis-corrected", [f"controllers.{kind}.preset={preset}"] +
+                  ([f"controllers.afstsmc.basis=code"] if kind == "afstsmc" else []))
+        out[f"{kind} {preset}"] = (sc, kind, None, preset)
+    return out
+
+
+def _with_controller(sc: Scenario, controller) -> Scenario:
+    return dataclasses.replace(sc, controllers={**sc.controllers, "afstsmc": controller})
+
+
+def _close(a, b, rtol) -> bool:
+    return abs(a - b) <= rtol * max(abs(a), abs(b), 1e-300)
+
+
+# -- measures used by the claims ----------------------------------------------------------
+
+def chatter_span(t, tau, window: float = 0.01, level: float = 0.01) -> float:
+    """End of the last window (``window`` s) in which tau varies more than a
+    monotone signal could: total variation minus net change above ``level`` times
+    the torque's range. 0 if it never chatters."""
+    t, tau = np.asarray(t), np.asarray(tau)
+    dt = t[1] - t[0]
+    n = max(2, int(round(window / dt)))
+    span = np.ptp(tau)
+    if span == 0:
+        return 0.0
+    last = 0.0
+    steps = np.abs(np.diff(tau))
+    for start in range(0, len(tau) - n, n):
+        seg = slice(start, start + n)
+        excess = steps[seg].sum() - abs(tau[start + n] - tau[start])
+        if excess > level * span:
+            last = float(t[start + n])
+    return last
+
+
+def claims(rep: Reproduction, preset: str) -> list[Claim]:
+    runs = {label: rep.runs[(preset, label)] for (p, label) in rep.runs if p == preset}
+    four = [c for c in thesis.CONTROLLERS if c in runs]
+    out = []
+
+    def ok(*labels):
+        return all(runs[x].result.ok for x in labels if x in runs)
+
+    if "afstsmc" in runs and len(four) == 4 and ok(*four):
+        for j in (1, 2):
+            iae = {c: runs[c].result.metric("IAE", j) for c in four}
+            best = min(iae, key=iae.get)
+            out.append(Claim(preset, f"AF-STSMC has the lowest IAE of the four controllers (link {j})",
+                             best == "afstsmc",
+                             "; ".join(f"{c} {iae[c]:.4g}" for c in four) + " rad·s"))
+    if "afstsmc" in runs and "smc" in runs and ok("afstsmc", "smc"):
+        for j in (1, 2):
+            a, b = (runs[c].result.metric("TV", j) for c in ("afstsmc", "smc"))
+            out.append(Claim(preset, f"AF-STSMC chatters less than SMC (total variation of tau, link {j})",
+                             a < b, f"TV afstsmc {a:.4g} vs smc {b:.4g} N·m"))
+    if "afstsmc" in runs and ok("afstsmc"):
+        r = runs["afstsmc"].result
+        late = r.t >= r.t[-1] - 2.0
+        for j in (1, 2):
+            err = float(np.sqrt(np.mean(r.friction_error[late, j - 1] ** 2)))
+            size = float(np.sqrt(np.mean(r.friction[late, j - 1] ** 2)))
+            out.append(Claim(preset, f"the friction estimate converges to the actual friction (link {j})",
+                             err <= 0.1 * size,
+                             f"RMS(F - F̂) over the last 2 s {err:.3g} N·m vs RMS(F) {size:.3g} N·m "
+                             f"(supported if <= 10 %)"))
+        for j in (1, 2):
+            span = chatter_span(r.t, r.tau[:, j - 1])
+            claimed = thesis.CHATTER_SPAN[j]
+            out.append(Claim(preset, f"early chattering lasts about {claimed} s (link {j})",
+                             0.5 * claimed <= span <= 2 * claimed,
+                             f"measured {span:.3g} s (supported within a factor 2)"))
+        for j in (1, 2):
+            peak = float(np.max(np.abs(r.e[:, j - 1])))
+            out.append(Claim(preset, f"position error stays below {thesis.POSITION_ERROR_BOUND} rad (link {j})",
+                             peak < thesis.POSITION_ERROR_BOUND, f"max |e| = {peak:.3g} rad"))
+            vpeak = float(np.max(np.abs(r.de[:, j - 1])))
+            bound = thesis.VELOCITY_ERROR_BOUND[j]
+            out.append(Claim(preset, f"velocity error stays below {bound} rad/s (link {j})",
+                             vpeak < bound, f"max |de| = {vpeak:.3g} rad/s"))
+        for j in (1, 2):
+            ours = r.metric("IAE", j, "0.05")
+            printed = thesis.TABLES[j]["afstsmc"]["IAE"]
+            out.append(Claim(preset, f"Table 5.{4 + j}'s AF-STSMC IAE {printed:g} is reproduced (within 10 %)",
+                             abs(ours / printed - 1) <= 0.1, f"ours {ours:.4g} rad·s (0.05 s grid)"))
+    for label, run in runs.items():
+        if not run.result.ok:
+            out.append(Claim(preset, f"{label} completes the 10 s run", False, run.result.message))
+    return out
+
+
+def table_consistency() -> list[dict]:
+    """What the printed indices imply about the error signal behind them.
+
+    ISE = ∫e² <= max|e| · ∫|e|, so ISE / IAE is a lower bound on the peak error;
+    ITAE / IAE is the error's mean time. On a 0.05 s grid starting from e(0) = 0,
+    every nonzero sample has t >= 0.05 s, so ITAE / IAE >= 0.05 s.
+    """
+    out = []
+    for j in (1, 2):
+        for c in thesis.CONTROLLERS:
+            row = thesis.TABLES[j][c]
+            peak = row["ISE"] / row["IAE"]
+            centroid = row["ITAE"] / row["IAE"]
+            problems = []
+            if c == "afstsmc" and peak > thesis.POSITION_ERROR_BOUND:
+                problems.append(f"needs |e| >= {peak:.3g} rad, but the text says |e| < "
+                                f"{thesis.POSITION_ERROR_BOUND} rad")
+            if centroid < 0.05:
+                problems.append(f"mean error time {centroid:.3g} s is below the first grid "
+                                f"point (0.05 s)")
+            if row["ITAE"] > thesis.HORIZON * row["IAE"] or row["ITSE"] > thesis.HORIZON * row["ISE"]:
+                problems.append("ITAE > 10 s × IAE is impossible over 0–10 s")
+            out.append({"joint": j, "controller": c, "implied_peak": peak,
+                        "mean_time": centroid, "problems": problems})
+    return out
+
+
+def nearest_matches(rep: Reproduction) -> list[dict]:
+    """For each printed value, the closest of our numbers for the same controller,
+    joint and index, over every preset and grid (a hint at how it was obtained)."""
+    recs = rep.records()
+    out = []
+    for j in (1, 2):
+        for c in thesis.CONTROLLERS:
+            for m in thesis.INDICES:
+                printed = thesis.TABLES[j][c][m]
+                cands = [r for r in recs if r["controller"] == c and r["label"] == c
+                         and r["joint"] == j and r["metric"] == m and r["value"] > 0]
+                if not cands:
+                    continue
+                best = min(cands, key=lambda r: abs(math.log(r["value"] / printed)))
+                out.append({"joint": j, "controller": c, "metric": m, "printed": printed,
+                            "value": best["value"], "scenario": best["scenario"],
+                            "grid": best["grid"], "ratio": best["value"] / printed})
+    return out
+
+
+def reading_distance(run: Run) -> float:
+    """RMS log-ratio of our IAE (0.05 s grid) to the printed IAE, both links."""
+    if not run.result.ok:
+        return math.inf
+    c = run.controller
+    logs = [math.log(run.result.metric("IAE", j, "0.05") / thesis.TABLES[j][c]["IAE"]) for j in (1, 2)]
+    return math.sqrt(sum(x * x for x in logs) / 2)
+
+
