@@ -61,8 +61,9 @@ def run_one(scenario: Scenario, label: str, settings: Continuous | Sampled | Non
 
 
 def run_many(jobs: Iterable[tuple], progress: Progress | None = None,
-             workers: int | None = None) -> list[Run]:
-    """Run ``(scenario, label, settings, setting_name)`` jobs on all cores, in order."""
+             workers: int | None = None, on_done: Callable[[Run], None] | None = None) -> list[Run]:
+    """Run ``(scenario, label, settings, setting_name)`` jobs on all cores, in order;
+    ``on_done(run)`` is called as each finishes (e.g. to save it at once)."""
     jobs = list(jobs)
     workers = workers or max(1, min(len(jobs), os.cpu_count() or 1))
     done = []
@@ -70,6 +71,8 @@ def run_many(jobs: Iterable[tuple], progress: Progress | None = None,
     def work(job):
         run = run_one(*job)
         done.append(run)
+        if on_done:
+            on_done(run)
         if progress:
             progress(f"[{len(done)}/{len(jobs)}] {run.scenario.name} {run.label} "
                      f"({run.setting}): {run.result.status}")
@@ -80,6 +83,8 @@ def run_many(jobs: Iterable[tuple], progress: Progress | None = None,
 
 
 def run_scenario(scenario: Scenario, labels: Iterable[str] | None = None,
-                 progress: Progress | None = None) -> list[Run]:
+                 progress: Progress | None = None,
+                 on_done: Callable[[Run], None] | None = None) -> list[Run]:
     labels = list(labels) if labels is not None else list(scenario.controllers)
-    return run_many([(scenario, label, None, None) for label in labels], progress)
+    return run_many([(scenario, label, None, None) for label in labels], progress,
+                    on_done=on_done)

@@ -72,9 +72,17 @@ class Reproduction:
 
 
 def reproduce(presets=DEFAULT_PRESETS, overrides=(), progress: Progress | None = None,
-              convergence: bool = True) -> Reproduction:
+              convergence: bool = True, on_done=None) -> Reproduction:
+    """Run the presets, their convergence study, quirk and gain-reading variants.
+
+    ``on_done(run)`` sees each main run as it finishes (the CLI saves it at once)."""
     start = time.perf_counter()
     scenarios = {name: load(name, list(overrides)) for name in presets}
+    return _reproduce(scenarios, progress, convergence, on_done, start)
+
+
+def _reproduce(scenarios, progress, convergence, on_done, start) -> Reproduction:
+    presets = tuple(scenarios)
     jobs, keys = [], []
     for name, sc in scenarios.items():
         for label in sc.controllers:
@@ -94,7 +102,9 @@ def reproduce(presets=DEFAULT_PRESETS, overrides=(), progress: Progress | None =
         keys.append(("reading", key, None, None))
     # the long runs first, so the two cores finish together
     order = sorted(range(len(jobs)), key=lambda i: -_cost(jobs[i]))
-    done = run_many([jobs[i] for i in order], progress)
+    done = run_many([jobs[i] for i in order], progress,
+                    on_done=None if on_done is None else
+                    (lambda run: on_done(run) if run.setting == run.scenario.setting_name else None))
     runs, conv, quirks, readings = {}, {}, {}, {}
     for i, run in zip(order, done):
         kind, a, b, c = keys[i]

@@ -148,6 +148,14 @@ class Scenario:
         }
 
 
+def to_toml(scenario: Scenario) -> str:
+    """The resolved scenario as TOML (what `smcarm show` prints)."""
+    import tomli_w
+
+    head = f"# resolved scenario {scenario.name!r} (from {scenario.source})\n"
+    return head + tomli_w.dumps(scenario.resolved())
+
+
 # -- loading ----------------------------------------------------------------------------
 
 def preset_names() -> list[str]:
