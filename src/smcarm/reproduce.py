@@ -15,7 +15,7 @@ import numpy as np
 
 from smcarm import thesis
 from smcarm.experiment import Progress, Run, run_many
-from smcarm.scenario.schema import Scenario, load
+from smcarm.scenario.schema import SETTINGS, Scenario, load
 from smcarm.simulation.settings import Continuous, Sampled
 
 DEFAULT_PRESETS = ("thesis-code", "thesis-corrected", "physical")
@@ -23,11 +23,11 @@ DEFAULT_PRESETS = ("thesis-code", "thesis-corrected", "physical")
 #: The convergence study: no conclusion may rest on one solver setting.
 CONVERGENCE = {
     "sampled 1 kHz": Sampled(rate=1_000.0),
-    "sampled 10 kHz": Sampled(rate=10_000.0, output_every=10),
+    "sampled 10 kHz": SETTINGS["converged"],
     "sampled 100 kHz": Sampled(rate=100_000.0, output_every=100),
-    "ode45 rtol 1e-3": Continuous(rtol=1e-3, atol=1e-6, max_steps=2_000_000),
+    "ode45 rtol 1e-3": SETTINGS["ode45"],
     # a tighter tolerance on a short step budget: shows where the step collapses
-    "rtol 1e-6": Continuous(rtol=1e-6, atol=1e-9, max_steps=50_000),
+    "rtol 1e-6": Continuous(rtol=1e-6, atol=1e-9, max_steps=20_000),
 }
 #: Two settings whose indices must agree for a number to count as converged.
 CONVERGED_PAIR = ("sampled 10 kHz", "sampled 100 kHz")
@@ -90,6 +90,8 @@ def _reproduce(scenarios, progress, convergence, on_done, start) -> Reproduction
             keys.append(("run", name, label, None))
             if convergence:
                 for sname, st in CONVERGENCE.items():
+                    if st == sc.settings:  # the main run already is this one
+                        continue
                     jobs.append((sc, label, st, sname))
                     keys.append(("conv", name, label, sname))
     quirk_jobs = _quirk_jobs(scenarios) if convergence else {}
@@ -116,6 +118,11 @@ def _reproduce(scenarios, progress, convergence, on_done, start) -> Reproduction
             quirks[a] = run
         else:
             readings[a] = run
+    if convergence:
+        for (name, label), run in runs.items():
+            for sname, st in CONVERGENCE.items():
+                if st == scenarios[name].settings:
+                    conv[(name, label, sname)] = run
     rep = Reproduction(tuple(presets), scenarios, runs, conv, quirks, readings)
     rep.claims = [c for name in presets for c in claims(rep, name)]
     rep.elapsed = time.perf_counter() - start

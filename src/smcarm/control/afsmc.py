@@ -76,7 +76,7 @@ class AFSMC(AdaptiveFuzzy, Controller):
         return [*self.c, *self.K, self.phi, *pack_fuzzy(self.basis, self.gamma, self.theta0)]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def output(cp, t, q1, q2, dq1, dq2, ref, xc):
     g = HEADER
     bits = int(cp[10])
@@ -86,7 +86,7 @@ def output(cp, t, q1, q2, dq1, dq2, ref, xc):
     return u1 + f1 - cp[g + 2] * sat(s1, phi), u2 + f2 - cp[g + 3] * sat(s2, phi), f1, f2, s1, s2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
     g = HEADER
     s1, s2, x1, x2 = adaptive_law_inputs(cp[g], cp[g + 1], q1, q2, dq1, dq2, ref, int(cp[10]))

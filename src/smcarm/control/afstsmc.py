@@ -64,7 +64,7 @@ class AFSTSMC(AdaptiveFuzzy, Controller):
         return [*self.c, *self.k_sqrt, *self.k_int, *pack_fuzzy(self.basis, self.gamma, self.theta0)]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def output(cp, t, q1, q2, dq1, dq2, ref, xc):
     g = HEADER
     bits = int(cp[10])
@@ -74,7 +74,7 @@ def output(cp, t, q1, q2, dq1, dq2, ref, xc):
     return u1 + w1 + f1, u2 + w2 + f2, f1, f2, s1, s2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
     g = HEADER
     twisting_derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc)

@@ -39,7 +39,7 @@ class CTC(Controller):
         return [*self.Kp, *self.Kd]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def output(cp, t, q1, q2, dq1, dq2, ref, xc):
     g = HEADER
     a1 = ref[4] - cp[g + 2] * (dq1 - ref[2]) - cp[g] * (q1 - ref[0])
@@ -48,6 +48,6 @@ def output(cp, t, q1, q2, dq1, dq2, ref, xc):
     return tau1, tau2, 0.0, 0.0, 0.0, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
     pass

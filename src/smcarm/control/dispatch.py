@@ -12,7 +12,7 @@ from smcarm.control import afsmc, afstsmc, ctc, pid, smc, stsmc
 from smcarm.control.base import TAU_MAX
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _clip(x, limit):
     if x > limit:
         return limit
@@ -21,7 +21,7 @@ def _clip(x, limit):
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def controller_output(code, cp, t, q1, q2, dq1, dq2, ref, xc):
     """(tau1, tau2, F̂1, F̂2, s1, s2): the applied (saturated) torque and diagnostics."""
     if code == smc.CODE:
@@ -39,7 +39,7 @@ def controller_output(code, cp, t, q1, q2, dq1, dq2, ref, xc):
     return (_clip(r[0], cp[TAU_MAX]), _clip(r[1], cp[TAU_MAX + 1]), r[2], r[3], r[4], r[5])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def controller_derivative(code, cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
     """Write the controller-state derivative into ``dxc`` (same length as ``xc``)."""
     if code == stsmc.CODE:

@@ -73,13 +73,13 @@ class FuzzyBasis:
         return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def membership(centre, width, x):
     y = (x - centre) / width
     return math.exp(-y * y)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def membership_sum(centres, width, epsilon, x):
     """Σ_l mu_l(x) + epsilon, the basis normaliser.
 
@@ -92,22 +92,28 @@ def membership_sum(centres, width, epsilon, x):
     return total if total > 0.0 else 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def estimate(centres, width, epsilon, theta, x):
     """F̂ = θᵀ xi(x) for one joint; ``theta`` has the shape of ``centres``."""
-    normaliser = membership_sum(centres, width, epsilon, x)
+    total = epsilon
     f = 0.0
     for l in range(centres.shape[0]):
-        f += theta[l] * membership(centres[l], width, x)
-    return f / normaliser
+        mu = membership(centres[l], width, x)
+        total += mu
+        f += theta[l] * mu
+    return f / total if total > 0.0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def adapt(centres, width, epsilon, gamma, s, x, dtheta):
     """Write dθ/dt = −Γ⁻¹ s xi(x) for one joint into ``dtheta``."""
-    gain = -s / (gamma * membership_sum(centres, width, epsilon, x))
+    total = epsilon
     for l in range(centres.shape[0]):
-        dtheta[l] = gain * membership(centres[l], width, x)
+        dtheta[l] = membership(centres[l], width, x)
+        total += dtheta[l]
+    gain = -s / (gamma * total) if total > 0.0 else 0.0
+    for l in range(centres.shape[0]):
+        dtheta[l] *= gain
 
 
 # -- the adaptive-fuzzy compensation as packed for the compiled controllers ----------------
@@ -120,7 +126,7 @@ def pack_fuzzy(basis: FuzzyBasis, gamma, theta0) -> list[float]:
     return [basis.size, basis.width, basis.epsilon, *gamma, theta0, *basis.centres]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def compensation(cp, off, xc, xoff, x1, x2):
     """(F̂1, F̂2) with weights θ1 = xc[xoff:xoff+n], θ2 = xc[xoff+n:xoff+2n]."""
     n = int(cp[off])
@@ -130,7 +136,7 @@ def compensation(cp, off, xc, xoff, x1, x2):
             estimate(centres, width, eps, xc[xoff + n:xoff + 2 * n], x2))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def adaptation(cp, off, s1, s2, x1, x2, dxc, xoff):
     """Write both joints' dθ/dt = −Γ⁻¹ s xi(x) into dxc[xoff:xoff+2n]."""
     n = int(cp[off])
@@ -140,7 +146,7 @@ def adaptation(cp, off, s1, s2, x1, x2, dxc, xoff):
     adapt(centres, width, eps, cp[off + 4], s2, x2, dxc[xoff + n:xoff + 2 * n])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def adaptive_law_inputs(c1, c2, q1, q2, dq1, dq2, ref, bits):
     """(s1, s2, x1, x2) that drive the adaptive law, with the code's quirks 1–2 if set.
 

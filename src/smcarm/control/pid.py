@@ -53,7 +53,7 @@ class PID(Controller):
         return [*self.Kp, *self.Kd, *self.Ki, float(self.gravity_compensation)]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def output(cp, t, q1, q2, dq1, dq2, ref, xc):
     g = HEADER
     e1, e2 = q1 - ref[0], q2 - ref[1]
@@ -67,7 +67,7 @@ def output(cp, t, q1, q2, dq1, dq2, ref, xc):
     return tau1, tau2, 0.0, 0.0, 0.0, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
     dxc[0] = q1 - ref[0]
     dxc[1] = q2 - ref[1]

@@ -25,7 +25,7 @@ SIZE = 16
 SINUSOID, STEP, QUINTIC, CIRCLE, LINE = range(5)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quintic_profile(t, t0, duration):
     """Rest-to-rest blend (s, ds, dds) from 0 to 1 over [t0, t0 + duration]."""
     tau = (t - t0) / duration
@@ -39,14 +39,18 @@ def quintic_profile(t, t0, duration):
     return s, ds, dds
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def reference(rp, t):
     """(qd1, qd2, dqd1, dqd2, ddqd1, ddqd2) at time ``t``."""
     kind = int(rp[0])
     if kind == SINUSOID:
         a1, a2, w1, w2, p1, p2, o1, o2 = rp[1], rp[2], rp[3], rp[4], rp[5], rp[6], rp[7], rp[8]
         x1, x2 = w1 * t + p1, w2 * t + p2
-        s1, s2, c1, c2 = math.sin(x1), math.sin(x2), math.cos(x1), math.cos(x2)
+        s1, c1 = math.sin(x1), math.cos(x1)
+        if x2 == x1:  # the thesis's case: one angle for both joints
+            s2, c2 = s1, c1
+        else:
+            s2, c2 = math.sin(x2), math.cos(x2)
         return (o1 + a1 * s1, o2 + a2 * s2, a1 * w1 * c1, a2 * w2 * c2,
                 -a1 * w1 * w1 * s1, -a2 * w2 * w2 * s2)
     if kind == STEP:
@@ -60,7 +64,7 @@ def reference(rp, t):
     return cartesian_reference(rp, t)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cartesian_path(rp, t):
     """End-effector (x, y, dx, dy, ddx, ddy) of a Cartesian reference."""
     kind = int(rp[0])
@@ -75,7 +79,7 @@ def cartesian_path(rp, t):
     return rp[1] + dx * s, rp[2] + dy * s, dx * ds, dy * ds, dx * dds, dy * dds
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cartesian_reference(rp, t):
     """Joint reference of a Cartesian path through IK and the Jacobian (SPEC §2).
 

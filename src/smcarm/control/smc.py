@@ -41,7 +41,7 @@ class SMC(Controller):
         return [*self.c, *self.K, self.phi]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def output(cp, t, q1, q2, dq1, dq2, ref, xc):
     g = HEADER
     bits = int(cp[10])
@@ -50,6 +50,6 @@ def output(cp, t, q1, q2, dq1, dq2, ref, xc):
     return u1 - cp[g + 2] * sat(s1, phi), u2 - cp[g + 3] * sat(s2, phi), 0.0, 0.0, s1, s2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
     pass

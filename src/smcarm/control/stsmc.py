@@ -59,7 +59,7 @@ class STSMC(Controller):
         return [*self.c, *self.k_sqrt, *self.k_int]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def twisting(cp, g, s1, s2, xc, bits):
     """−k_sqrt |s|^½ sgn(s) + z with gains at cp[g:g+2] and z = xc[0:2]."""
     w1 = -cp[g] * sqrt_sgn(s1) + xc[0]
@@ -69,7 +69,7 @@ def twisting(cp, g, s1, s2, xc, bits):
     return w1, w2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def output(cp, t, q1, q2, dq1, dq2, ref, xc):
     g = HEADER
     bits = int(cp[10])
@@ -78,7 +78,7 @@ def output(cp, t, q1, q2, dq1, dq2, ref, xc):
     return u1 + w1, u2 + w2, 0.0, 0.0, s1, s2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
     g = HEADER
     s1 = surface(cp[g], q1 - ref[0], dq1 - ref[2])

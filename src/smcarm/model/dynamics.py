@@ -36,7 +36,7 @@ MODELS = {"physical": 0, "thesis-printed": 1, "thesis-code": 2}
 PHYSICAL, THESIS_PRINTED, THESIS_CODE = 0, 1, 2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mass_matrix(p, q2):
     """Inertia matrix entries ``(M11, M12, M22)`` of M(q); M21 = M12."""
     m1, m2, l1, l2 = p[M1], p[M2], p[L1], p[L2]
@@ -54,7 +54,7 @@ def mass_matrix(p, q2):
     return m11, m12, m22
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def coriolis_coefficient(p, q2):
     """h(q2) such that C = [[-h dq2, -h (dq1 + dq2)], [h dq1, 0]].
 
@@ -65,14 +65,14 @@ def coriolis_coefficient(p, q2):
     return p[M2] * p[L1] * p[L2] * math.sin(q2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def coriolis_matrix(p, q2, dq1, dq2):
     """Entries ``(C11, C12, C21, C22)`` of C(q, dq), chosen so dM/dt - 2C is skew."""
     h = coriolis_coefficient(p, q2)
     return -h * dq2, -h * (dq1 + dq2), h * dq1, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def gravity_vector(p, q1, q2):
     """Gravity torques ``(G1, G2)``; the appendix code's version for thesis-code."""
     m1, m2, l1, l2 = p[M1], p[M2], p[L1], p[L2]
@@ -85,7 +85,7 @@ def gravity_vector(p, q1, q2):
     return (m1 + m2) * g * l1 * math.cos(q1) + g2, g2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def bias_forces(p, q1, q2, dq1, dq2):
     """``C(q, dq) dq + G(q)``, the torque needed to hold ddq = 0."""
     c11, c12, c21, c22 = coriolis_matrix(p, q2, dq1, dq2)
@@ -93,7 +93,7 @@ def bias_forces(p, q1, q2, dq1, dq2):
     return c11 * dq1 + c12 * dq2 + g1, c21 * dq1 + c22 * dq2 + g2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def forward_dynamics(p, q1, q2, dq1, dq2, tau1, tau2):
     """Joint accelerations ``(ddq1, ddq2)`` for the net joint torque ``tau``."""
     m11, m12, m22 = mass_matrix(p, q2)
@@ -104,7 +104,7 @@ def forward_dynamics(p, q1, q2, dq1, dq2, tau1, tau2):
     return (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def inverse_dynamics(p, q1, q2, dq1, dq2, ddq1, ddq2):
     """Joint torques ``M ddq + C dq + G`` that produce ``ddq``."""
     m11, m12, m22 = mass_matrix(p, q2)
@@ -112,14 +112,14 @@ def inverse_dynamics(p, q1, q2, dq1, dq2, ddq1, ddq2):
     return m11 * ddq1 + m12 * ddq2 + b1, m12 * ddq1 + m22 * ddq2 + b2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def kinetic_energy(p, q2, dq1, dq2):
     """½ dqᵀ M(q) dq."""
     m11, m12, m22 = mass_matrix(p, q2)
     return 0.5 * (m11 * dq1 * dq1 + 2.0 * m12 * dq1 * dq2 + m22 * dq2 * dq2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def potential_energy(p, q1, q2):
     """Gravitational potential with P = 0 at the shoulder height (G = ∂P/∂q)."""
     m1, m2, l1, l2, g = p[M1], p[M2], p[L1], p[L2], p[G]

@@ -21,7 +21,7 @@ LAWS = {"sgn": 0, "sin": 1, "tanh": 2}
 SGN, SIN, TANH = 0, 1, 2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sgn(x):
     """Sign with sgn(0) = 0, as MATLAB's sign()."""
     if x > 0.0:
@@ -31,7 +31,7 @@ def sgn(x):
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def coulomb_shape(law, epsilon, dq):
     if law == SGN:
         return sgn(dq)
@@ -40,7 +40,7 @@ def coulomb_shape(law, epsilon, dq):
     return math.tanh(dq / epsilon)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def friction_torque(fp, dq1, dq2):
     """Friction torques ``(F1, F2)`` for the packed parameters ``fp`` (`Friction.pack`)."""
     law = int(fp[4])

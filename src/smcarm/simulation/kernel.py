@@ -44,7 +44,7 @@ OK, DIVERGED, STEP_BUDGET, STEP_TOO_SMALL = 0, 1, 2, 3
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0  # scipy's RK45 step control
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def rhs(t, x, dx, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
     """dx/dt of the closed loop. With ``held`` the torque is (th1, th2), held by a
     sampled-data controller, and the controller state does not move."""
@@ -72,7 +72,7 @@ def rhs(t, x, dx, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
     dx[k + 10], dx[k + 11] = tau1 * tau1, tau2 * tau2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def rk_stages(A, C, t, x, h, K, xs, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
     """Fill K[1:len(C)] given K[0] = f(t, x): the generic explicit RK step."""
     n = x.shape[0]
@@ -85,7 +85,7 @@ def rk_stages(A, C, t, x, h, K, xs, nc, held, th1, th2, pp, fp, dp, code, cp, rp
         rhs(t + C[s] * h, xs, K[s], nc, held, th1, th2, pp, fp, dp, code, cp, rp)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def record(row, t, x, nc, code, cp, rp, fp):
     """Write one output row: state, reference, the applied torque and diagnostics."""
     q1, q2, dq1, dq2 = x[0], x[1], x[2], x[3]
@@ -94,7 +94,7 @@ def record(row, t, x, nc, code, cp, rp, fp):
     record_held(row, t, x, nc, ref, out, fp)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def record_held(row, t, x, nc, ref, out, fp):
     f1, f2 = friction_torque(fp, x[2], x[3])
     row[0] = t
@@ -110,7 +110,7 @@ def record_held(row, t, x, nc, ref, out, fp):
         row[NCOL + NQ + i] = x[4 + i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def check_state(x, nc, q_max, dq_max):
     """0 if the state is finite and inside its bounds, else the offending joint
     (1 or 2), or 3 for a non-finite controller state."""
@@ -123,7 +123,7 @@ def check_state(x, nc, q_max, dq_max):
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _norm(v, m):
     acc = 0.0
     for i in range(m):
@@ -131,7 +131,7 @@ def _norm(v, m):
     return math.sqrt(acc / m)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, error_model="numpy", nogil=True)
 def run_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
                    q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
                    out, stats):
@@ -276,7 +276,7 @@ def run_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
     stats[S_ROWS] = k_out
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, error_model="numpy", nogil=True)
 def run_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
                 pp, fp, dp, code, cp, rp, noise, C, A, B, out, stats):
     """Sampled-data loop: the controller runs every ``period`` with zero-order hold
@@ -342,12 +342,12 @@ def run_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
             break
     stats[S_STATUS] = status
     stats[S_T_STATUS] = t
-    stats[S_STEPS] = samples * substeps
+    stats[S_STEPS] = evals // ns
     stats[S_EVALS] = evals
     stats[S_ROWS] = k_out
 
 
-@njit(cache=True, parallel=True, nogil=True)
+@njit(cache=True, error_model="numpy", parallel=True, nogil=True)
 def batch_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
                      q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
                      out, stats):
@@ -358,7 +358,7 @@ def batch_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps
                        C, A, B, E, P, out[b], stats[b])
 
 
-@njit(cache=True, parallel=True, nogil=True)
+@njit(cache=True, error_model="numpy", parallel=True, nogil=True)
 def batch_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
                   pp, fp, dp, code, cp, rp, noise, C, A, B, out, stats):
     """`run_sampled` over the leading (batch) axis of every per-run array."""

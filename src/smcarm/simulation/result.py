@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -87,12 +88,15 @@ class Result:
         """Records {"controller", "joint", "metric", "grid", "value"} (SPEC §6).
 
         grid "dense": indices integrated by the solver along the solution, TV over
-        all output samples; grid "0.05": trapezoid/TV on the thesis's 0.05 s grid.
+        all output samples; grid "0.05": trapezoid/TV on the thesis's 0.05 s grid,
+        left out when the output times do not contain that grid.
         """
         out = []
-        idx = mx.grid_indices(self.t, grid)
-        tg = self.t[idx]
-        e, eg = self.e, self.e[idx]
+        try:
+            idx = mx.grid_indices(self.t, grid)
+        except ValueError:
+            idx = None
+        e = self.e
         gname = f"{grid:g}"
         for j in range(2):
             def add(metric, g, value):
@@ -100,10 +104,11 @@ class Result:
                             "grid": g, "value": float(value)})
             for name in ("IAE", "ITAE", "ISE", "ITSE"):
                 add(name, "dense", self.integrals[-1, QUAD.index(f"{name}{j + 1}")])
-            for name, value in mx.integral_indices(tg, eg[:, j]).items():
-                add(name, gname, value)
+            if idx is not None:
+                for name, value in mx.integral_indices(self.t[idx], e[idx, j]).items():
+                    add(name, gname, value)
+                add("TV", gname, mx.total_variation(self.tau[idx, j]))
             add("TV", "dense", mx.total_variation(self.tau[:, j]))
-            add("TV", gname, mx.total_variation(self.tau[idx, j]))
             add("energy", "dense", self.integrals[-1, QUAD.index(f"work{j + 1}")])
             add("effort", "dense", self.integrals[-1, QUAD.index(f"effort{j + 1}")])
             add("rms_error", "dense", mx.rms(e[:, j]))
@@ -113,10 +118,15 @@ class Result:
         return out
 
     def metric(self, metric: str, joint: int, grid: str = "dense", **kw) -> float:
-        for r in self.metrics(**kw):
+        """One value of `metrics`; e.g. ``metric("IAE", 1, "0.05")``."""
+        records = self.metrics(**kw)
+        for r in records:
             if r["metric"] == metric and r["joint"] == joint and r["grid"] == grid:
                 return r["value"]
-        raise ValueError(f"metric must be one of the names Result.metrics() returns, got {metric!r}")
+        names = sorted({r["metric"] for r in records})
+        grids = sorted({r["grid"] for r in records})
+        raise ValueError(f"metric must be one of {', '.join(names)} with joint 1 or 2 and grid "
+                         f"in {grids}, got {metric!r}, joint {joint!r}, grid {grid!r}")
 
     # -- export -------------------------------------------------------------------------
 
@@ -140,12 +150,28 @@ class Result:
 
     def save(self, path) -> tuple[Path, Path]:
         """Write the trajectories to ``path`` (.npz) and the metrics beside it
-        (``<stem>.metrics.json``), each atomically: complete or not at all."""
+        (``<stem>.metrics.json``), each atomically: complete or not at all.
+
+        Non-finite numbers are written as JSON null. The metrics are computed first,
+        so a run whose metrics cannot be computed writes nothing."""
         path = Path(path).with_suffix(".npz")
         meta = {"controller": self.controller, "status": self.status, "message": self.message,
                 "stats": self.stats, "settings": self.settings}
-        atomic_write(path, lambda f: np.savez_compressed(f, meta=json.dumps(meta), **self.columns()))
-        mpath = path.with_name(path.stem + ".metrics.json")
         records = self.metrics() if self.ok else []
-        atomic_write(mpath, lambda f: f.write(json.dumps({**meta, "metrics": records}, indent=1).encode()))
+        text = json.dumps(_finite({**meta, "metrics": records}), indent=1, allow_nan=False)
+        atomic_write(path, lambda f: np.savez_compressed(
+            f, meta=json.dumps(_finite(meta), allow_nan=False), **self.columns()))
+        mpath = path.with_name(path.stem + ".metrics.json")
+        atomic_write(mpath, lambda f: f.write(text.encode()))
         return path, mpath
+
+
+def _finite(obj):
+    """A copy of JSON-ready data with NaN and infinities replaced by None."""
+    if isinstance(obj, dict):
+        return {k: _finite(x) for k, x in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(x) for x in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj

@@ -116,6 +116,9 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
         if not math.isclose(samples / settings.rate, t_final, rel_tol=1e-9):
             raise ValueError(f"t_final must be a whole number of controller periods "
                              f"(1/rate = {settings.period:g} s), got {t_final:g}")
+        if samples % settings.output_every:
+            raise ValueError(f"output_every must divide the number of samples ({samples}), "
+                             f"got {settings.output_every}")
         tab = FIXED_STEP[settings.method]
         rows = np.full((size, samples // settings.output_every + 1, k.NCOL + k.NQ + nc), np.nan)
         noise_p = np.array([n.pack() for n in noises])
