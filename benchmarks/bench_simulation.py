@@ -378,13 +378,13 @@ def check_gains(arm, friction, ctrls):
                          + "\n  ".join(problems))
 
 
-def perturbed_iae(smcarm, arm, friction, ctrl, settings, horizon, delta):
-    """IAE per joint of the runs from q1(0) = +delta and -delta (rad): how far rounding-size
-    changes of the initial state move the index (the loop's own sensitivity)."""
+def perturbed_iae(smcarm, arm, friction, ctrl, settings, horizon, deltas):
+    """IAE per joint of the runs from q1(0) = ±delta (rad) for each delta: how far
+    rounding-size changes of the initial state move the index (the loop's sensitivity)."""
     out = []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", smcarm.SolverWarning)
-        for d in (delta, -delta):
+        for d in [x for delta in deltas for x in (delta, -delta)]:
             r = smcarm.simulate(arm, ctrl, friction=friction, settings=settings, t_final=horizon,
                                 x0=[d, 0.0, 0.0, 0.0])
             out.append([r.metric("IAE", j, "0.05") for j in (1, 2)])
@@ -431,17 +431,21 @@ def agree_3sf(a: float, b: float) -> bool:
     return abs(a - b) <= tol_3sf(a, b)
 
 
-def verdicts(ours_iae, base_iae, perturbed):
-    """Per joint: "=" equal to 3 s.f.; "~" different, but a 1e-12 rad change of q1(0)
-    alone moves smcarm's own IAE by more than that (the index is not reproducible to
-    3 s.f. under rounding); "≠" a difference the loop's sensitivity does not explain."""
+def verdicts(ours_iae, base_iae, alternatives):
+    """Per joint: "=" equal to 3 s.f.; "~" different, but the index is not reproducible
+    to 3 s.f. under rounding; "≠" a difference that rounding does not explain.
+
+    ``alternatives`` are (reference IAE, IAE of a rounding-level variant) pairs: smcarm
+    from a q1(0) moved by 1e-15..1e-9 rad, and the baseline written in the other style.
+    Their largest change is the spread; "~" when the smcarm-baseline difference is at
+    most 3 spreads, i.e. of the size rounding alone produces."""
     out = []
     for j, (a, b) in enumerate(zip(ours_iae, base_iae)):
         if agree_3sf(a, b):
             out.append("=")
             continue
-        spread = max((abs(p[j] - a) for p in perturbed), default=0.0)
-        out.append("~" if spread > tol_3sf(a, b) else "≠")
+        spread = max((abs(alt[j] - ref[j]) for ref, alt in alternatives), default=0.0)
+        out.append("~" if abs(a - b) <= 3.0 * spread else "≠")
     return out
 
 
@@ -454,7 +458,7 @@ def max_deviation(ours, base):
 
 
 def row(controller, mode, setting, horizon, ours, base=None, baseline_kind=None, target=None,
-        perturbed=None):
+        perturbed=None, other=None):
     r = dict(controller=controller, mode=mode, setting=setting, horizon_s=horizon,
              ours={k: v for k, v in ours.items() if k not in ("t", "q")})
     if base is not None:
@@ -464,9 +468,13 @@ def row(controller, mode, setting, horizon, ours, base=None, baseline_kind=None,
         r["ratio_per_evaluation"] = ((base["wall_s"] / base["evaluations"])
                                      / (ours["wall_s"] / ours["evaluations"]))
         r["iae_agree_3sf"] = [agree_3sf(a, b) for a, b in zip(ours["iae"], base["iae"])]
+        alternatives = [(ours["iae"], p) for p in perturbed or []]
         if perturbed is not None:
             r["ours_iae_perturbed_q1_0"] = perturbed
-        r["iae_verdict"] = verdicts(ours["iae"], base["iae"], perturbed or [])
+        if other is not None:
+            r["baseline_other_style"] = {k: v for k, v in other.items() if k not in ("t", "q")}
+            alternatives.append((base["iae"], other["iae"]))
+        r["iae_verdict"] = verdicts(ours["iae"], base["iae"], alternatives)
         r["max_q_deviation_rad"] = max_deviation(ours, base)
     if target is not None:
         r["target"] = target
@@ -494,6 +502,15 @@ def continuous_target(r):
     if not (r["ours"]["ok"] and r["baseline"]["ok"]):
         reasons.append("a run did not complete")
     return dict(met=not reasons, reasons=reasons)
+
+
+def check_mismatch(ours, base, perturb, other_baseline, no_cross_check, progress):
+    """Sensitivity evidence for a comparison whose IAE differs at 3 s.f.: smcarm from
+    perturbed initial states and, unless disabled, the baseline in the other style."""
+    if all(agree_3sf(a, b) for a, b in zip(ours["iae"], base["iae"])):
+        return None, None
+    progress("  IAE differs at 3 s.f.: sensitivity reruns")
+    return perturb(), (None if no_cross_check else other_baseline())
 
 
 # ======================================================================================
@@ -647,9 +664,11 @@ def main(argv=None):
                     help="stop repeating an smcarm run once this many seconds are spent")
     ap.add_argument("--threads", type=int, default=None,
                     help="set NUMBA_NUM_THREADS for smcarm (default: numba's own choice)")
-    ap.add_argument("--perturbation", type=float, default=1e-12,
-                    help="q1(0) offset (rad) of the sensitivity reruns behind the '~' verdict; "
-                         "0 skips them (default %(default)s)")
+    ap.add_argument("--perturbations", default="1e-15,1e-12,1e-9",
+                    help="q1(0) offsets (rad) of smcarm's sensitivity reruns behind the '~' "
+                         "verdict, each run with + and -; empty skips them (default %(default)s)")
+    ap.add_argument("--no-cross-check", action="store_true",
+                    help="on an IAE mismatch, do not rerun the baseline in the other style")
     ap.add_argument("--no-startup", action="store_true", help="skip the cold-start measurement")
     ap.add_argument("--cold", action="store_true",
                     help="also measure a start with an empty compiled cache (compiles everything)")
@@ -701,6 +720,8 @@ def main(argv=None):
     info["in_process_load_s"] = time.perf_counter() - t0
 
     rows = []
+    deltas = [float(x) for x in args.perturbations.split(",") if x.strip() and float(x) != 0]
+    other_style = "scalar" if args.baseline_style == "numpy" else "numpy"
 
     def progress(msg):
         print(f"[{time.perf_counter() - t_start:7.1f} s] {msg}", flush=True)
@@ -727,10 +748,12 @@ def main(argv=None):
                 rows.append(r)
             progress(f"{name}: sampled {rate}, plain-Python fixed-step loop {H:g} s")
             base = plain_fixed_step(name, args.rate, H, args.baseline_style)
-            pert = (perturbed_iae(smcarm, arm, friction, ctrl, st, H, args.perturbation)
-                    if args.perturbation > 0 else None)
+            pert, other = check_mismatch(
+                ours_h, base, lambda: perturbed_iae(smcarm, arm, friction, ctrl, st, H, deltas),
+                lambda: plain_fixed_step(name, args.rate, H, other_style), args.no_cross_check,
+                progress)
             r = row(name, "sampled", rate, H, ours_h, base, "plain-Python fixed-step loop",
-                    perturbed=pert)
+                    perturbed=pert, other=other)
             r["target"] = sampled_target(ours_full if H == args.t_final else None, r)
             rows.append(r)
         # -- continuous --------------------------------------------------------------
@@ -748,10 +771,12 @@ def main(argv=None):
                 smcarm, arm, friction, ctrl, st, H, args.repeat, args.budget)
             progress(f"{name}: continuous {tol}, solve_ivp {H:g} s")
             base = plain_solve_ivp(name, rtol, H, args.baseline_style)
-            pert = (perturbed_iae(smcarm, arm, friction, ctrl, st, H, args.perturbation)
-                    if args.perturbation > 0 else None)
+            pert, other = check_mismatch(
+                ours_h, base, lambda: perturbed_iae(smcarm, arm, friction, ctrl, st, H, deltas),
+                lambda: plain_solve_ivp(name, rtol, H, other_style), args.no_cross_check,
+                progress)
             r = row(name, "continuous", tol, H, ours_h, base, "scipy solve_ivp RK45",
-                    perturbed=pert)
+                    perturbed=pert, other=other)
             r["target"] = continuous_target(r)
             if H == args.t_final:
                 rows.pop()
@@ -777,10 +802,11 @@ def main(argv=None):
     print("ours wall: best of up to "
           f"{args.repeat} runs after a warm-up (one run when a run takes over {args.budget:g} s); "
           "baseline wall: one run. IAE on the 0.05 s grid (trapezoid), per joint.")
-    print("IAE 3sf, per joint: '=' equal to 3 significant figures; '~' not equal, but moving "
-          f"q1(0) by ±{args.perturbation:g} rad moves smcarm's own IAE by more than that "
-          "(rounding-sensitive loop, not a mismatch); '≠' a difference that sensitivity does "
-          "not explain.")
+    print("IAE 3sf, per joint: '=' equal to 3 significant figures; '~' not equal, but "
+          "rounding-level changes (q1(0) moved by ±" + ", ±".join(f"{d:g}" for d in deltas)
+          + f" rad in smcarm; the baseline in {other_style} style) move IAE by at least a third "
+          "of the difference: a rounding-sensitive loop, not a mismatch; '≠' a difference "
+          "that rounding does not explain.")
     print("speed-up = baseline wall / ours wall on the SAME horizon; per-eval = the same per "
           "right-hand-side evaluation; max|Δq| = max |q_ours − q_base| (rad) on a 1 ms grid. "
           "Rows without a baseline are smcarm alone on the full horizon.")
@@ -810,7 +836,9 @@ def main(argv=None):
     if info["cache_dir_start"] != info["cache_dir_end"]:
         print("\nWARNING: the package sources changed during the run (cache key "
               f"{Path(info['cache_dir_start']).name} -> {Path(info['cache_dir_end']).name}); "
-              "the start-up numbers may belong to other sources than the timed runs")
+              "the timed runs use the sources imported at the start"
+              + ("; the start-up numbers may belong to other sources" if "startup" in out
+                 else ""))
     print(f"\ntotal benchmark time {info['total_s']:.0f} s")
 
     if args.json:

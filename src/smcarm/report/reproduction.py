@@ -105,6 +105,17 @@ def _summary(doc, rep):
         cl = [c for c in rep.claims if c.preset == preset]
         sup = sum(1 for c in cl if c.supported)
         items.append(f"{preset}: {sup} of {len(cl)} checked claims supported")
+    for preset in rep.presets:
+        run = rep.runs.get((preset, "afstsmc"))
+        if run is not None and run.result.ok:
+            ratios = [run.result.metric("IAE", j, "0.05") / thesis.TABLES[j]["afstsmc"]["IAE"]
+                      for j in (1, 2)]
+            items.append(f"{preset}: AF-STSMC IAE is {ratios[0]:.3g}× / {ratios[1]:.3g}× the "
+                         f"printed value (link 1 / link 2, 0.05 s grid)")
+    matches = nearest_matches(rep)
+    close = [m for m in matches if abs(m["ratio"] - 1) <= 0.1]
+    items.append(f"printed index values matched within 10 % by any of our runs: {len(close)} of "
+                 f"{len(matches)} ({', '.join(sorted({LABELS[m['controller']] + ' ' + m['metric'] + ' link ' + str(m['joint']) for m in close})) or 'none'})")
     readings = {k: reading_distance(r) for k, r in rep.reading_runs.items()}
     if readings:
         best = min(readings, key=readings.get)
