@@ -154,14 +154,16 @@ def _write_run_outputs(sc, runs, out: Path, *, figures: bool, animate: bool, com
     from smcarm.report import figures as figs
     from smcarm.report.reproduction import records_csv
     from smcarm.scenario import to_toml
+    from smcarm.simulation.result import finite_json
 
     records = [r for run in runs for r in run.records()]
-    atomic_text(out / "metrics.json", json.dumps(records, indent=1))
+    atomic_text(out / "metrics.json", json.dumps(finite_json(records), indent=1, allow_nan=False))
     atomic_text(out / "metrics.csv", records_csv(records))
     atomic_text(out / "scenario.toml", to_toml(sc))
     ok = {run.label: run.result for run in runs if run.result.ok}
     if figures and ok:
-        basis = next((c.basis for c in sc.controllers.values() if hasattr(c, "basis")), None)
+        basis = next((sc.controllers[run.label].basis for run in runs
+                      if hasattr(sc.controllers[run.label], "basis")), None)
         if basis is not None:
             figs.save_thesis_figures(ok, out / "figures", basis=basis, numbers=["5.2"],
                                      formats=sc.outputs.formats)

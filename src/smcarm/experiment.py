@@ -7,6 +7,7 @@ result carries the records that `metrics.json` lists.
 from __future__ import annotations
 
 import os
+import threading
 import warnings
 from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
@@ -67,15 +68,17 @@ def run_many(jobs: Iterable[tuple], progress: Progress | None = None,
     jobs = list(jobs)
     workers = workers or max(1, min(len(jobs), os.cpu_count() or 1))
     done = []
+    lock = threading.Lock()
 
     def work(job):
         run = run_one(*job)
-        done.append(run)
-        if on_done:
-            on_done(run)
-        if progress:
-            progress(f"[{len(done)}/{len(jobs)}] {run.scenario.name} {run.label} "
-                     f"({run.setting}): {run.result.status}")
+        with lock:
+            done.append(run)
+            if on_done:
+                on_done(run)
+            if progress:
+                progress(f"[{len(done)}/{len(jobs)}] {run.scenario.name} {run.label} "
+                         f"({run.setting}): {run.result.status}")
         return run
 
     with ThreadPoolExecutor(workers) as pool:

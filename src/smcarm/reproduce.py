@@ -252,7 +252,8 @@ def claims(rep: Reproduction, preset: str) -> list[Claim]:
                              abs(ours / printed - 1) <= 0.1, f"ours {ours:.4g} rad·s (0.05 s grid)"))
     for label, run in runs.items():
         if not run.result.ok:
-            out.append(Claim(preset, f"{label} completes the 10 s run", False, run.result.message))
+            out.append(Claim(preset, f"{label} completes the {run.scenario.t_final:g} s run", False,
+                             run.result.message))
     return out
 
 
@@ -276,8 +277,12 @@ def table_consistency() -> list[dict]:
             if centroid < 0.05:
                 problems.append(f"mean error time {centroid:.3g} s is below the first grid "
                                 f"point (0.05 s)")
-            if row["ITAE"] > thesis.HORIZON * row["IAE"] or row["ITSE"] > thesis.HORIZON * row["ISE"]:
-                problems.append("ITAE > 10 s × IAE is impossible over 0–10 s")
+            if row["ITAE"] > thesis.HORIZON * row["IAE"]:
+                problems.append(f"ITAE > {thesis.HORIZON:g} s × IAE is impossible over "
+                                f"0–{thesis.HORIZON:g} s")
+            if row["ITSE"] > thesis.HORIZON * row["ISE"]:
+                problems.append(f"ITSE > {thesis.HORIZON:g} s × ISE is impossible over "
+                                f"0–{thesis.HORIZON:g} s")
             out.append({"joint": j, "controller": c, "implied_peak": peak,
                         "mean_time": centroid, "problems": problems})
     return out

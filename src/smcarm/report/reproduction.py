@@ -17,6 +17,7 @@ from smcarm._io import atomic_text
 from smcarm.report.document import Document, fmt
 from smcarm.report.figures import THESIS_CAPTIONS, save_thesis_figures, thesis_figure_name
 from smcarm.scenario.schema import to_toml
+from smcarm.simulation.result import finite_json
 from smcarm.reproduce import (CONVERGED_PAIR, CONVERGED_RTOL, CONVERGENCE, QUIRK_TEXT,
                               Reproduction, nearest_matches, reading_distance,
                               table_consistency)
@@ -30,7 +31,8 @@ def write_outputs(rep: Reproduction, out: Path, *, figures: bool = True,
     """Write everything into ``out``; each file atomically. Returns the main paths."""
     out = Path(out)
     records = rep.records()
-    paths = {"metrics.json": atomic_text(out / "metrics.json", json.dumps(records, indent=1)),
+    strict = json.dumps(finite_json(records), indent=1, allow_nan=False)
+    paths = {"metrics.json": atomic_text(out / "metrics.json", strict),
              "metrics.csv": atomic_text(out / "metrics.csv", records_csv(records))}
     for name, sc in rep.scenarios.items():
         atomic_text(out / "scenarios" / f"{name}.toml", to_toml(sc))

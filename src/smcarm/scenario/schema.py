@@ -134,7 +134,11 @@ class Scenario:
 
     def resolved(self) -> dict:
         """The whole scenario with every default filled in, as TOML-ready data."""
-        sim = {"preset": self.setting_name, "mode": self.settings.mode, "t_final": self.t_final,
+        # every field is written out, so the named base plus them loads back the same
+        base = self.setting_name.split("+")[0]
+        if base != "custom" and SETTINGS[base].mode != self.settings.mode:
+            base = "custom"
+        sim = {"preset": base, "mode": self.settings.mode, "t_final": self.t_final,
                **_fields(self.settings)}
         return {
             "name": self.name, "description": self.description,
@@ -239,7 +243,7 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "") -> Scenario
     try:
         reference.pack(plant)
     except ValueError as exc:
-        raise ctx.error("reference", str(exc)) from None
+        raise ctx.error("reference", f"reference: {exc}") from None
 
     sim = dict(ctx.section(data, "simulation"))
     setting_name = ctx.choice(sim.pop("preset", "converged"), tuple(SETTINGS) + ("custom",),
@@ -251,7 +255,8 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "") -> Scenario
     start = _fields(base) if isinstance(base, cls) else {}
     settings = ctx.build(cls, {**start, **sim}, "simulation", raw=sim,
                          extra={"preset", "mode", "t_final"})
-    if sim and setting_name != "custom" and any(start.get(k) != x for k, x in sim.items()):
+    changed = mode != base.mode or any(start.get(k) != x for k, x in sim.items())
+    if setting_name != "custom" and changed:
         setting_name = f"{setting_name}+overrides"
 
     metrics = ctx.build(MetricsOptions, ctx.section(data, "metrics"), "metrics")
@@ -273,6 +278,9 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "") -> Scenario
                                                           t_final * settings.rate, rel_tol=1e-9):
         raise ctx.error("simulation.t_final", f"simulation.t_final must be a whole number of controller periods "
                         f"(1/rate = {1 / settings.rate:g} s), got {t_final:g}")
+    if isinstance(settings, Sampled) and round(t_final * settings.rate) % settings.output_every:
+        raise ctx.error("simulation.output_every", f"simulation.output_every must divide the number "
+                        f"of samples ({round(t_final * settings.rate)}), got {settings.output_every}")
     return scenario
 
 
@@ -305,6 +313,8 @@ class _Context:
                 continue
             if current == table and re.match(rf"^{re.escape(key)}\s*=", s):
                 return no
+        if header_line is None and len(parts) > 2:  # a key inside an inline table
+            return self._line(".".join(parts[:-1]))
         return header_line
 
     def unknown(self, raw: dict, allowed, prefix: str) -> None:
@@ -410,11 +420,12 @@ class _Context:
         if not isinstance(body, dict):
             raise self.error(prefix, f"{prefix} must be a table, got {body!r}")
         body = dict(body)
+        has_type = "type" in body
         kind = body.pop("type", label)
-        if kind not in CONTROLLERS:
-            close = difflib.get_close_matches(str(kind), list(CONTROLLERS), n=1)
+        if not isinstance(kind, str) or kind not in CONTROLLERS:
+            close = _suggest(kind, CONTROLLERS) if isinstance(kind, str) else []
             hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise self.error(f"{prefix}.type" if "type" in (body or {}) else prefix,
+            raise self.error(f"{prefix}.type" if has_type else prefix,
                              f"{prefix}: controller type must be one of {', '.join(CONTROLLERS)}, "
                              f"got {kind!r}{hint}")
         cls = CONTROLLERS[kind]

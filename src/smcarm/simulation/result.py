@@ -158,20 +158,20 @@ class Result:
         meta = {"controller": self.controller, "status": self.status, "message": self.message,
                 "stats": self.stats, "settings": self.settings}
         records = self.metrics() if self.ok else []
-        text = json.dumps(_finite({**meta, "metrics": records}), indent=1, allow_nan=False)
+        text = json.dumps(finite_json({**meta, "metrics": records}), indent=1, allow_nan=False)
         atomic_write(path, lambda f: np.savez_compressed(
-            f, meta=json.dumps(_finite(meta), allow_nan=False), **self.columns()))
+            f, meta=json.dumps(finite_json(meta), allow_nan=False), **self.columns()))
         mpath = path.with_name(path.stem + ".metrics.json")
         atomic_write(mpath, lambda f: f.write(text.encode()))
         return path, mpath
 
 
-def _finite(obj):
+def finite_json(obj):
     """A copy of JSON-ready data with NaN and infinities replaced by None."""
     if isinstance(obj, dict):
-        return {k: _finite(x) for k, x in obj.items()}
+        return {k: finite_json(x) for k, x in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_finite(x) for x in obj]
+        return [finite_json(x) for x in obj]
     if isinstance(obj, float) and not math.isfinite(obj):
         return None
     return obj

@@ -1,0 +1,508 @@
+"""The `smcarm` command line: every command, every exit code, the files it writes, and
+bad input (one line on stderr, exit 2, no traceback, nothing written)."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from smcarm import cli
+from smcarm.control.registry import CONTROLLERS
+from smcarm.report import figures as figs
+from smcarm.report.reproduction import RECORD_KEYS
+from smcarm.scenario import load, preset_names
+
+PNG = b"\x89PNG\r\n\x1a\n"
+PRESETS = preset_names()
+PRESET = "thesis-corrected" if "thesis-corrected" in PRESETS else PRESETS[0]
+SHORT = ["--set", "simulation.t_final=1"]
+COMMANDS = ["run", "compare", "reproduce", "show", "presets"]
+
+#: A one-controller scenario of our own (the presets' contents change).
+SMC_ONLY = """\
+name = "smc-only"
+[friction]
+viscous = [15.0, 15.0]
+coulomb = [6.0, 6.0]
+[simulation]
+preset = "converged"
+t_final = 1.0
+[outputs]
+formats = ["png"]
+[controllers.smc]
+preset = "table-5.4"
+"""
+
+
+def call(argv) -> tuple[int, str, str]:
+    """Run ``main(argv)`` in-process: (exit code, stdout, stderr); argparse's own
+    exits (--help, --version) count as return codes."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            rc = cli.main(list(map(str, argv)))
+        except SystemExit as exc:
+            rc = exc.code
+    return rc, out.getvalue(), err.getvalue()
+
+
+def one_line_error(err: str) -> str:
+    assert "Traceback" not in err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("smcarm"), err
+    return lines[0]
+
+
+def scenario_file(tmp_path, text=SMC_ONLY, name="smc-only") -> Path:
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    return path
+
+
+def thesis_stems(numbers) -> set[str]:
+    return {figs.thesis_figure_name(n) for n in numbers}
+
+
+SINGLE = [n for n, (f, _) in figs.THESIS_FIGURES.items()
+          if n != "5.2" and f not in (figs.compare_tracking, figs.compare_errors)]
+COMPARE = [n for n, (f, _) in figs.THESIS_FIGURES.items()
+           if f in (figs.compare_tracking, figs.compare_errors)]
+FRICTION = [n for n in SINGLE if "friction" in figs.THESIS_FIGURES[n][0].__name__]
+
+
+def check_png(path: Path):
+    data = path.read_bytes()
+    assert data.startswith(PNG), path
+    assert len(data) > 1000, path
+
+
+def check_svg(path: Path):
+    text = path.read_text()
+    assert "<svg" in text and text.rstrip().endswith("</svg>"), path
+
+
+def check_records(path: Path, sc, labels):
+    records = json.loads(path.read_text())
+    assert records
+    for r in records:
+        assert {"scenario", "controller", "joint", "metric", "grid", "value"} <= set(r)
+        assert r["scenario"] == sc.name
+        assert r["controller"] in CONTROLLERS
+        assert r["controller"] == sc.controllers[r["label"]].name
+        assert r["joint"] in (1, 2)
+        # a number; an index that does not exist for this run (e.g. the error after a
+        # 2 s transient in a 1 s run) is not a number -- see test_metrics_json_is_strict_json
+        assert r["value"] is None or isinstance(r["value"], float)
+    assert {r["label"] for r in records} == set(labels)
+    return records
+
+
+def check_csv(path: Path, records):
+    lines = path.read_text().splitlines()
+    assert lines[0].split(",") == list(RECORD_KEYS)
+    assert len(lines) == len(records) + 1
+
+
+# -- help, version, presets, show --------------------------------------------------------
+
+def test_top_level_help(capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: smcarm")
+    for command in COMMANDS:
+        assert command in out
+    for name in PRESETS:
+        assert name in out  # the epilog names the presets
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_subcommand_help(command, capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main([command, "--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"usage: smcarm {command}")
+
+
+def test_version(capsys):
+    import smcarm
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"smcarm {smcarm.__version__}"
+
+
+def test_no_command_prints_help_and_exits_2(capsys):
+    assert cli.main([]) == 2
+    assert capsys.readouterr().out.startswith("usage: smcarm")
+
+
+def test_presets(capsys):
+    assert cli.main(["presets"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in lines] == PRESETS
+    for line, name in zip(lines, PRESETS):
+        assert line[len(name):].strip()  # a description beside each name
+
+
+@pytest.mark.parametrize("name", PRESETS)
+def test_show_prints_toml_that_parses(name, capsys):
+    assert cli.main(["show", name, "--set", "simulation.t_final=2"]) == 0
+    out = capsys.readouterr().out
+    data = tomllib.loads(out)
+    assert data == load(name, ["simulation.t_final=2"]).resolved()
+    assert data["simulation"]["t_final"] == 2.0
+
+
+def test_show_a_file(tmp_path, capsys):
+    path = scenario_file(tmp_path)
+    assert cli.main(["show", str(path)]) == 0
+    assert tomllib.loads(capsys.readouterr().out)["name"] == "smc-only"
+
+
+# -- run ---------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def single_run(tmp_path_factory):
+    """`run PRESET --controller afstsmc` for 1 s, with figures (png and svg)."""
+    out = tmp_path_factory.mktemp("run") / "out"
+    rc, stdout, stderr = call(["run", PRESET, "--controller", "afstsmc", *SHORT, "--out", out])
+    return rc, stdout, stderr, out
+
+
+def test_run_exit_code_and_summary(single_run):
+    rc, stdout, stderr, out = single_run
+    assert rc == 0, stderr
+    lines = stdout.splitlines()
+    assert lines[0].split()[:2] == ["afstsmc", "ok"]
+    assert lines[-1] == f"outputs in {out}"
+    assert len(lines) == 2  # only the chosen controller ran
+    # progress goes to stderr, not stdout
+    assert "afstsmc" in stderr and "Traceback" not in stderr
+
+
+def test_run_writes_metrics(single_run):
+    _, _, _, out = single_run
+    sc = load(PRESET, ["simulation.t_final=1"])
+    records = check_records(out / "metrics.json", sc, ["afstsmc"])
+    check_csv(out / "metrics.csv", records)
+    # the dense and the thesis-grid indices, for both joints
+    keys = {(r["metric"], r["joint"], r["grid"]) for r in records}
+    for j in (1, 2):
+        assert ("IAE", j, "dense") in keys and ("IAE", j, f"{sc.metrics.grid:g}") in keys
+
+
+def strict_json(path: Path):
+    def refuse(constant):
+        raise ValueError(f"{path.name} is not strict JSON: it contains {constant}")
+    return json.loads(path.read_text(), parse_constant=refuse)
+
+
+def test_metrics_json_is_strict_json(single_run):
+    _, _, _, out = single_run
+    strict_json(out / "metrics.json")
+
+
+def test_run_writes_the_scenario_it_ran(single_run):
+    _, _, _, out = single_run
+    written = load(str(out / "scenario.toml"))
+    assert written.resolved() == load(PRESET, ["simulation.t_final=1"]).resolved()
+
+
+def test_run_writes_only_the_chosen_run(single_run):
+    _, _, _, out = single_run
+    assert sorted(p.name for p in (out / "runs").iterdir()) == ["afstsmc.metrics.json", "afstsmc.npz"]
+    with np.load(out / "runs" / "afstsmc.npz") as data:
+        t = data["t"]
+        assert t[0] == 0.0 and t[-1] == pytest.approx(1.0)
+        assert json.loads(str(data["meta"]))["status"] == "ok"
+
+
+def test_run_writes_figures(single_run):
+    _, _, _, out = single_run
+    folder = out / "figures"
+    assert not any(p.is_dir() for p in folder.iterdir() if p.name != "afstsmc")
+    top = {p.name for p in folder.iterdir() if p.is_file()}
+    assert top == {f"{figs.thesis_figure_name('5.2')}.{f}" for f in ("png", "svg")}
+    own = sorted((folder / "afstsmc").iterdir())
+    # AF-STSMC estimates friction, so its friction figures are there too
+    assert {p.name.rsplit(".", 1)[0] for p in own} == thesis_stems(SINGLE)
+    assert {p.suffix for p in own} == {".png", ".svg"}
+    for path in folder.rglob("*.png"):
+        check_png(path)
+        check_svg(path.with_suffix(".svg"))
+
+
+def test_run_without_friction_estimate_has_no_friction_figures(tmp_path):
+    out = tmp_path / "out"
+    rc, _, err = call(["run", scenario_file(tmp_path), "--out", out, "--quiet"])
+    assert rc == 0, err
+    stems = {p.stem for p in (out / "figures" / "smc").glob("*.png")}
+    assert stems == thesis_stems(set(SINGLE) - set(FRICTION))
+    # one controller: `run` draws no comparison (and no fuzzy sets: SMC has none)
+    assert not list((out / "figures").glob("*.png"))
+
+
+def test_compare_writes_the_comparison_figures(tmp_path):
+    out = tmp_path / "out"
+    rc, stdout, err = call(["compare", scenario_file(tmp_path), "--out", out, "--quiet"])
+    assert rc == 0, err
+    assert stdout.splitlines()[0].split()[:2] == ["smc", "ok"]
+    pngs = {p.stem: p for p in (out / "figures").glob("*.png")}
+    assert set(pngs) == thesis_stems(COMPARE)
+    for p in pngs.values():
+        check_png(p)
+    assert not list((out / "figures").glob("*.svg"))  # the scenario asks for png only
+
+
+@pytest.mark.parametrize("how", [["--animate"], ["--set", "outputs.animation=true"]])
+def test_animate_writes_a_gif(tmp_path, how):
+    out = tmp_path / "out"
+    rc, _, err = call(["run", scenario_file(tmp_path), "--set", "simulation.t_final=0.5", *how,
+                       "--no-figures", "--out", out, "--quiet"])
+    assert rc == 0, err
+    gif = out / "smc.gif"
+    data = gif.read_bytes()
+    assert data[:6] in (b"GIF87a", b"GIF89a") and len(data) > 1000
+    assert not (out / "figures").exists()
+
+
+@pytest.mark.parametrize("name", PRESETS)
+def test_each_preset_runs_end_to_end(name, tmp_path):
+    out = tmp_path / "out"
+    overrides = ["simulation.t_final=0.5"]
+    rc, stdout, err = call(["run", name, *[a for o in overrides for a in ("--set", o)],
+                            "--no-figures", "--quiet", "--out", out])
+    assert rc == 0, err
+    sc = load(name, overrides)
+    records = check_records(out / "metrics.json", sc, list(sc.controllers))
+    check_csv(out / "metrics.csv", records)
+    assert sorted(p.name for p in (out / "runs").glob("*.npz")) == sorted(
+        f"{label}.npz" for label in sc.controllers)
+    assert load(str(out / "scenario.toml")).resolved() == sc.resolved()
+    assert [line.split()[0] for line in stdout.splitlines()[:-1]] == list(sc.controllers)
+    assert not (out / "figures").exists()
+
+
+def test_default_output_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    rc, _, err = call(["run", PRESET, "--controller", "smc", "--set", "simulation.t_final=0.2",
+                       "--no-figures", "--quiet"])
+    assert rc == 0, err
+    name = load(PRESET).name
+    assert (tmp_path / "smcarm-out" / name / "metrics.json").is_file()
+
+
+# -- exit 1: a run that fails ------------------------------------------------------------
+
+@pytest.mark.parametrize("override", ["controllers.smc.K=[1e9,1e9]", "simulation.q_max=0.01"])
+def test_diverging_run_exits_1_naming_time_and_joint(tmp_path, override):
+    out = tmp_path / "out"
+    rc, stdout, err = call(["run", PRESET, "--controller", "smc", *SHORT, "--set", override,
+                            "--out", out, "--quiet"])
+    assert rc == 1
+    assert "Traceback" not in err
+    (line,) = [x for x in err.splitlines() if x.startswith("smcarm: smc:")]
+    m = re.search(r"diverged at t = ([0-9.eE+-]+) s: joint ([12])\b", line)
+    assert m, line
+    # the message agrees with what the solver recorded
+    with np.load(out / "runs" / "smc.npz") as data:
+        meta = json.loads(str(data["meta"]))
+    assert meta["status"] == "diverged"
+    assert float(m.group(1)) == pytest.approx(meta["stats"]["t_status"], rel=1e-3)
+    assert int(m.group(2)) == meta["stats"]["joint"]
+    assert float(m.group(1)) < 1.0  # it stopped early
+    assert "diverged" in stdout
+    assert json.loads((out / "metrics.json").read_text()) == []  # no metrics of a failed run
+
+
+# -- exit 2: bad input -------------------------------------------------------------------
+
+BAD_SETS = [
+    "arm.masses", "=1", "arm..masses=1", "arm.masses=[1,", "arm.masses=-1", "arm.masses=[1,-2]",
+    "arm.masses.x=1", "arm=3", "simulation.t_final=0", "simulation.t_final=abc",
+    "simulation.t_final=1e400", "simulation.rate=0", "friction.law=tanh2",
+    "controllers.smc.K=[a,b]", "controllers.smc.K='x'", "controllers.smc.type=foo",
+    "controllers.zzz.K=[1,2]", 'controllers.smc.quirks=["nope"]', "reference.kind=sine",
+    "simulation.bogus=1", "name=", "name=a b", 'outputs.formats=["gif"]',
+    "controllers.afstsmc.basis=txt", "arm.mass=[1,2]", "name.x=1",
+    "simulation.t_final=1.00003",
+    pytest.param("controllers.smc.type=[1]"),
+]
+
+
+def check_bad(tmp_path, argv, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "out"
+    rc, stdout, err = call([*argv, "--out", out] if argv[0] != "show" else argv)
+    assert rc == 2, (stdout, err)
+    line = one_line_error(err)
+    assert not out.exists()
+    assert not (tmp_path / "smcarm-out").exists()
+    return line, stdout
+
+
+@pytest.mark.parametrize("item", BAD_SETS)
+@pytest.mark.parametrize("command", ["run", "compare"])
+def test_bad_set_exits_2(tmp_path, monkeypatch, command, item):
+    line, stdout = check_bad(tmp_path, [command, PRESET, "--set", item], monkeypatch)
+    assert stdout == ""
+    assert line.startswith("smcarm: error:")
+    key = item.split("=", 1)[0].strip()
+    if key and re.fullmatch(r"[A-Za-z0-9_.\-]+", key) and ".." not in key:
+        assert ".".join(key.split(".")[:2]) in line  # the message names the field
+
+
+@pytest.mark.parametrize("item", ["arm.masses=[1,", "simulation.t_final=0", "reference.kind=sine"])
+def test_bad_set_show_and_reproduce(tmp_path, monkeypatch, item):
+    check_bad(tmp_path, ["show", PRESET, "--set", item], monkeypatch)
+    check_bad(tmp_path, ["reproduce", PRESET, "--set", item], monkeypatch)
+
+
+def test_output_period_error_names_the_field(tmp_path, monkeypatch):
+    line, _ = check_bad(tmp_path, ["run", PRESET, "--set", "simulation.preset=converged",
+                                   "--set", "simulation.t_final=1.0003"], monkeypatch)
+    assert "simulation." in line and ".toml" in line
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["run", "no-such-preset"], "no-such-preset"),
+    (["run", PRESET[:-1]], f"did you mean {PRESET!r}"),
+    (["run", "missing.toml"], "missing.toml does not exist"),
+    (["compare", "missing.toml"], "missing.toml"),
+    (["reproduce", "no-such-preset"], "no-such-preset"),
+    (["reproduce", PRESET, "no-such-preset"], "no-such-preset"),
+    (["run", PRESET, "--controller", "nope"], "--controller must be one of"),
+    (["run"], "required"),
+    (["bogus"], "invalid choice"),
+    (["run", PRESET, "--bogus"], "unrecognized arguments"),
+    (["show", "no-such-preset"], "no-such-preset"),
+])
+def test_bad_input_exits_2(tmp_path, monkeypatch, argv, needle):
+    line, _ = check_bad(tmp_path, argv, monkeypatch)
+    assert needle in line
+
+
+@pytest.mark.parametrize("text, needle", [
+    ("name = = 1\n", "invalid TOML"),
+    ("[arm]\nmasses = [-1, 1]\n[controllers.smc]\n", "bad.toml:2: arm.masses[0]"),
+    ("[controllers.smc]\nKK = 1\n", "bad.toml:2: controllers.smc.KK"),
+    ("[controllers.smc]\n[simulation]\nt_final = 1.00003\n", "bad.toml:3: simulation.t_final"),
+    ('[reference]\nkind = "sine"\n[controllers.smc]\n', "bad.toml:2: reference.kind"),
+    ("", "controllers"),
+])
+@pytest.mark.parametrize("command", ["run", "compare", "show"])
+def test_bad_file_exits_2(tmp_path, monkeypatch, command, text, needle):
+    path = scenario_file(tmp_path, text, "bad")
+    line, _ = check_bad(tmp_path, [command, path], monkeypatch)
+    assert needle in line
+    assert "bad.toml" in line
+
+
+def test_controller_choice_names_the_scenario_controllers(tmp_path, monkeypatch):
+    line, _ = check_bad(tmp_path, ["run", PRESET, "--controller", "nope"], monkeypatch)
+    for label in load(PRESET).controllers:
+        assert label in line
+
+
+# -- exit 130: interrupted ---------------------------------------------------------------
+
+def test_interrupt_exits_130_and_keeps_completed_runs(tmp_path, monkeypatch):
+    import smcarm.experiment as experiment
+    original = experiment.run_scenario
+
+    def interrupted(sc, labels, progress=None, on_done=None):
+        first, *_ = labels
+        original(sc, [first], progress, on_done)  # one run completes, then Ctrl-C
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(experiment, "run_scenario", interrupted)
+    out = tmp_path / "out"
+    rc, _, err = call(["run", PRESET, "--set", "simulation.t_final=0.2", "--no-figures",
+                       "--quiet", "--out", out])
+    assert rc == 130
+    line = one_line_error(err)
+    assert "interrupted" in line
+    first = next(iter(load(PRESET).controllers))
+    assert [p.name for p in (out / "runs").glob("*.npz")] == [f"{first}.npz"]
+
+
+# -- a real process ----------------------------------------------------------------------
+
+def run_process(*args, timeout=120):
+    return subprocess.run([sys.executable, "-m", "smcarm.cli", *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def test_process_help_and_bad_input(tmp_path):
+    p = run_process("--help")
+    assert p.returncode == 0 and p.stdout.startswith("usage: smcarm")
+    out = tmp_path / "out"
+    p = run_process("run", PRESET, "--set", "arm.masses=[1,", "--out", out)
+    assert p.returncode == 2
+    assert "Traceback" not in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and p.stdout == ""
+    assert not out.exists()
+
+
+def test_console_script(tmp_path):
+    script = shutil.which("smcarm") or str(Path(sys.executable).with_name("smcarm"))
+    assert Path(script).exists(), "the smcarm console script is not installed"
+    p = subprocess.run([script, "presets"], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0 and [x.split()[0] for x in p.stdout.splitlines()] == PRESETS
+    p = subprocess.run([script, "run", "missing.toml", "--out", tmp_path / "out"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert p.stderr.strip() == "smcarm: error: scenario file missing.toml does not exist"
+    assert not (tmp_path / "out").exists()
+
+
+def test_process_diverging_run_exits_1(tmp_path):
+    p = run_process("run", PRESET, "--controller", "smc", *SHORT, "--set",
+                    "controllers.smc.K=[1e9,1e9]", "--no-figures", "--quiet", "--out", tmp_path / "o")
+    assert p.returncode == 1
+    assert "Traceback" not in p.stderr
+    assert re.search(r"smcarm: smc: diverged at t = \S+ s: joint [12]", p.stderr), p.stderr
+
+
+def test_process_sigint_exits_130(tmp_path):
+    out = tmp_path / "out"
+    p = subprocess.Popen([sys.executable, "-m", "smcarm.cli", "run", PRESET, "--set",
+                          "simulation.t_final=20", "--no-figures", "--out", str(out)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    watchdog = threading.Timer(180, p.kill)  # never hang the suite on a stuck child
+    watchdog.start()
+    try:
+        first = p.stderr.readline()  # progress: the first run is done and saved
+        assert re.match(r"\[\d+/\d+\] ", first), first
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=120)
+    finally:
+        watchdog.cancel()
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    assert p.returncode == 130, err
+    assert "Traceback" not in err
+    assert err.strip().splitlines()[-1].startswith("smcarm: interrupted")
+    kept = list((out / "runs").glob("*.npz"))
+    assert kept
+    for path in kept:
+        with np.load(path) as data:
+            assert data["t"][-1] == pytest.approx(20.0)
