@@ -220,7 +220,9 @@ def _quirks(doc, rep):
     doc.h(1, "The published code's errors and their measured effect")
     doc.p("AF-STSMC on the thesis-corrected preset with one published coding error put back "
           "at a time (SPEC §5), then all of them (= the thesis-code controller), then the "
-          "plant and parameter choices of items 4 and 5 changed one at a time.")
+          "plant and parameter choices of items 4 and 5 changed one at a time. Item 4 changes "
+          "the plant and the controllers' model together (both use the scenario's arm), so "
+          "the equivalent control cancels it; it matters where the model is mismatched.")
     base = rep.runs.get(("thesis-corrected", "afstsmc"))
     rows = []
     if base is not None and base.result.ok:
