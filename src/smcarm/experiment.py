@@ -72,10 +72,10 @@ def run_many(jobs: Iterable[tuple], progress: Progress | None = None,
 
     def work(job):
         run = run_one(*job)
+        if on_done:  # outside the lock: saving is I/O and touches only this run's files
+            on_done(run)
         with lock:
             done.append(run)
-            if on_done:
-                on_done(run)
             if progress:
                 progress(f"[{len(done)}/{len(jobs)}] {run.scenario.name} {run.label} "
                          f"({run.setting}): {run.result.status}")
