@@ -11,7 +11,7 @@ import math
 
 from numba import njit
 
-from smcarm.model.dynamics import coriolis_coefficient, coriolis_matrix, gravity_vector, mass_matrix
+from smcarm.model.dynamics import coriolis_product, terms
 from smcarm.model.friction import sgn  # one sgn for plant and control
 
 
@@ -52,12 +52,10 @@ def equivalent_control(cp, c1, c2, q1, q2, dq1, dq2, ref, quirk_c21):
     de1, de2 = dq1 - dqd1, dq2 - dqd2
     dqr1, dqr2 = dqd1 - c1 * e1, dqd2 - c2 * e2
     ddqr1, ddqr2 = ddqd1 - c1 * de1, ddqd2 - c2 * de2
-    p = cp[:8]
-    m11, m12, m22 = mass_matrix(p, q2)
-    k11, k12, k21, k22 = coriolis_matrix(p, q2, dq1, dq2)
-    if quirk_c21:
-        k21 = coriolis_coefficient(p, q2) * q1
-    g1, g2 = gravity_vector(p, q1, q2)
-    u1 = m11 * ddqr1 + m12 * ddqr2 + k11 * dqr1 + k12 * dqr2 + g1
-    u2 = m12 * ddqr1 + m22 * ddqr2 + k21 * dqr1 + k22 * dqr2 + g2
+    m11, m12, m22, h, g1, g2 = terms(cp, q1, q2)  # the model arm sits at cp[0:8]
+    k1, k2 = coriolis_product(h, dq1, dq2, dqr1, dqr2)
+    if quirk_c21:  # the code builds C21 = h q1 instead of h dq1
+        k2 = h * q1 * dqr1
+    u1 = m11 * ddqr1 + m12 * ddqr2 + k1 + g1
+    u2 = m12 * ddqr1 + m22 * ddqr2 + k2 + g2
     return u1, u2, surface(c1, e1, de1), surface(c2, e2, de2)

@@ -37,21 +37,50 @@ PHYSICAL, THESIS_PRINTED, THESIS_CODE = 0, 1, 2
 
 
 @njit(cache=True, error_model="numpy")
-def mass_matrix(p, q2):
-    """Inertia matrix entries ``(M11, M12, M22)`` of M(q); M21 = M12."""
+def terms(p, q1, q2):
+    """Every configuration-dependent term in one pass: the one place of the equations.
+
+    Returns ``(M11, M12, M22, h, G1, G2)`` with M21 = M12 and
+    C(q, dq) = [[-h dq2, -h (dq1 + dq2)], [h dq1, 0]] (so dM/dt − 2C is skew).
+    One flat body keeps the hot path to a single call and lets the compiler share
+    sin q2 and cos q2.
+    """
     m1, m2, l1, l2 = p[M1], p[M2], p[L1], p[L2]
+    model = int(p[MODEL])
     c2 = math.cos(q2)
+    s2 = math.sin(q2)
     m11 = m1 * l1 * l1 + m2 * (l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * c2)
     m12 = m2 * (l2 * l2 + l1 * l2 * c2)
     m22 = m2 * l2 * l2
-    model = int(p[MODEL])
+    c12 = math.cos(q1 + q2)
+    if model == THESIS_CODE:
+        # the appendix S-function: no inertias, m2 r1 sin q2, gravity without g and
+        # with cos q2 where cos q1 belongs
+        h = m2 * l1 * s2
+        g2 = m2 * l2 * c12
+        return m11, m12, m22, h, (m1 + m2) * l1 * c2 + g2, g2
     if model == PHYSICAL:
         m11 += p[I1] + p[I2]
         m12 += p[I2]
         m22 += p[I2]
-    elif model == THESIS_PRINTED:
+    else:  # thesis-printed, eq. 3.60
         m22 += p[I2]
-    return m11, m12, m22
+    g = p[G]
+    g2 = m2 * g * l2 * c12
+    return m11, m12, m22, m2 * l1 * l2 * s2, (m1 + m2) * g * l1 * math.cos(q1) + g2, g2
+
+
+@njit(cache=True, error_model="numpy")
+def coriolis_product(h, dq1, dq2, v1, v2):
+    """C(q, dq) v with C = [[-h dq2, -h (dq1 + dq2)], [h dq1, 0]]."""
+    return -h * (dq2 * v1 + (dq1 + dq2) * v2), h * dq1 * v1
+
+
+@njit(cache=True, error_model="numpy")
+def mass_matrix(p, q2):
+    """Inertia matrix entries ``(M11, M12, M22)`` of M(q); M21 = M12."""
+    t = terms(p, 0.0, q2)
+    return t[0], t[1], t[2]
 
 
 @njit(cache=True, error_model="numpy")
@@ -60,46 +89,38 @@ def coriolis_coefficient(p, q2):
 
     Physically h = m2 l1 l2 sin q2; the appendix code writes m2 r1 sin q2.
     """
-    if int(p[MODEL]) == THESIS_CODE:
-        return p[M2] * p[L1] * math.sin(q2)
-    return p[M2] * p[L1] * p[L2] * math.sin(q2)
+    return terms(p, 0.0, q2)[3]
 
 
 @njit(cache=True, error_model="numpy")
 def coriolis_matrix(p, q2, dq1, dq2):
     """Entries ``(C11, C12, C21, C22)`` of C(q, dq), chosen so dM/dt - 2C is skew."""
     h = coriolis_coefficient(p, q2)
-    return -h * dq2, -h * (dq1 + dq2), h * dq1, 0.0
+    return -h * dq2, -h * (dq1 + dq2), h * dq1, 0.0  # the matrix behind coriolis_product
 
 
 @njit(cache=True, error_model="numpy")
 def gravity_vector(p, q1, q2):
     """Gravity torques ``(G1, G2)``; the appendix code's version for thesis-code."""
-    m1, m2, l1, l2 = p[M1], p[M2], p[L1], p[L2]
-    c12 = math.cos(q1 + q2)
-    if int(p[MODEL]) == THESIS_CODE:
-        g2 = m2 * l2 * c12
-        return (m1 + m2) * l1 * math.cos(q2) + g2, g2
-    g = p[G]
-    g2 = m2 * g * l2 * c12
-    return (m1 + m2) * g * l1 * math.cos(q1) + g2, g2
+    t = terms(p, q1, q2)
+    return t[4], t[5]
 
 
 @njit(cache=True, error_model="numpy")
 def bias_forces(p, q1, q2, dq1, dq2):
     """``C(q, dq) dq + G(q)``, the torque needed to hold ddq = 0."""
-    c11, c12, c21, c22 = coriolis_matrix(p, q2, dq1, dq2)
-    g1, g2 = gravity_vector(p, q1, q2)
-    return c11 * dq1 + c12 * dq2 + g1, c21 * dq1 + c22 * dq2 + g2
+    m11, m12, m22, h, g1, g2 = terms(p, q1, q2)
+    k1, k2 = coriolis_product(h, dq1, dq2, dq1, dq2)
+    return k1 + g1, k2 + g2
 
 
 @njit(cache=True, error_model="numpy")
 def forward_dynamics(p, q1, q2, dq1, dq2, tau1, tau2):
     """Joint accelerations ``(ddq1, ddq2)`` for the net joint torque ``tau``."""
-    m11, m12, m22 = mass_matrix(p, q2)
-    b1, b2 = bias_forces(p, q1, q2, dq1, dq2)
-    r1 = tau1 - b1
-    r2 = tau2 - b2
+    m11, m12, m22, h, g1, g2 = terms(p, q1, q2)
+    k1, k2 = coriolis_product(h, dq1, dq2, dq1, dq2)
+    r1 = tau1 - k1 - g1
+    r2 = tau2 - k2 - g2
     det = m11 * m22 - m12 * m12
     return (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
 
@@ -107,9 +128,9 @@ def forward_dynamics(p, q1, q2, dq1, dq2, tau1, tau2):
 @njit(cache=True, error_model="numpy")
 def inverse_dynamics(p, q1, q2, dq1, dq2, ddq1, ddq2):
     """Joint torques ``M ddq + C dq + G`` that produce ``ddq``."""
-    m11, m12, m22 = mass_matrix(p, q2)
-    b1, b2 = bias_forces(p, q1, q2, dq1, dq2)
-    return m11 * ddq1 + m12 * ddq2 + b1, m12 * ddq1 + m22 * ddq2 + b2
+    m11, m12, m22, h, g1, g2 = terms(p, q1, q2)
+    k1, k2 = coriolis_product(h, dq1, dq2, dq1, dq2)
+    return m11 * ddq1 + m12 * ddq2 + k1 + g1, m12 * ddq1 + m22 * ddq2 + k2 + g2
 
 
 @njit(cache=True, error_model="numpy")
