@@ -45,11 +45,11 @@ SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0  # scipy's RK45 step control
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def rhs(t, x, dx, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
-    """dx/dt of the closed loop. With ``held`` the torque is (th1, th2), held by a
-    sampled-data controller, and the controller state does not move."""
+def rhs(t, ref, x, dx, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
+    """dx/dt of the closed loop; ``ref`` is the reference at ``t`` (the caller keeps
+    it, since RK stages share times). With ``held`` the torque is (th1, th2), held
+    by a sampled-data controller, and the controller state does not move."""
     q1, q2, dq1, dq2 = x[0], x[1], x[2], x[3]
-    ref = reference(rp, t)
     if held:
         tau1, tau2 = th1, th2
         for i in range(nc):
@@ -73,16 +73,24 @@ def rhs(t, x, dx, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def rk_stages(A, C, t, x, h, K, xs, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
-    """Fill K[1:len(C)] given K[0] = f(t, x): the generic explicit RK step."""
+def rk_stages(A, C, t, ref, x, h, K, xs, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
+    """Fill K[1:len(C)] given K[0] = f(t, x) and the reference ``ref`` at ``t``: the
+    generic explicit RK step. Returns the last stage's time and reference, which
+    the caller reuses when its next evaluation falls on that time."""
     n = x.shape[0]
+    t_ref = t
     for s in range(1, C.shape[0]):
+        ts = t + C[s] * h
+        if ts != t_ref:
+            ref = reference(rp, ts)
+            t_ref = ts
         for i in range(n):
             acc = 0.0
             for j in range(s):
                 acc += A[s, j] * K[j, i]
             xs[i] = x[i] + h * acc
-        rhs(t + C[s] * h, xs, K[s], nc, held, th1, th2, pp, fp, dp, code, cp, rp)
+        rhs(ts, ref, xs, K[s], nc, held, th1, th2, pp, fp, dp, code, cp, rp)
+    return t_ref, ref
 
 
 @njit(cache=True, error_model="numpy")
@@ -151,7 +159,8 @@ def run_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
     stats[S_H_MIN] = math.inf
     stats[S_T_COLLAPSE] = math.nan
     stats[S_STIFF] = -1.0
-    rhs(t, x, K[0], nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
+    ref = reference(rp, t)
+    rhs(t, ref, x, K[0], nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
     evals = 1
     record(out[0], t, x, nc, code, cp, rp, fp)
     k_out = 1
@@ -169,7 +178,7 @@ def run_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
         h0 = min(h0, t_end - t)
         for i in range(n):
             xs[i] = x[i] + h0 * K[0, i]
-        rhs(t + h0, xs, K[1], nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
+        rhs(t + h0, reference(rp, t + h0), xs, K[1], nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
         evals += 1
         for i in range(m):
             scaled[i] = (K[1, i] - K[0, i]) / (atol + abs(x[i]) * rtol)
@@ -201,13 +210,15 @@ def run_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
             if t_new > t_end:
                 t_new = t_end
             hh = t_new - t
-            rk_stages(A, C, t, x, hh, K, xs, nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
+            t_last, ref_last = rk_stages(A, C, t, ref, x, hh, K, xs, nc, False, 0.0, 0.0,
+                                         pp, fp, dp, code, cp, rp)
             for i in range(n):
                 acc = 0.0
                 for j in range(ns):
                     acc += B[j] * K[j, i]
                 xn[i] = x[i] + hh * acc
-            rhs(t_new, xn, K[ns], nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
+            ref_new = ref_last if t_last == t_new else reference(rp, t_new)
+            rhs(t_new, ref_new, xn, K[ns], nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
             evals += ns
             worst = 0
             wmax = -1.0
@@ -252,6 +263,7 @@ def run_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
                         stats[S_T_COLLAPSE] = t
                     stats[S_COLLAPSED] += 1.0
                 t = t_new
+                ref = ref_new
                 for i in range(n):
                     x[i] = xn[i]
                     K[0, i] = K[ns, i]
@@ -306,6 +318,8 @@ def run_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
     evals = 0
     status = OK
     t = 0.0
+    t_ref = 0.0
+    ref = reference(rp, 0.0)  # the reference last evaluated, at t_ref
     for k in range(samples + 1):
         t = k * period
         q1, q2, dq1, dq2 = x[0], x[1], x[2], x[3]
@@ -314,7 +328,9 @@ def run_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
             q2 += noise[0] * np.random.standard_normal()
             dq1 += noise[1] * np.random.standard_normal()
             dq2 += noise[1] * np.random.standard_normal()
-        ref = reference(rp, t)
+        if t != t_ref:
+            ref = reference(rp, t)
+            t_ref = t
         u = controller_output(code, cp, t, q1, q2, dq1, dq2, ref, x[4:4 + nc])
         if k % output_every == 0 and k_out < out.shape[0]:
             record_held(out[k_out], t, x, nc, ref, u, fp)
@@ -324,8 +340,12 @@ def run_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
         controller_derivative(code, cp, t, q1, q2, dq1, dq2, ref, x[4:4 + nc], dxc)
         for sub in range(substeps):
             ts = t + sub * h
-            rhs(ts, x, K[0], nc, True, u[0], u[1], pp, fp, dp, code, cp, rp)
-            rk_stages(A, C, ts, x, h, K, xs, nc, True, u[0], u[1], pp, fp, dp, code, cp, rp)
+            if ts != t_ref:
+                ref = reference(rp, ts)
+                t_ref = ts
+            rhs(ts, ref, x, K[0], nc, True, u[0], u[1], pp, fp, dp, code, cp, rp)
+            t_ref, ref = rk_stages(A, C, ts, ref, x, h, K, xs, nc, True, u[0], u[1],
+                                   pp, fp, dp, code, cp, rp)
             for i in range(n):
                 acc = 0.0
                 for j in range(ns):
