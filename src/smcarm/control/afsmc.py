@@ -12,9 +12,9 @@ import numpy as np
 from numba import njit
 
 from smcarm import _validate as v
-from smcarm.control.base import HEADER, Q_C21, Controller
-from smcarm.control.fuzzy import (FuzzyBasis, adaptation, adaptive_law_inputs, compensation,
-                                  pack_fuzzy)
+from smcarm.control.base import HEADER, Q_ADAPTIVE_DE, Q_ADAPTIVE_INPUTS, Q_C21, Controller
+from smcarm.control.fuzzy import (FuzzyBasis, adaptation, adaptive_law_inputs,
+                                  compensate_and_adapt, compensation, pack_fuzzy)
 from smcarm.control.surface import equivalent_control, sat
 
 CODE = 2
@@ -77,13 +77,19 @@ class AFSMC(AdaptiveFuzzy, Controller):
 
 
 @njit(cache=True, error_model="numpy")
+def _torque(cp, u1, u2, s1, s2, f1, f2):
+    g = HEADER
+    phi = cp[g + 4]
+    return u1 + f1 - cp[g + 2] * sat(s1, phi), u2 + f2 - cp[g + 3] * sat(s2, phi), f1, f2, s1, s2
+
+
+@njit(cache=True, error_model="numpy")
 def output(cp, t, q1, q2, dq1, dq2, ref, xc):
     g = HEADER
     bits = int(cp[10])
     u1, u2, s1, s2 = equivalent_control(cp, cp[g], cp[g + 1], q1, q2, dq1, dq2, ref, bits & Q_C21)
     f1, f2 = compensation(cp, FUZZY, xc, 0, dq1, dq2)
-    phi = cp[g + 4]
-    return u1 + f1 - cp[g + 2] * sat(s1, phi), u2 + f2 - cp[g + 3] * sat(s2, phi), f1, f2, s1, s2
+    return _torque(cp, u1, u2, s1, s2, f1, f2)
 
 
 @njit(cache=True, error_model="numpy")
@@ -91,3 +97,16 @@ def derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
     g = HEADER
     s1, s2, x1, x2 = adaptive_law_inputs(cp[g], cp[g + 1], q1, q2, dq1, dq2, ref, int(cp[10]))
     adaptation(cp, FUZZY, s1, s2, x1, x2, dxc, 0)
+
+
+@njit(cache=True, error_model="numpy")
+def output_and_derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
+    """`output` and `derivative` at one point, each membership computed once."""
+    bits = int(cp[10])
+    if bits & (Q_ADAPTIVE_INPUTS | Q_ADAPTIVE_DE):  # the law sees other inputs
+        derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc)
+        return output(cp, t, q1, q2, dq1, dq2, ref, xc)
+    g = HEADER
+    u1, u2, s1, s2 = equivalent_control(cp, cp[g], cp[g + 1], q1, q2, dq1, dq2, ref, bits & Q_C21)
+    f1, f2 = compensate_and_adapt(cp, FUZZY, xc, 0, dq1, dq2, s1, s2, dxc)
+    return _torque(cp, u1, u2, s1, s2, f1, f2)

@@ -15,9 +15,9 @@ from numba import njit
 
 from smcarm import _validate as v
 from smcarm.control.afsmc import AdaptiveFuzzy
-from smcarm.control.base import HEADER, Q_C21, Controller
-from smcarm.control.fuzzy import (FuzzyBasis, adaptation, adaptive_law_inputs, compensation,
-                                  pack_fuzzy)
+from smcarm.control.base import HEADER, Q_ADAPTIVE_DE, Q_ADAPTIVE_INPUTS, Q_C21, Controller
+from smcarm.control.fuzzy import (FuzzyBasis, adaptation, adaptive_law_inputs,
+                                  compensate_and_adapt, compensation, pack_fuzzy)
 from smcarm.control.stsmc import derivative as twisting_derivative
 from smcarm.control.stsmc import twisting, twisting_gains
 from smcarm.control.surface import equivalent_control
@@ -80,3 +80,18 @@ def derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
     twisting_derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc)
     s1, s2, x1, x2 = adaptive_law_inputs(cp[g], cp[g + 1], q1, q2, dq1, dq2, ref, int(cp[10]))
     adaptation(cp, FUZZY, s1, s2, x1, x2, dxc, 2)
+
+
+@njit(cache=True, error_model="numpy")
+def output_and_derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
+    """`output` and `derivative` at one point, each membership computed once."""
+    bits = int(cp[10])
+    if bits & (Q_ADAPTIVE_INPUTS | Q_ADAPTIVE_DE):  # the law sees other inputs
+        derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc)
+        return output(cp, t, q1, q2, dq1, dq2, ref, xc)
+    g = HEADER
+    u1, u2, s1, s2 = equivalent_control(cp, cp[g], cp[g + 1], q1, q2, dq1, dq2, ref, bits & Q_C21)
+    w1, w2 = twisting(cp, g + 2, s1, s2, xc, bits)
+    twisting_derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc)
+    f1, f2 = compensate_and_adapt(cp, FUZZY, xc, 2, dq1, dq2, s1, s2, dxc)
+    return u1 + w1 + f1, u2 + w2 + f2, f1, f2, s1, s2

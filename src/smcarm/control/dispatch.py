@@ -50,3 +50,16 @@ def controller_derivative(code, cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
         afstsmc.derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc)
     elif code == pid.CODE:
         pid.derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc)
+
+
+@njit(cache=True, error_model="numpy")
+def controller_step(code, cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
+    """`controller_output` and `controller_derivative` at one point, sharing work."""
+    if code == afsmc.CODE:
+        r = afsmc.output_and_derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc)
+        return (_clip(r[0], cp[TAU_MAX]), _clip(r[1], cp[TAU_MAX + 1]), r[2], r[3], r[4], r[5])
+    if code == afstsmc.CODE:
+        r = afstsmc.output_and_derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc)
+        return (_clip(r[0], cp[TAU_MAX]), _clip(r[1], cp[TAU_MAX + 1]), r[2], r[3], r[4], r[5])
+    controller_derivative(code, cp, t, q1, q2, dq1, dq2, ref, xc, dxc)
+    return controller_output(code, cp, t, q1, q2, dq1, dq2, ref, xc)

@@ -147,6 +147,39 @@ def adaptation(cp, off, s1, s2, x1, x2, dxc, xoff):
 
 
 @njit(cache=True, error_model="numpy")
+def compensate_and_adapt(cp, off, xc, xoff, x1, x2, s1, s2, dxc):
+    """F̂ and dθ/dt together when compensation and adaptive law see the same inputs
+    (x1, x2): each membership is computed once. Returns (F̂1, F̂2)."""
+    n = int(cp[off])
+    width, eps = cp[off + 1], cp[off + 2]
+    centres = cp[off + FUZZY_HEAD:off + FUZZY_HEAD + n]
+    f1 = _estimate_adapt(centres, width, eps, cp[off + 3], s1, x1, xc[xoff:xoff + n],
+                         dxc[xoff:xoff + n])
+    f2 = _estimate_adapt(centres, width, eps, cp[off + 4], s2, x2, xc[xoff + n:xoff + 2 * n],
+                         dxc[xoff + n:xoff + 2 * n])
+    return f1, f2
+
+
+@njit(cache=True, error_model="numpy")
+def _estimate_adapt(centres, width, epsilon, gamma, s, x, theta, dtheta):
+    total = epsilon
+    for l in range(centres.shape[0]):
+        dtheta[l] = membership(centres[l], width, x)
+        total += dtheta[l]
+    if not total > 0.0:
+        for l in range(centres.shape[0]):
+            dtheta[l] = 0.0
+        return 0.0
+    f = 0.0
+    gain = -s / gamma
+    for l in range(centres.shape[0]):
+        xi = dtheta[l] / total
+        f += theta[l] * xi
+        dtheta[l] = gain * xi
+    return f
+
+
+@njit(cache=True, error_model="numpy")
 def adaptive_law_inputs(c1, c2, q1, q2, dq1, dq2, ref, bits):
     """(s1, s2, x1, x2) that drive the adaptive law, with the code's quirks 1–2 if set.
 

@@ -20,7 +20,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from smcarm.control.dispatch import controller_derivative, controller_output
+from smcarm.control.dispatch import controller_output, controller_step
 from smcarm.control.references import reference
 from smcarm.model.disturbance import disturbance_torque
 from smcarm.model.dynamics import forward_dynamics
@@ -55,9 +55,8 @@ def rhs(t, ref, x, dx, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
         for i in range(nc):
             dx[4 + i] = 0.0
     else:
-        out = controller_output(code, cp, t, q1, q2, dq1, dq2, ref, x[4:4 + nc])
+        out = controller_step(code, cp, t, q1, q2, dq1, dq2, ref, x[4:4 + nc], dx[4:4 + nc])
         tau1, tau2 = out[0], out[1]
-        controller_derivative(code, cp, t, q1, q2, dq1, dq2, ref, x[4:4 + nc], dx[4:4 + nc])
     f1, f2 = friction_torque(fp, dq1, dq2)
     d1, d2 = disturbance_torque(dp, t)
     ddq1, ddq2 = forward_dynamics(pp, q1, q2, dq1, dq2, tau1 + d1 - f1, tau2 + d2 - f2)
@@ -84,7 +83,12 @@ def rk_stages(A, C, t, ref, x, h, K, xs, nc, held, th1, th2, pp, fp, dp, code, c
         if ts != t_ref:
             ref = reference(rp, ts)
             t_ref = ts
+        # a held controller's state does not move: copy it instead of combining it
+        skip_lo, skip_hi = (4, 4 + nc) if held else (n, n)
         for i in range(n):
+            if skip_lo <= i < skip_hi:
+                xs[i] = x[i]
+                continue
             acc = 0.0
             for j in range(s):
                 acc += A[s, j] * K[j, i]
@@ -331,13 +335,12 @@ def run_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
         if t != t_ref:
             ref = reference(rp, t)
             t_ref = t
-        u = controller_output(code, cp, t, q1, q2, dq1, dq2, ref, x[4:4 + nc])
+        u = controller_step(code, cp, t, q1, q2, dq1, dq2, ref, x[4:4 + nc], dxc)
         if k % output_every == 0 and k_out < out.shape[0]:
             record_held(out[k_out], t, x, nc, ref, u, fp)
             k_out += 1
         if k == samples:
             break
-        controller_derivative(code, cp, t, q1, q2, dq1, dq2, ref, x[4:4 + nc], dxc)
         for sub in range(substeps):
             ts = t + sub * h
             if ts != t_ref:
@@ -347,6 +350,8 @@ def run_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
             t_ref, ref = rk_stages(A, C, ts, ref, x, h, K, xs, nc, True, u[0], u[1],
                                    pp, fp, dp, code, cp, rp)
             for i in range(n):
+                if 4 <= i < 4 + nc:  # the controller state moves once per sample, below
+                    continue
                 acc = 0.0
                 for j in range(ns):
                     acc += B[j] * K[j, i]
