@@ -198,7 +198,7 @@ def cmd_reproduce(args) -> int:
     rep = reproduce(presets, args.overrides, _progress(args), convergence=not args.no_convergence,
                     on_done=saved)
     _end_progress(args)
-    paths = write_outputs(rep, out, figures=not args.no_figures)
+    paths = write_outputs(rep, out, figures=not args.no_figures, save_runs=False)
     supported = sum(1 for c in rep.claims if c.supported)
     print(f"reproduced {', '.join(presets)} in {rep.elapsed:.1f} s of simulation; "
           f"{supported} of {len(rep.claims)} checked claims supported")

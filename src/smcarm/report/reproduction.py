@@ -27,8 +27,10 @@ RECORD_KEYS = ("scenario", "controller", "label", "setting", "joint", "metric", 
 
 
 def write_outputs(rep: Reproduction, out: Path, *, figures: bool = True,
-                  formats=("png", "svg")) -> dict[str, Path]:
-    """Write everything into ``out``; each file atomically. Returns the main paths."""
+                  formats=("png", "svg"), save_runs: bool = True) -> dict[str, Path]:
+    """Write everything into ``out``; each file atomically. Returns the main paths.
+
+    ``save_runs=False`` when the runs were saved already as they finished."""
     out = Path(out)
     records = rep.records()
     strict = json.dumps(finite_json(records), indent=1, allow_nan=False)
@@ -36,7 +38,7 @@ def write_outputs(rep: Reproduction, out: Path, *, figures: bool = True,
              "metrics.csv": atomic_text(out / "metrics.csv", records_csv(records))}
     for name, sc in rep.scenarios.items():
         atomic_text(out / "scenarios" / f"{name}.toml", to_toml(sc))
-    for (preset, label), run in rep.runs.items():
+    for (preset, label), run in rep.runs.items() if save_runs else ():
         run.result.save(out / "runs" / preset / f"{label}.npz")
     atomic_text(out / "convergence.csv", convergence_csv(rep))
     fig_paths = {}
