@@ -77,9 +77,11 @@ class Disturbance:
         out = np.zeros(_HEAD + 3 * NOISE_TERMS)
         out[:_HEAD] = (KINDS[self.kind], *self.amplitude, self.frequency,
                        self.start if self.kind == "step" else self.phase)
-        rng = np.random.default_rng(self.seed)
-        out[_HEAD:_HEAD + NOISE_TERMS] = self.frequency * (np.arange(NOISE_TERMS) + rng.random(NOISE_TERMS)) / NOISE_TERMS
-        out[_HEAD + NOISE_TERMS:] = rng.uniform(0.0, 2.0 * math.pi, 2 * NOISE_TERMS)
+        if self.kind == "noise":  # a generator costs ~50 µs: only where it is used
+            rng = np.random.default_rng(self.seed)
+            out[_HEAD:_HEAD + NOISE_TERMS] = (self.frequency * (np.arange(NOISE_TERMS)
+                                              + rng.random(NOISE_TERMS)) / NOISE_TERMS)
+            out[_HEAD + NOISE_TERMS:] = rng.uniform(0.0, 2.0 * math.pi, 2 * NOISE_TERMS)
         out.setflags(write=False)
         return out
 
