@@ -111,7 +111,8 @@ def cmd_show(args) -> int:
 def cmd_presets(args) -> int:
     from smcarm.scenario import load, preset_names
     for name in preset_names():
-        print(f"{name:18s} {load(name).description.split('.')[0]}.")
+        text = load(name).description
+        print(f"{name:18s} {text if len(text) <= 100 else text[:97].rsplit(' ', 1)[0] + ' ...'}")
     return 0
 
 

@@ -515,3 +515,12 @@ def test_with_settings():
     other = sc.with_settings(SETTINGS["ode45"], "ode45")
     assert other.settings == SETTINGS["ode45"] and other.setting_name == "ode45"
     assert dataclasses.replace(other, settings=sc.settings, setting_name=sc.setting_name) == sc
+
+
+def test_bad_set_value_names_the_option_not_a_file_line():
+    # the value came from --set, so a line of the file would point at a good value
+    with pytest.raises(ScenarioError) as exc:
+        load("physical", ["arm.masses=[-1, 1]"])
+    msg = str(exc.value)
+    assert msg.startswith("physical.toml (--set arm.masses): arm.masses[0] must be"), msg
+    assert not re.match(r"^physical\.toml:\d+", msg)

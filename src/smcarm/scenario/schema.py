@@ -191,7 +191,8 @@ def load(name_or_path: str, overrides: list[str] = ()) -> Scenario:
         raise ScenarioError(f"{path.name}: invalid TOML: {exc}") from None
     for item in overrides:
         apply_override(data, item)
-    return from_dict(data, source=path.name, text=text)
+    keys = {item.partition("=")[0].strip() for item in overrides}
+    return from_dict(data, source=path.name, text=text, overridden=keys)
 
 
 def apply_override(data: dict, item: str) -> None:
@@ -217,9 +218,13 @@ def apply_override(data: dict, item: str) -> None:
     node[parts[-1]] = parsed
 
 
-def from_dict(data: dict, *, source: str = "<dict>", text: str = "") -> Scenario:
-    """Validate raw scenario data (as parsed from TOML) into a `Scenario`."""
-    ctx = _Context(source, text)
+def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
+              overridden=frozenset()) -> Scenario:
+    """Validate raw scenario data (as parsed from TOML) into a `Scenario`.
+
+    ``overridden``: dotted keys set by ``--set``; errors in them name the option, not
+    a line of the file."""
+    ctx = _Context(source, text, overridden)
     top = {"name", "description", "arm", "friction", "disturbance", "noise", "mismatch",
            "reference", "simulation", "metrics", "outputs", "controllers"}
     ctx.unknown(data, top, "")
@@ -287,11 +292,17 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "") -> Scenario
 # -- validation helpers -----------------------------------------------------------------
 
 class _Context:
-    def __init__(self, source: str, text: str):
+    def __init__(self, source: str, text: str, overridden=frozenset()):
         self.source = source
         self.lines = text.splitlines()
+        self.overridden = set(overridden)
 
     def error(self, dotted: str, message: str) -> ScenarioError:
+        base = re.sub(r"\[\d+\]$", "", dotted)
+        setting = next((k for k in self.overridden
+                        if base == k or base.startswith(k + ".") or k.startswith(base + ".")), None)
+        if setting is not None:
+            return ScenarioError(f"{self.source} (--set {setting}): {message}")
         line = self._line(dotted)
         where = f"{self.source}:{line}" if line else self.source
         return ScenarioError(f"{where}: {message}")
