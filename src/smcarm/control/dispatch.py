@@ -22,6 +22,12 @@ def _clip(x, limit):
 
 
 @njit(cache=True, error_model="numpy")
+def _saturate(r, cp):
+    """A controller's (tau1, tau2, F̂1, F̂2, s1, s2) with the torque limits applied."""
+    return (_clip(r[0], cp[TAU_MAX]), _clip(r[1], cp[TAU_MAX + 1]), r[2], r[3], r[4], r[5])
+
+
+@njit(cache=True, error_model="numpy")
 def controller_output(code, cp, t, q1, q2, dq1, dq2, ref, xc):
     """(tau1, tau2, F̂1, F̂2, s1, s2): the applied (saturated) torque and diagnostics."""
     if code == smc.CODE:
@@ -36,7 +42,7 @@ def controller_output(code, cp, t, q1, q2, dq1, dq2, ref, xc):
         r = pid.output(cp, t, q1, q2, dq1, dq2, ref, xc)
     else:
         r = ctc.output(cp, t, q1, q2, dq1, dq2, ref, xc)
-    return (_clip(r[0], cp[TAU_MAX]), _clip(r[1], cp[TAU_MAX + 1]), r[2], r[3], r[4], r[5])
+    return _saturate(r, cp)
 
 
 @njit(cache=True, error_model="numpy")
@@ -57,9 +63,9 @@ def controller_step(code, cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
     """`controller_output` and `controller_derivative` at one point, sharing work."""
     if code == afsmc.CODE:
         r = afsmc.output_and_derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc)
-        return (_clip(r[0], cp[TAU_MAX]), _clip(r[1], cp[TAU_MAX + 1]), r[2], r[3], r[4], r[5])
+        return _saturate(r, cp)
     if code == afstsmc.CODE:
         r = afstsmc.output_and_derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc)
-        return (_clip(r[0], cp[TAU_MAX]), _clip(r[1], cp[TAU_MAX + 1]), r[2], r[3], r[4], r[5])
+        return _saturate(r, cp)
     controller_derivative(code, cp, t, q1, q2, dq1, dq2, ref, xc, dxc)
     return controller_output(code, cp, t, q1, q2, dq1, dq2, ref, xc)
