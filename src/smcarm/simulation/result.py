@@ -43,6 +43,8 @@ class Result:
     message: str
     stats: dict
     settings: dict = field(default_factory=dict)
+    # metrics() by its arguments; not an init field, so dataclasses.replace starts afresh
+    _metrics: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @classmethod
     def from_rows(cls, controller, rows, stats_vec, labels, settings, message, stats_names):
@@ -91,6 +93,12 @@ class Result:
         all output samples; grid "0.05": trapezoid/TV on the thesis's 0.05 s grid,
         left out when the output times do not contain that grid.
         """
+        key = (grid, transient, threshold)
+        if key not in self._metrics:
+            self._metrics[key] = self._compute_metrics(grid, transient, threshold)
+        return [dict(r) for r in self._metrics[key]]
+
+    def _compute_metrics(self, grid, transient, threshold) -> list[dict]:
         out = []
         try:
             idx = mx.grid_indices(self.t, grid)
