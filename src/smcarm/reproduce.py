@@ -166,7 +166,7 @@ def _reading_jobs(scenarios) -> dict[str, tuple]:
                          ("afstsmc", "table-5.3"), ("afstsmc", "table-5.3-code-reading"),
                          ("afstsmc", "appendix")):
         sc = load("thesis-corrected", [f"controllers.{kind}.preset={preset}"] +
-                  ([f"controllers.afstsmc.basis=code"] if kind == "afstsmc" else []))
+                  (["controllers.afstsmc.basis=code"] if kind == "afstsmc" else []))
         out[f"{kind} {preset}"] = (sc, kind, None, preset)
     return out
 

@@ -50,10 +50,10 @@ def test_estimate_and_adapt_are_the_thesis_formulas(x, theta, s, gamma, basis):
     c = np.asarray(basis.centres)
     xi = xi_reference(x, c, basis.width, basis.epsilon)
     theta = np.asarray(theta)
-    got = fuzzy.estimate(c, basis.width, basis.epsilon, theta, x)
+    got = fuzzy.estimate(c, 0, 5, basis.width, basis.epsilon, theta, 0, x)
     assert got == pytest.approx(theta @ xi, rel=1e-12, abs=1e-12)
     d = np.empty(5)
-    fuzzy.adapt(c, basis.width, basis.epsilon, gamma, s, x, d)
+    fuzzy.adapt(c, 0, 5, basis.width, basis.epsilon, gamma, s, x, d, 0)
     np.testing.assert_allclose(d, -s * xi / gamma, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(basis.basis(x)[0], xi, rtol=1e-12, atol=1e-15)
 
@@ -81,9 +81,9 @@ def _scalar_loop(t, y):
     s, theta = y[0], y[1:6]
     x = _excitation(t)
     F = THETA_STAR @ xi_reference(x, CENTRES, BASIS.width, 0.0)
-    fhat = fuzzy.estimate(CENTRES, BASIS.width, 0.0, theta, x)
+    fhat = fuzzy.estimate(CENTRES, 0, 5, BASIS.width, 0.0, theta, 0, x)
     dtheta = np.empty(5)
-    fuzzy.adapt(CENTRES, BASIS.width, 0.0, GAMMA, s, x, dtheta)
+    fuzzy.adapt(CENTRES, 0, 5, BASIS.width, 0.0, GAMMA, s, x, dtheta, 0)
     return np.r_[(fhat - F - K_DAMP * s) / MASS, dtheta, K_DAMP * s * s]
 
 

@@ -9,9 +9,9 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
-from numba import njit
 
 from smcarm import _validate as v
+from smcarm._jit import kernel
 from smcarm.control.base import HEADER, Q_ADAPTIVE_DE, Q_ADAPTIVE_INPUTS, Q_C21, Controller
 from smcarm.control.fuzzy import (FuzzyBasis, adaptation, adaptive_law_inputs,
                                   compensate_and_adapt, compensation, pack_fuzzy)
@@ -76,37 +76,37 @@ class AFSMC(AdaptiveFuzzy, Controller):
         return [*self.c, *self.K, self.phi, *pack_fuzzy(self.basis, self.gamma, self.theta0)]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _torque(cp, u1, u2, s1, s2, f1, f2):
     g = HEADER
     phi = cp[g + 4]
     return u1 + f1 - cp[g + 2] * sat(s1, phi), u2 + f2 - cp[g + 3] * sat(s2, phi), f1, f2, s1, s2
 
 
-@njit(cache=True, error_model="numpy")
-def output(cp, t, q1, q2, dq1, dq2, ref, xc):
+@kernel
+def output(cp, t, q1, q2, dq1, dq2, ref, x, xo):
     g = HEADER
     bits = int(cp[10])
     u1, u2, s1, s2 = equivalent_control(cp, cp[g], cp[g + 1], q1, q2, dq1, dq2, ref, bits & Q_C21)
-    f1, f2 = compensation(cp, FUZZY, xc, 0, dq1, dq2)
+    f1, f2 = compensation(cp, FUZZY, x, xo, dq1, dq2)
     return _torque(cp, u1, u2, s1, s2, f1, f2)
 
 
-@njit(cache=True, error_model="numpy")
-def derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
+@kernel
+def derivative(cp, t, q1, q2, dq1, dq2, ref, x, xo, dx, do):
     g = HEADER
     s1, s2, x1, x2 = adaptive_law_inputs(cp[g], cp[g + 1], q1, q2, dq1, dq2, ref, int(cp[10]))
-    adaptation(cp, FUZZY, s1, s2, x1, x2, dxc, 0)
+    adaptation(cp, FUZZY, s1, s2, x1, x2, dx, do)
 
 
-@njit(cache=True, error_model="numpy")
-def output_and_derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
+@kernel
+def output_and_derivative(cp, t, q1, q2, dq1, dq2, ref, x, xo, dx, do):
     """`output` and `derivative` at one point, each membership computed once."""
     bits = int(cp[10])
     if bits & (Q_ADAPTIVE_INPUTS | Q_ADAPTIVE_DE):  # the law sees other inputs
-        derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc)
-        return output(cp, t, q1, q2, dq1, dq2, ref, xc)
+        derivative(cp, t, q1, q2, dq1, dq2, ref, x, xo, dx, do)
+        return output(cp, t, q1, q2, dq1, dq2, ref, x, xo)
     g = HEADER
     u1, u2, s1, s2 = equivalent_control(cp, cp[g], cp[g + 1], q1, q2, dq1, dq2, ref, bits & Q_C21)
-    f1, f2 = compensate_and_adapt(cp, FUZZY, xc, 0, dq1, dq2, s1, s2, dxc)
+    f1, f2 = compensate_and_adapt(cp, FUZZY, x, xo, dq1, dq2, s1, s2, dx, do)
     return _torque(cp, u1, u2, s1, s2, f1, f2)

@@ -11,9 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import ClassVar
 
-from numba import njit
-
 from smcarm import _validate as v
+from smcarm._jit import kernel
 from smcarm.control.afsmc import AdaptiveFuzzy
 from smcarm.control.base import HEADER, Q_ADAPTIVE_DE, Q_ADAPTIVE_INPUTS, Q_C21, Controller
 from smcarm.control.fuzzy import (FuzzyBasis, adaptation, adaptive_law_inputs,
@@ -64,34 +63,34 @@ class AFSTSMC(AdaptiveFuzzy, Controller):
         return [*self.c, *self.k_sqrt, *self.k_int, *pack_fuzzy(self.basis, self.gamma, self.theta0)]
 
 
-@njit(cache=True, error_model="numpy")
-def output(cp, t, q1, q2, dq1, dq2, ref, xc):
+@kernel
+def output(cp, t, q1, q2, dq1, dq2, ref, x, xo):
     g = HEADER
     bits = int(cp[10])
     u1, u2, s1, s2 = equivalent_control(cp, cp[g], cp[g + 1], q1, q2, dq1, dq2, ref, bits & Q_C21)
-    w1, w2 = twisting(cp, g + 2, s1, s2, xc, bits)
-    f1, f2 = compensation(cp, FUZZY, xc, 2, dq1, dq2)
+    w1, w2 = twisting(cp, g + 2, s1, s2, x, xo, bits)
+    f1, f2 = compensation(cp, FUZZY, x, xo + 2, dq1, dq2)
     return u1 + w1 + f1, u2 + w2 + f2, f1, f2, s1, s2
 
 
-@njit(cache=True, error_model="numpy")
-def derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
+@kernel
+def derivative(cp, t, q1, q2, dq1, dq2, ref, x, xo, dx, do):
     g = HEADER
-    twisting_derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc)
+    twisting_derivative(cp, t, q1, q2, dq1, dq2, ref, x, xo, dx, do)
     s1, s2, x1, x2 = adaptive_law_inputs(cp[g], cp[g + 1], q1, q2, dq1, dq2, ref, int(cp[10]))
-    adaptation(cp, FUZZY, s1, s2, x1, x2, dxc, 2)
+    adaptation(cp, FUZZY, s1, s2, x1, x2, dx, do + 2)
 
 
-@njit(cache=True, error_model="numpy")
-def output_and_derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
+@kernel
+def output_and_derivative(cp, t, q1, q2, dq1, dq2, ref, x, xo, dx, do):
     """`output` and `derivative` at one point, each membership computed once."""
     bits = int(cp[10])
     if bits & (Q_ADAPTIVE_INPUTS | Q_ADAPTIVE_DE):  # the law sees other inputs
-        derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc)
-        return output(cp, t, q1, q2, dq1, dq2, ref, xc)
+        derivative(cp, t, q1, q2, dq1, dq2, ref, x, xo, dx, do)
+        return output(cp, t, q1, q2, dq1, dq2, ref, x, xo)
     g = HEADER
     u1, u2, s1, s2 = equivalent_control(cp, cp[g], cp[g + 1], q1, q2, dq1, dq2, ref, bits & Q_C21)
-    w1, w2 = twisting(cp, g + 2, s1, s2, xc, bits)
-    twisting_derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc)
-    f1, f2 = compensate_and_adapt(cp, FUZZY, xc, 2, dq1, dq2, s1, s2, dxc)
+    w1, w2 = twisting(cp, g + 2, s1, s2, x, xo, bits)
+    twisting_derivative(cp, t, q1, q2, dq1, dq2, ref, x, xo, dx, do)
+    f1, f2 = compensate_and_adapt(cp, FUZZY, x, xo + 2, dq1, dq2, s1, s2, dx, do + 2)
     return u1 + w1 + f1, u2 + w2 + f2, f1, f2, s1, s2

@@ -9,9 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from numba import njit
-
 from smcarm import _validate as v
+from smcarm._jit import kernel
 from smcarm.control.base import HEADER, Controller
 from smcarm.model.dynamics import inverse_dynamics
 
@@ -39,15 +38,15 @@ class CTC(Controller):
         return [*self.Kp, *self.Kd]
 
 
-@njit(cache=True, error_model="numpy")
-def output(cp, t, q1, q2, dq1, dq2, ref, xc):
+@kernel
+def output(cp, t, q1, q2, dq1, dq2, ref, x, xo):
     g = HEADER
     a1 = ref[4] - cp[g + 2] * (dq1 - ref[2]) - cp[g] * (q1 - ref[0])
     a2 = ref[5] - cp[g + 3] * (dq2 - ref[3]) - cp[g + 1] * (q2 - ref[1])
-    tau1, tau2 = inverse_dynamics(cp[:8], q1, q2, dq1, dq2, a1, a2)
+    tau1, tau2 = inverse_dynamics(cp, q1, q2, dq1, dq2, a1, a2)
     return tau1, tau2, 0.0, 0.0, 0.0, 0.0
 
 
-@njit(cache=True, error_model="numpy")
-def derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
+@kernel
+def derivative(cp, t, q1, q2, dq1, dq2, ref, x, xo, dx, do):
     pass

@@ -17,9 +17,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from smcarm import _validate as v
+from smcarm._jit import kernel
 
 #: Centres of NB NS ZO PS PB (thesis 5.2).
 THESIS_CENTRES = (-math.pi / 6, -math.pi / 12, 0.0, math.pi / 12, math.pi / 6)
@@ -60,60 +60,80 @@ class FuzzyBasis:
     def memberships(self, x) -> np.ndarray:
         """mu_l(x) for each set; shape (len(x), size)."""
         x = np.atleast_1d(np.asarray(x, dtype=float))
-        return np.exp(-(((x[:, None] - np.asarray(self.centres)) / self.width) ** 2))
+        out = np.empty((x.size, self.size))
+        centres = np.asarray(self.centres)
+        for k, xk in enumerate(x):
+            memberships(centres, 0, self.size, self.width, xk, out[k], 0)
+        return out
 
     def basis(self, x) -> np.ndarray:
         """xi_l(x); shape (len(x), size)."""
-        out = np.empty((np.size(x), self.size))
-        centres = np.asarray(self.centres)
-        for k, xk in enumerate(np.atleast_1d(np.asarray(x, dtype=float))):
-            normaliser = membership_sum(centres, self.width, self.epsilon, xk)
-            for l in range(self.size):
-                out[k, l] = membership(centres[l], self.width, xk) / normaliser
-        return out
+        out = self.memberships(x)
+        total = out.sum(axis=1, keepdims=True) + self.epsilon
+        return out / np.where(total > 0.0, total, 1.0)
 
 
-@njit(cache=True, error_model="numpy")
+# Compiled kernels. Vectors travel as (array, offset) pairs rather than slices: in the
+# simulator's inner loop every slice costs two atomic reference-count updates, which
+# cost more than the arithmetic here.
+
+@kernel
 def membership(centre, width, x):
     y = (x - centre) / width
     return math.exp(-y * y)
 
 
-@njit(cache=True, error_model="numpy")
-def membership_sum(centres, width, epsilon, x):
-    """Σ_l mu_l(x) + epsilon, the basis normaliser.
+@kernel
+def memberships(p, co, n, width, x, mu, mo):
+    """Write mu_l(x) for the centres p[co:co+n] into mu[mo:mo+n]; return their sum."""
+    total = 0.0
+    for l in range(n):
+        m = membership(p[co + l], width, x)
+        mu[mo + l] = m
+        total += m
+    return total
+
+
+@kernel
+def estimate(p, co, n, width, epsilon, theta, to, x):
+    """F̂ = θᵀ xi(x) for one joint: centres p[co:co+n], weights theta[to:to+n].
 
     Far outside the sets every mu_l underflows to 0; with epsilon = 0 the basis is
     then taken as 0 (no rule fires) rather than 0/0.
     """
     total = epsilon
-    for l in range(centres.shape[0]):
-        total += membership(centres[l], width, x)
-    return total if total > 0.0 else 1.0
-
-
-@njit(cache=True, error_model="numpy")
-def estimate(centres, width, epsilon, theta, x):
-    """F̂ = θᵀ xi(x) for one joint; ``theta`` has the shape of ``centres``."""
-    total = epsilon
     f = 0.0
-    for l in range(centres.shape[0]):
-        mu = membership(centres[l], width, x)
+    for l in range(n):
+        mu = membership(p[co + l], width, x)
         total += mu
-        f += theta[l] * mu
+        f += theta[to + l] * mu
     return f / total if total > 0.0 else 0.0
 
 
-@njit(cache=True, error_model="numpy")
-def adapt(centres, width, epsilon, gamma, s, x, dtheta):
-    """Write dθ/dt = −Γ⁻¹ s xi(x) for one joint into ``dtheta``."""
-    total = epsilon
-    for l in range(centres.shape[0]):
-        dtheta[l] = membership(centres[l], width, x)
-        total += dtheta[l]
+@kernel
+def adapt(p, co, n, width, epsilon, gamma, s, x, dtheta, do):
+    """Write dθ/dt = −Γ⁻¹ s xi(x) for one joint into dtheta[do:do+n]."""
+    total = epsilon + memberships(p, co, n, width, x, dtheta, do)
     gain = -s / (gamma * total) if total > 0.0 else 0.0
-    for l in range(centres.shape[0]):
-        dtheta[l] *= gain
+    for l in range(n):
+        dtheta[do + l] *= gain
+
+
+@kernel
+def estimate_and_adapt(p, co, n, width, epsilon, gamma, s, x, theta, to, dtheta, do):
+    """`estimate` and `adapt` at one input, each membership computed once."""
+    total = epsilon + memberships(p, co, n, width, x, dtheta, do)
+    if not total > 0.0:
+        for l in range(n):
+            dtheta[do + l] = 0.0
+        return 0.0
+    f = 0.0
+    gain = -s / gamma
+    for l in range(n):
+        xi = dtheta[do + l] / total
+        f += theta[to + l] * xi
+        dtheta[do + l] = gain * xi
+    return f
 
 
 # -- the adaptive-fuzzy compensation as packed for the compiled controllers ----------------
@@ -126,60 +146,35 @@ def pack_fuzzy(basis: FuzzyBasis, gamma, theta0) -> list[float]:
     return [basis.size, basis.width, basis.epsilon, *gamma, theta0, *basis.centres]
 
 
-@njit(cache=True, error_model="numpy")
-def compensation(cp, off, xc, xoff, x1, x2):
-    """(F̂1, F̂2) with weights θ1 = xc[xoff:xoff+n], θ2 = xc[xoff+n:xoff+2n]."""
+@kernel
+def compensation(cp, off, x, xo, x1, x2):
+    """(F̂1, F̂2) with weights θ1 = x[xo:xo+n], θ2 = x[xo+n:xo+2n]."""
     n = int(cp[off])
-    width, eps = cp[off + 1], cp[off + 2]
-    centres = cp[off + FUZZY_HEAD:off + FUZZY_HEAD + n]
-    return (estimate(centres, width, eps, xc[xoff:xoff + n], x1),
-            estimate(centres, width, eps, xc[xoff + n:xoff + 2 * n], x2))
+    width, eps, co = cp[off + 1], cp[off + 2], off + FUZZY_HEAD
+    return (estimate(cp, co, n, width, eps, x, xo, x1),
+            estimate(cp, co, n, width, eps, x, xo + n, x2))
 
 
-@njit(cache=True, error_model="numpy")
-def adaptation(cp, off, s1, s2, x1, x2, dxc, xoff):
-    """Write both joints' dθ/dt = −Γ⁻¹ s xi(x) into dxc[xoff:xoff+2n]."""
+@kernel
+def adaptation(cp, off, s1, s2, x1, x2, dx, do):
+    """Write both joints' dθ/dt = −Γ⁻¹ s xi(x) into dx[do:do+2n]."""
     n = int(cp[off])
-    width, eps = cp[off + 1], cp[off + 2]
-    centres = cp[off + FUZZY_HEAD:off + FUZZY_HEAD + n]
-    adapt(centres, width, eps, cp[off + 3], s1, x1, dxc[xoff:xoff + n])
-    adapt(centres, width, eps, cp[off + 4], s2, x2, dxc[xoff + n:xoff + 2 * n])
+    width, eps, co = cp[off + 1], cp[off + 2], off + FUZZY_HEAD
+    adapt(cp, co, n, width, eps, cp[off + 3], s1, x1, dx, do)
+    adapt(cp, co, n, width, eps, cp[off + 4], s2, x2, dx, do + n)
 
 
-@njit(cache=True, error_model="numpy")
-def compensate_and_adapt(cp, off, xc, xoff, x1, x2, s1, s2, dxc):
+@kernel
+def compensate_and_adapt(cp, off, x, xo, x1, x2, s1, s2, dx, do):
     """F̂ and dθ/dt together when compensation and adaptive law see the same inputs
     (x1, x2): each membership is computed once. Returns (F̂1, F̂2)."""
     n = int(cp[off])
-    width, eps = cp[off + 1], cp[off + 2]
-    centres = cp[off + FUZZY_HEAD:off + FUZZY_HEAD + n]
-    f1 = _estimate_adapt(centres, width, eps, cp[off + 3], s1, x1, xc[xoff:xoff + n],
-                         dxc[xoff:xoff + n])
-    f2 = _estimate_adapt(centres, width, eps, cp[off + 4], s2, x2, xc[xoff + n:xoff + 2 * n],
-                         dxc[xoff + n:xoff + 2 * n])
-    return f1, f2
+    width, eps, co = cp[off + 1], cp[off + 2], off + FUZZY_HEAD
+    return (estimate_and_adapt(cp, co, n, width, eps, cp[off + 3], s1, x1, x, xo, dx, do),
+            estimate_and_adapt(cp, co, n, width, eps, cp[off + 4], s2, x2, x, xo + n, dx, do + n))
 
 
-@njit(cache=True, error_model="numpy")
-def _estimate_adapt(centres, width, epsilon, gamma, s, x, theta, dtheta):
-    total = epsilon
-    for l in range(centres.shape[0]):
-        dtheta[l] = membership(centres[l], width, x)
-        total += dtheta[l]
-    if not total > 0.0:
-        for l in range(centres.shape[0]):
-            dtheta[l] = 0.0
-        return 0.0
-    f = 0.0
-    gain = -s / gamma
-    for l in range(centres.shape[0]):
-        xi = dtheta[l] / total
-        f += theta[l] * xi
-        dtheta[l] = gain * xi
-    return f
-
-
-@njit(cache=True, error_model="numpy")
+@kernel
 def adaptive_law_inputs(c1, c2, q1, q2, dq1, dq2, ref, bits):
     """(s1, s2, x1, x2) that drive the adaptive law, with the code's quirks 1–2 if set.
 

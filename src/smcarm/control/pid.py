@@ -9,9 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from numba import njit
-
 from smcarm import _validate as v
+from smcarm._jit import kernel
 from smcarm.control.base import HEADER, Controller
 from smcarm.model.dynamics import gravity_vector
 
@@ -53,21 +52,21 @@ class PID(Controller):
         return [*self.Kp, *self.Kd, *self.Ki, float(self.gravity_compensation)]
 
 
-@njit(cache=True, error_model="numpy")
-def output(cp, t, q1, q2, dq1, dq2, ref, xc):
+@kernel
+def output(cp, t, q1, q2, dq1, dq2, ref, x, xo):
     g = HEADER
     e1, e2 = q1 - ref[0], q2 - ref[1]
     de1, de2 = dq1 - ref[2], dq2 - ref[3]
-    tau1 = -cp[g] * e1 - cp[g + 2] * de1 - cp[g + 4] * xc[0]
-    tau2 = -cp[g + 1] * e2 - cp[g + 3] * de2 - cp[g + 5] * xc[1]
+    tau1 = -cp[g] * e1 - cp[g + 2] * de1 - cp[g + 4] * x[xo]
+    tau2 = -cp[g + 1] * e2 - cp[g + 3] * de2 - cp[g + 5] * x[xo + 1]
     if cp[g + 6] != 0.0:
-        g1, g2 = gravity_vector(cp[:8], q1, q2)
+        g1, g2 = gravity_vector(cp, q1, q2)
         tau1 += g1
         tau2 += g2
     return tau1, tau2, 0.0, 0.0, 0.0, 0.0
 
 
-@njit(cache=True, error_model="numpy")
-def derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
-    dxc[0] = q1 - ref[0]
-    dxc[1] = q2 - ref[1]
+@kernel
+def derivative(cp, t, q1, q2, dq1, dq2, ref, x, xo, dx, do):
+    dx[do] = q1 - ref[0]
+    dx[do + 1] = q2 - ref[1]

@@ -16,16 +16,16 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from numba import njit
 
 from smcarm import _validate as v
+from smcarm._jit import kernel
 from smcarm.model.kinematics import ELBOWS, SINGULAR_TOL, cartesian_to_joint, cartesian_to_joint_kernel
 
 SIZE = 16
 SINUSOID, STEP, QUINTIC, CIRCLE, LINE = range(5)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def quintic_profile(t, t0, duration):
     """Rest-to-rest blend (s, ds, dds) from 0 to 1 over [t0, t0 + duration]."""
     tau = (t - t0) / duration
@@ -39,7 +39,7 @@ def quintic_profile(t, t0, duration):
     return s, ds, dds
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def reference(rp, t):
     """(qd1, qd2, dqd1, dqd2, ddqd1, ddqd2) at time ``t``."""
     kind = int(rp[0])
@@ -64,7 +64,7 @@ def reference(rp, t):
     return cartesian_reference(rp, t)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def cartesian_path(rp, t):
     """End-effector (x, y, dx, dy, ddx, ddy) of a Cartesian reference."""
     kind = int(rp[0])
@@ -79,7 +79,7 @@ def cartesian_path(rp, t):
     return rp[1] + dx * s, rp[2] + dy * s, dx * ds, dy * ds, dx * dds, dy * dds
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def cartesian_reference(rp, t):
     """Joint reference of a Cartesian path through IK and the Jacobian (SPEC §2).
 

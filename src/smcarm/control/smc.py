@@ -9,9 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from numba import njit
-
 from smcarm import _validate as v
+from smcarm._jit import kernel
 from smcarm.control.base import HEADER, Q_C21, Controller
 from smcarm.control.surface import equivalent_control, sat
 
@@ -41,8 +40,8 @@ class SMC(Controller):
         return [*self.c, *self.K, self.phi]
 
 
-@njit(cache=True, error_model="numpy")
-def output(cp, t, q1, q2, dq1, dq2, ref, xc):
+@kernel
+def output(cp, t, q1, q2, dq1, dq2, ref, x, xo):
     g = HEADER
     bits = int(cp[10])
     u1, u2, s1, s2 = equivalent_control(cp, cp[g], cp[g + 1], q1, q2, dq1, dq2, ref, bits & Q_C21)
@@ -50,6 +49,6 @@ def output(cp, t, q1, q2, dq1, dq2, ref, xc):
     return u1 - cp[g + 2] * sat(s1, phi), u2 - cp[g + 3] * sat(s2, phi), 0.0, 0.0, s1, s2
 
 
-@njit(cache=True, error_model="numpy")
-def derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
+@kernel
+def derivative(cp, t, q1, q2, dq1, dq2, ref, x, xo, dx, do):
     pass

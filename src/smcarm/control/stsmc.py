@@ -11,9 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from numba import njit
-
 from smcarm import _validate as v
+from smcarm._jit import kernel
 from smcarm.control.base import HEADER, Q_C21, Q_TWISTING_J2, Controller
 from smcarm.control.surface import equivalent_control, sgn, sqrt_sgn, surface
 
@@ -59,29 +58,29 @@ class STSMC(Controller):
         return [*self.c, *self.k_sqrt, *self.k_int]
 
 
-@njit(cache=True, error_model="numpy")
-def twisting(cp, g, s1, s2, xc, bits):
-    """−k_sqrt |s|^½ sgn(s) + z with gains at cp[g:g+2] and z = xc[0:2]."""
-    w1 = -cp[g] * sqrt_sgn(s1) + xc[0]
-    w2 = xc[1]
+@kernel
+def twisting(cp, g, s1, s2, x, xo, bits):
+    """−k_sqrt |s|^½ sgn(s) + z with gains at cp[g:g+2] and z = x[xo:xo+2]."""
+    w1 = -cp[g] * sqrt_sgn(s1) + x[xo]
+    w2 = x[xo + 1]
     if not bits & Q_TWISTING_J2:
         w2 -= cp[g + 1] * sqrt_sgn(s2)
     return w1, w2
 
 
-@njit(cache=True, error_model="numpy")
-def output(cp, t, q1, q2, dq1, dq2, ref, xc):
+@kernel
+def output(cp, t, q1, q2, dq1, dq2, ref, x, xo):
     g = HEADER
     bits = int(cp[10])
     u1, u2, s1, s2 = equivalent_control(cp, cp[g], cp[g + 1], q1, q2, dq1, dq2, ref, bits & Q_C21)
-    w1, w2 = twisting(cp, g + 2, s1, s2, xc, bits)
+    w1, w2 = twisting(cp, g + 2, s1, s2, x, xo, bits)
     return u1 + w1, u2 + w2, 0.0, 0.0, s1, s2
 
 
-@njit(cache=True, error_model="numpy")
-def derivative(cp, t, q1, q2, dq1, dq2, ref, xc, dxc):
+@kernel
+def derivative(cp, t, q1, q2, dq1, dq2, ref, x, xo, dx, do):
     g = HEADER
     s1 = surface(cp[g], q1 - ref[0], dq1 - ref[2])
     s2 = surface(cp[g + 1], q2 - ref[1], dq2 - ref[3])
-    dxc[0] = -cp[g + 4] * sgn(s1)
-    dxc[1] = -cp[g + 5] * sgn(s2)
+    dx[do] = -cp[g + 4] * sgn(s1)
+    dx[do + 1] = -cp[g + 5] * sgn(s2)

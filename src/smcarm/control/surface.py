@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
+from smcarm._jit import kernel
 from smcarm.model.dynamics import coriolis_product, terms
 from smcarm.model.friction import sgn  # one sgn for plant and control
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def sat(x, phi):
     """Boundary-layer saturation sat(x/phi); phi = 0 gives sgn(x)."""
     if phi <= 0.0:
@@ -28,19 +27,19 @@ def sat(x, phi):
     return y
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def sqrt_sgn(x):
     """|x|^½ sgn(x), the super-twisting term."""
     return math.sqrt(abs(x)) * sgn(x)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def surface(c, e, de):
     """s = de + c e for one joint."""
     return de + c * e
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def equivalent_control(cp, c1, c2, q1, q2, dq1, dq2, ref, quirk_c21):
     """M ddq_r + C dq_r + G from the controller's own arm model ``cp[0:8]`` (4.34).
 

@@ -13,9 +13,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from smcarm import _validate as v
+from smcarm._jit import kernel
 
 KINDS = {"none": 0, "constant": 1, "sinusoid": 2, "step": 3, "noise": 4}
 NONE, CONSTANT, SINUSOID, STEP, NOISE = range(5)
@@ -23,7 +23,7 @@ NOISE_TERMS = 16
 _HEAD = 5  # kind, a1, a2, frequency, phase-or-t0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def disturbance_torque(dp, t):
     """Disturbance torques ``(d1, d2)`` at time ``t`` for packed ``dp``."""
     kind = int(dp[0])

@@ -25,7 +25,8 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from smcarm._jit import kernel
+
 
 #: Layout of the packed parameter vector ``p``.
 ARM_FIELDS = ("m1", "m2", "l1", "l2", "I1", "I2", "g", "model")
@@ -36,7 +37,7 @@ MODELS = {"physical": 0, "thesis-printed": 1, "thesis-code": 2}
 PHYSICAL, THESIS_PRINTED, THESIS_CODE = 0, 1, 2
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def terms(p, q1, q2):
     """Every configuration-dependent term in one pass: the one place of the equations.
 
@@ -70,20 +71,20 @@ def terms(p, q1, q2):
     return m11, m12, m22, m2 * l1 * l2 * s2, (m1 + m2) * g * l1 * math.cos(q1) + g2, g2
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def coriolis_product(h, dq1, dq2, v1, v2):
     """C(q, dq) v with C = [[-h dq2, -h (dq1 + dq2)], [h dq1, 0]]."""
     return -h * (dq2 * v1 + (dq1 + dq2) * v2), h * dq1 * v1
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def mass_matrix(p, q2):
     """Inertia matrix entries ``(M11, M12, M22)`` of M(q); M21 = M12."""
     t = terms(p, 0.0, q2)
     return t[0], t[1], t[2]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def coriolis_coefficient(p, q2):
     """h(q2) such that C = [[-h dq2, -h (dq1 + dq2)], [h dq1, 0]].
 
@@ -92,21 +93,21 @@ def coriolis_coefficient(p, q2):
     return terms(p, 0.0, q2)[3]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def coriolis_matrix(p, q2, dq1, dq2):
     """Entries ``(C11, C12, C21, C22)`` of C(q, dq), chosen so dM/dt - 2C is skew."""
     h = coriolis_coefficient(p, q2)
     return -h * dq2, -h * (dq1 + dq2), h * dq1, 0.0  # the matrix behind coriolis_product
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def gravity_vector(p, q1, q2):
     """Gravity torques ``(G1, G2)``; the appendix code's version for thesis-code."""
     t = terms(p, q1, q2)
     return t[4], t[5]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def bias_forces(p, q1, q2, dq1, dq2):
     """``C(q, dq) dq + G(q)``, the torque needed to hold ddq = 0."""
     m11, m12, m22, h, g1, g2 = terms(p, q1, q2)
@@ -114,7 +115,7 @@ def bias_forces(p, q1, q2, dq1, dq2):
     return k1 + g1, k2 + g2
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def forward_dynamics(p, q1, q2, dq1, dq2, tau1, tau2):
     """Joint accelerations ``(ddq1, ddq2)`` for the net joint torque ``tau``."""
     m11, m12, m22, h, g1, g2 = terms(p, q1, q2)
@@ -125,7 +126,7 @@ def forward_dynamics(p, q1, q2, dq1, dq2, tau1, tau2):
     return (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def inverse_dynamics(p, q1, q2, dq1, dq2, ddq1, ddq2):
     """Joint torques ``M ddq + C dq + G`` that produce ``ddq``."""
     m11, m12, m22, h, g1, g2 = terms(p, q1, q2)
@@ -133,14 +134,14 @@ def inverse_dynamics(p, q1, q2, dq1, dq2, ddq1, ddq2):
     return m11 * ddq1 + m12 * ddq2 + k1 + g1, m12 * ddq1 + m22 * ddq2 + k2 + g2
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def kinetic_energy(p, q2, dq1, dq2):
     """½ dqᵀ M(q) dq."""
     m11, m12, m22 = mass_matrix(p, q2)
     return 0.5 * (m11 * dq1 * dq1 + 2.0 * m12 * dq1 * dq2 + m22 * dq2 * dq2)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def potential_energy(p, q1, q2):
     """Gravitational potential with P = 0 at the shoulder height (G = ∂P/∂q)."""
     m1, m2, l1, l2, g = p[M1], p[M2], p[L1], p[L2], p[G]

@@ -13,15 +13,15 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from smcarm import _validate as v
+from smcarm._jit import kernel
 
 LAWS = {"sgn": 0, "sin": 1, "tanh": 2}
 SGN, SIN, TANH = 0, 1, 2
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def sgn(x):
     """Sign with sgn(0) = 0, as MATLAB's sign()."""
     if x > 0.0:
@@ -31,7 +31,7 @@ def sgn(x):
     return 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def coulomb_shape(law, epsilon, dq):
     if law == SGN:
         return sgn(dq)
@@ -40,7 +40,7 @@ def coulomb_shape(law, epsilon, dq):
     return math.tanh(dq / epsilon)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def friction_torque(fp, dq1, dq2):
     """Friction torques ``(F1, F2)`` for the packed parameters ``fp`` (`Friction.pack`)."""
     law = int(fp[4])

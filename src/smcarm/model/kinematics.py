@@ -30,9 +30,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from smcarm import _validate as v
+from smcarm._jit import kernel
 
 #: Elbow branch names and their signs of q2.
 ELBOWS = {"down": 1.0, "up": -1.0}
@@ -54,7 +54,7 @@ OK, UNREACHABLE, SINGULAR = 0, 1, 2
 # -- compiled kernels -----------------------------------------------------------------
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def fk_kernel(l1, l2, q1, q2):
     """End-effector ``(x, y, phi)``: position (3.12–3.13) and orientation q1 + q2 (3.15)."""
     q12 = q1 + q2
@@ -63,7 +63,7 @@ def fk_kernel(l1, l2, q1, q2):
             q12)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def jacobian_kernel(l1, l2, q1, q2):
     """Entries ``(J11, J12, J21, J22)`` of the position Jacobian (3.19)."""
     s1, c1 = math.sin(q1), math.cos(q1)
@@ -71,7 +71,7 @@ def jacobian_kernel(l1, l2, q1, q2):
     return -l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def jacobian_dot_kernel(l1, l2, q1, q2, dq1, dq2):
     """Entries of dJ/dt = d/dt (3.19) along the joint velocity ``(dq1, dq2)``."""
     s1, c1 = math.sin(q1), math.cos(q1)
@@ -81,7 +81,7 @@ def jacobian_dot_kernel(l1, l2, q1, q2, dq1, dq2):
             -l1 * s1 * dq1 - l2 * s12 * w12, -l2 * s12 * w12)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def ik_kernel(l1, l2, x, y, elbow_sign):
     """Joint angles ``(q1, q2, ok)`` that put the end effector at ``(x, y)``.
 
@@ -109,7 +109,7 @@ def ik_kernel(l1, l2, x, y, elbow_sign):
     return q1, q2, True
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def cartesian_to_joint_kernel(l1, l2, x, y, dx, dy, ddx, ddy, elbow_sign, singular_tol):
     """Joint position, velocity and acceleration for a Cartesian point of a path.
 

@@ -30,9 +30,9 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
-from numba import njit
 
 from smcarm import _validate as v
+from smcarm._jit import kernel
 
 #: Layout of the packed parameter vector ``mp``.
 MOTOR_FIELDS = ("inertia", "resistance", "inductance", "damping", "torque_constant",
@@ -43,7 +43,7 @@ J, RA, LA, B, KT, KV, N, VMAX = range(len(MOTOR_FIELDS))
 # -- compiled kernels -----------------------------------------------------------------
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def motor_derivatives(mp, current, speed, voltage, load_torque):
     """``(di/dt, dw/dt)`` from 3.69 and 3.74.
 
@@ -55,20 +55,20 @@ def motor_derivatives(mp, current, speed, voltage, load_torque):
     return di, dw
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def clip_voltage(mp, voltage):
     """The armature voltage limited to ±voltage_limit."""
     vmax = mp[VMAX]
     return min(max(voltage, -vmax), vmax)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def joint_torque(mp, current):
     """Torque N kt i that the motor applies to its joint, N·m."""
     return mp[N] * mp[KT] * current
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def voltage_for_torque(mp, tau_joint, dq_joint):
     """Armature voltage that delivers the joint torque ``tau_joint`` at joint rate ``dq_joint``.
 

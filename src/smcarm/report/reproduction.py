@@ -15,7 +15,7 @@ import numpy as np
 from smcarm import __version__, thesis
 from smcarm._io import atomic_text
 from smcarm.report.document import Document, fmt
-from smcarm.report.figures import THESIS_CAPTIONS, save_thesis_figures, thesis_figure_name
+from smcarm.report.figures import THESIS_CAPTIONS, save_thesis_figures
 from smcarm.scenario.schema import to_toml
 from smcarm.simulation.result import finite_json
 from smcarm.reproduce import (CONVERGED_PAIR, CONVERGED_RTOL, CONVERGENCE, QUIRK_TEXT,

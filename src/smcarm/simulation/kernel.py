@@ -11,6 +11,10 @@ State vector of one run (``n = 4 + nc + NQ``)::
 Each run writes rows of `COLUMNS` (then its controller state) at its output times,
 and a vector of statistics (`STATS`). A batch is a loop over runs in one compiled
 call (threaded with ``prange``); a single run is a batch of one.
+
+Inside a run no array view is made: vectors travel as (array, offset) pairs and the
+RK stages live in one flat array, stage s at ``K[s*n:(s+1)*n]``. A view costs two
+atomic reference-count updates, which here would cost more than the physics.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from smcarm._jit import kernel
 from smcarm.control.dispatch import controller_output, controller_step
 from smcarm.control.references import reference
 from smcarm.model.disturbance import disturbance_torque
@@ -44,25 +49,24 @@ OK, DIVERGED, STEP_BUDGET, STEP_TOO_SMALL = 0, 1, 2, 3
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0  # scipy's RK45 step control
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def rhs(t, ref, x, dx, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
-    """dx/dt of the closed loop; ``ref`` is the reference at ``t`` (the caller keeps
-    it, since RK stages share times). With ``held`` the torque is (th1, th2), held
-    by a sampled-data controller, and the controller state does not move."""
+@kernel(inline="always")
+def rhs(t, ref, x, dx, o, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
+    """dx[o:o+n] = d/dt of the closed loop at x; ``ref`` is the reference at ``t`` (the
+    caller keeps it, since RK stages share times). With ``held`` the torque is
+    (th1, th2), held by a sampled-data controller; the controller state then does
+    not move and its entries of dx are left as they are."""
     q1, q2, dq1, dq2 = x[0], x[1], x[2], x[3]
     if held:
         tau1, tau2 = th1, th2
-        for i in range(nc):
-            dx[4 + i] = 0.0
     else:
-        out = controller_step(code, cp, t, q1, q2, dq1, dq2, ref, x[4:4 + nc], dx[4:4 + nc])
+        out = controller_step(code, cp, t, q1, q2, dq1, dq2, ref, x, 4, dx, o + 4)
         tau1, tau2 = out[0], out[1]
     f1, f2 = friction_torque(fp, dq1, dq2)
     d1, d2 = disturbance_torque(dp, t)
     ddq1, ddq2 = forward_dynamics(pp, q1, q2, dq1, dq2, tau1 + d1 - f1, tau2 + d2 - f2)
-    dx[0], dx[1], dx[2], dx[3] = dq1, dq2, ddq1, ddq2
+    dx[o], dx[o + 1], dx[o + 2], dx[o + 3] = dq1, dq2, ddq1, ddq2
     e1, e2 = q1 - ref[0], q2 - ref[1]
-    k = 4 + nc
+    k = o + 4 + nc
     dx[k], dx[k + 1] = abs(e1), abs(e2)
     dx[k + 2], dx[k + 3] = t * abs(e1), t * abs(e2)
     dx[k + 4], dx[k + 5] = e1 * e1, e2 * e2
@@ -71,58 +75,56 @@ def rhs(t, ref, x, dx, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
     dx[k + 10], dx[k + 11] = tau1 * tau1, tau2 * tau2
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def rk_stages(A, C, t, ref, x, h, K, xs, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
-    """Fill K[1:len(C)] given K[0] = f(t, x) and the reference ``ref`` at ``t``: the
-    generic explicit RK step. Returns the last stage's time and reference, which
+    """Fill stages 1 .. len(C)-1 of the flat ``K`` given stage 0 = f(t, x) and the
+    reference ``ref`` at ``t``: the generic explicit RK step. Returns the last stage's time and reference, which
     the caller reuses when its next evaluation falls on that time."""
     n = x.shape[0]
+    # the right-hand side reads only the plant state and a moving controller state:
+    # the index integrals (and a held controller state) are combined once, at the end
+    m = 4 if held else 4 + nc
     t_ref = t
     for s in range(1, C.shape[0]):
         ts = t + C[s] * h
         if ts != t_ref:
             ref = reference(rp, ts)
             t_ref = ts
-        # a held controller's state does not move: copy it instead of combining it
-        skip_lo, skip_hi = (4, 4 + nc) if held else (n, n)
-        for i in range(n):
-            if skip_lo <= i < skip_hi:
-                xs[i] = x[i]
-                continue
+        for i in range(m):
             acc = 0.0
             for j in range(s):
-                acc += A[s, j] * K[j, i]
+                acc += A[s, j] * K[j * n + i]
             xs[i] = x[i] + h * acc
-        rhs(ts, ref, xs, K[s], nc, held, th1, th2, pp, fp, dp, code, cp, rp)
+        rhs(ts, ref, xs, K, s * n, nc, held, th1, th2, pp, fp, dp, code, cp, rp)
     return t_ref, ref
 
 
-@njit(cache=True, error_model="numpy")
-def record(row, t, x, nc, code, cp, rp, fp):
-    """Write one output row: state, reference, the applied torque and diagnostics."""
+@kernel
+def record(out, r, t, x, nc, code, cp, rp, fp):
+    """Write output row ``r``: state, reference, the applied torque and diagnostics."""
     q1, q2, dq1, dq2 = x[0], x[1], x[2], x[3]
     ref = reference(rp, t)
-    out = controller_output(code, cp, t, q1, q2, dq1, dq2, ref, x[4:4 + nc])
-    record_held(row, t, x, nc, ref, out, fp)
+    u = controller_output(code, cp, t, q1, q2, dq1, dq2, ref, x, 4)
+    record_held(out, r, t, x, nc, ref, u, fp)
 
 
-@njit(cache=True, error_model="numpy")
-def record_held(row, t, x, nc, ref, out, fp):
+@kernel
+def record_held(out, r, t, x, nc, ref, u, fp):
     f1, f2 = friction_torque(fp, x[2], x[3])
-    row[0] = t
+    out[r, 0] = t
     for i in range(4):
-        row[1 + i] = x[i]
-        row[5 + i] = ref[i]
+        out[r, 1 + i] = x[i]
+        out[r, 5 + i] = ref[i]
     for i in range(6):
-        row[9 + i if i < 4 else 11 + i] = out[i]
-    row[13], row[14] = f1, f2
+        out[r, 9 + i if i < 4 else 11 + i] = u[i]
+    out[r, 13], out[r, 14] = f1, f2
     for i in range(NQ):
-        row[NCOL + i] = x[4 + nc + i]
+        out[r, NCOL + i] = x[4 + nc + i]
     for i in range(nc):
-        row[NCOL + NQ + i] = x[4 + i]
+        out[r, NCOL + NQ + i] = x[4 + i]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def check_state(x, nc, q_max, dq_max):
     """0 if the state is finite and inside its bounds, else the offending joint
     (1 or 2), or 3 for a non-finite controller state."""
@@ -135,7 +137,19 @@ def check_state(x, nc, q_max, dq_max):
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
+def _split_continuous(work, n, ns, m):
+    k = (ns + 4) * n
+    return work[:n], work[n:2 * n], work[2 * n:3 * n], work[3 * n:k], work[k:k + m]
+
+
+@kernel
+def _split_sampled(work, n, ns, nc):
+    k = (ns + 2) * n
+    return work[:n], work[n:2 * n], work[2 * n:k], work[k:k + max(nc, 1)]
+
+
+@kernel
 def _norm(v, m):
     acc = 0.0
     for i in range(m):
@@ -149,13 +163,23 @@ def run_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
                    out, stats):
     """Adaptive Dormand–Prince 5(4) with scipy's RK45 step control and dense output."""
     n = x0.shape[0]
+    work = np.zeros((B.shape[0] + 4) * n + 4 + nc)
+    work[:n] = x0
+    continuous_loop(work, n, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
+                    q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
+                    out, stats)
+
+
+@kernel(nogil=True)
+def continuous_loop(work, n, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
+                    q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
+                    out, stats):
+    """`run_continuous` on the preallocated ``work`` = x (starting as x0), xs, xn,
+    K (len(B) + 1 stages), scaled errors. Compiled without reference counting,
+    which the allocation above needs and the loop does not."""
     m = 4 + nc  # components under error control
     ns = B.shape[0]
-    K = np.zeros((ns + 1, n))
-    xs = np.empty(n)
-    xn = np.empty(n)
-    scaled = np.empty(m)
-    x = x0.copy()
+    x, xs, xn, K, scaled = _split_continuous(work, n, ns, m)
     t_end = t_eval[-1]
     t = t_eval[0]
     for i in range(stats.shape[0]):
@@ -164,9 +188,9 @@ def run_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
     stats[S_T_COLLAPSE] = math.nan
     stats[S_STIFF] = -1.0
     ref = reference(rp, t)
-    rhs(t, ref, x, K[0], nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
+    rhs(t, ref, x, K, 0, nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
     evals = 1
-    record(out[0], t, x, nc, code, cp, rp, fp)
+    record(out, 0, t, x, nc, code, cp, rp, fp)
     k_out = 1
     # initial step as scipy's select_initial_step (error order 4)
     if first_step > 0.0:
@@ -176,16 +200,16 @@ def run_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
             scaled[i] = x[i] / (atol + abs(x[i]) * rtol)
         d0 = _norm(scaled, m)
         for i in range(m):
-            scaled[i] = K[0, i] / (atol + abs(x[i]) * rtol)
+            scaled[i] = K[i] / (atol + abs(x[i]) * rtol)
         d1 = _norm(scaled, m)
         h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
         h0 = min(h0, t_end - t)
         for i in range(n):
-            xs[i] = x[i] + h0 * K[0, i]
-        rhs(t + h0, reference(rp, t + h0), xs, K[1], nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
+            xs[i] = x[i] + h0 * K[i]
+        rhs(t + h0, reference(rp, t + h0), xs, K, n, nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
         evals += 1
         for i in range(m):
-            scaled[i] = (K[1, i] - K[0, i]) / (atol + abs(x[i]) * rtol)
+            scaled[i] = (K[n + i] - K[i]) / (atol + abs(x[i]) * rtol)
         d2 = _norm(scaled, m) / h0
         if d1 <= 1e-15 and d2 <= 1e-15:
             h1 = max(1e-6, h0 * 1e-3)
@@ -219,17 +243,17 @@ def run_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
             for i in range(n):
                 acc = 0.0
                 for j in range(ns):
-                    acc += B[j] * K[j, i]
+                    acc += B[j] * K[j * n + i]
                 xn[i] = x[i] + hh * acc
             ref_new = ref_last if t_last == t_new else reference(rp, t_new)
-            rhs(t_new, ref_new, xn, K[ns], nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
+            rhs(t_new, ref_new, xn, K, ns * n, nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
             evals += ns
             worst = 0
             wmax = -1.0
             for i in range(m):
                 acc = 0.0
                 for j in range(ns + 1):
-                    acc += E[j] * K[j, i]
+                    acc += E[j] * K[j * n + i]
                 scaled[i] = hh * acc / (atol + max(abs(x[i]), abs(xn[i])) * rtol)
                 if abs(scaled[i]) > wmax:
                     wmax = abs(scaled[i])
@@ -252,11 +276,11 @@ def run_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
                         for c in range(P.shape[1]):
                             qc = 0.0
                             for j in range(ns + 1):
-                                qc += K[j, i] * P[j, c]
+                                qc += K[j * n + i] * P[j, c]
                             acc += qc * pw
                             pw *= theta
                         xs[i] = x[i] + hh * acc
-                    record(out[k_out], t_eval[k_out], xs, nc, code, cp, rp, fp)
+                    record(out, k_out, t_eval[k_out], xs, nc, code, cp, rp, fp)
                     k_out += 1
                 if hh < stats[S_H_MIN] and t_new < t_end:
                     stats[S_H_MIN] = hh
@@ -270,7 +294,7 @@ def run_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
                 ref = ref_new
                 for i in range(n):
                     x[i] = xn[i]
-                    K[0, i] = K[ns, i]
+                    K[i] = K[ns * n + i]
                 h = hh * factor
                 steps += 1
             else:
@@ -303,11 +327,20 @@ def run_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
     the controller sees, drawn from a generator seeded per run (so a run repeats
     exactly, in a batch too: one run never changes thread)."""
     n = x0.shape[0]
+    work = np.zeros((B.shape[0] + 2) * n + max(nc, 1))
+    work[:n] = x0
+    sampled_loop(work, n, nc, t_end, period, substeps, output_every, q_max, dq_max,
+                 pp, fp, dp, code, cp, rp, noise, C, A, B, out, stats)
+
+
+@kernel(nogil=True)
+def sampled_loop(work, n, nc, t_end, period, substeps, output_every, q_max, dq_max,
+                 pp, fp, dp, code, cp, rp, noise, C, A, B, out, stats):
+    """`run_sampled` on the preallocated ``work``: x (starting as x0), xs, K (len(B)
+    stages), the controller-state derivative. Compiled without reference counting,
+    which the allocation needs and the loop does not."""
     ns = B.shape[0]
-    K = np.zeros((ns, n))
-    xs = np.empty(n)
-    dxc = np.zeros(max(nc, 1))
-    x = x0.copy()
+    x, xs, K, dxc = _split_sampled(work, n, ns, nc)
     for i in range(stats.shape[0]):
         stats[i] = 0.0
     stats[S_H_MIN] = period / substeps
@@ -335,9 +368,9 @@ def run_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
         if t != t_ref:
             ref = reference(rp, t)
             t_ref = t
-        u = controller_step(code, cp, t, q1, q2, dq1, dq2, ref, x[4:4 + nc], dxc)
+        u = controller_step(code, cp, t, q1, q2, dq1, dq2, ref, x, 4, dxc, 0)
         if k % output_every == 0 and k_out < out.shape[0]:
-            record_held(out[k_out], t, x, nc, ref, u, fp)
+            record_held(out, k_out, t, x, nc, ref, u, fp)
             k_out += 1
         if k == samples:
             break
@@ -346,7 +379,7 @@ def run_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
             if ts != t_ref:
                 ref = reference(rp, ts)
                 t_ref = ts
-            rhs(ts, ref, x, K[0], nc, True, u[0], u[1], pp, fp, dp, code, cp, rp)
+            rhs(ts, ref, x, K, 0, nc, True, u[0], u[1], pp, fp, dp, code, cp, rp)
             t_ref, ref = rk_stages(A, C, ts, ref, x, h, K, xs, nc, True, u[0], u[1],
                                    pp, fp, dp, code, cp, rp)
             for i in range(n):
@@ -354,7 +387,7 @@ def run_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
                     continue
                 acc = 0.0
                 for j in range(ns):
-                    acc += B[j] * K[j, i]
+                    acc += B[j] * K[j * n + i]
                 x[i] += h * acc
             evals += ns
         for i in range(nc):

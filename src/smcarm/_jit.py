@@ -1,0 +1,26 @@
+"""How the scalar kernels are compiled: one decorator, so the options live in one place.
+
+``kernel`` is `numba.njit` with
+
+* ``cache=True``: machine code is kept on disk, per version of the source (`_cache`);
+* ``error_model="numpy"``: x / 0 gives inf or nan as IEEE says, with no division
+  checks in the loop (divergence is caught by the simulator's state check);
+* no reference counting (numba's ``_nrt=False``): a kernel never allocates, and with
+  counting on, every array handed from one kernel to another costs two atomic
+  updates -- measured at 30 % of a sampled-data run. The run entry points that
+  allocate their work arrays are compiled with plain ``njit`` and hand the arrays
+  to kernels.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+OPTIONS = dict(cache=True, error_model="numpy", _nrt=False)
+
+
+def kernel(fn=None, /, **options):
+    """Compile ``fn`` as a scalar kernel; ``options`` add to `OPTIONS` (e.g. ``inline``)."""
+    if fn is None:
+        return lambda f: njit(f, **OPTIONS, **options)
+    return njit(fn, **OPTIONS, **options)
