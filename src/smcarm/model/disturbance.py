@@ -23,7 +23,7 @@ NOISE_TERMS = 16
 _HEAD = 5  # kind, a1, a2, frequency, phase-or-t0
 
 
-@kernel
+@kernel(inline="always")
 def disturbance_torque(dp, t):
     """Disturbance torques ``(d1, d2)`` at time ``t`` for packed ``dp``."""
     kind = int(dp[0])

@@ -43,8 +43,8 @@ def terms(p, q1, q2):
 
     Returns ``(M11, M12, M22, h, G1, G2)`` with M21 = M12 and
     C(q, dq) = [[-h dq2, -h (dq1 + dq2)], [h dq1, 0]] (so dM/dt − 2C is skew).
-    One flat body keeps the hot path to a single call and lets the compiler share
-    sin q2 and cos q2.
+    One flat body keeps the hot path to a single call; sin q2 is used before the
+    branch so that the compiler keeps it beside cos q2 and makes one sincos call.
     """
     m1, m2, l1, l2 = p[M1], p[M2], p[L1], p[L2]
     model = int(p[MODEL])
@@ -53,11 +53,11 @@ def terms(p, q1, q2):
     m11 = m1 * l1 * l1 + m2 * (l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * c2)
     m12 = m2 * (l2 * l2 + l1 * l2 * c2)
     m22 = m2 * l2 * l2
+    h = m2 * l1 * s2  # the appendix code's m2 r1 sin q2; physically times l2
     c12 = math.cos(q1 + q2)
     if model == THESIS_CODE:
         # the appendix S-function: no inertias, m2 r1 sin q2, gravity without g and
         # with cos q2 where cos q1 belongs
-        h = m2 * l1 * s2
         g2 = m2 * l2 * c12
         return m11, m12, m22, h, (m1 + m2) * l1 * c2 + g2, g2
     if model == PHYSICAL:
@@ -68,7 +68,7 @@ def terms(p, q1, q2):
         m22 += p[I2]
     g = p[G]
     g2 = m2 * g * l2 * c12
-    return m11, m12, m22, m2 * l1 * l2 * s2, (m1 + m2) * g * l1 * math.cos(q1) + g2, g2
+    return m11, m12, m22, h * l2, (m1 + m2) * g * l1 * math.cos(q1) + g2, g2
 
 
 @kernel
@@ -115,7 +115,7 @@ def bias_forces(p, q1, q2, dq1, dq2):
     return k1 + g1, k2 + g2
 
 
-@kernel
+@kernel(inline="always")
 def forward_dynamics(p, q1, q2, dq1, dq2, tau1, tau2):
     """Joint accelerations ``(ddq1, ddq2)`` for the net joint torque ``tau``."""
     m11, m12, m22, h, g1, g2 = terms(p, q1, q2)

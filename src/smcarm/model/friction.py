@@ -40,7 +40,7 @@ def coulomb_shape(law, epsilon, dq):
     return math.tanh(dq / epsilon)
 
 
-@kernel
+@kernel(inline="always")
 def friction_torque(fp, dq1, dq2):
     """Friction torques ``(F1, F2)`` for the packed parameters ``fp`` (`Friction.pack`)."""
     law = int(fp[4])
