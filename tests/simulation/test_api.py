@@ -136,6 +136,13 @@ def test_completed_sampled_run_counts_steps_and_evaluations():
     assert r.stats["evaluations"] == 500 * 3 * FIXED_STEP["dp5"].stages
 
 
+def test_continuous_horizon_shorter_than_output_spacing_still_reaches_t_final():
+    r = smcarm.simulate(ARM, smcarm.SMC(phi=0.05), settings=smcarm.Continuous(output_dt=1e-3),
+                        t_final=4e-4)
+    assert r.ok and r.stats["steps"] >= 1
+    np.testing.assert_array_equal(r.t, [0.0, 4e-4])
+
+
 def test_step_budget_ends_the_run_with_its_status():
     r = smcarm.simulate(ARM, smcarm.SMC(), friction=smcarm.Friction.thesis(), t_final=2.0,
                         settings=smcarm.Continuous(max_steps=50))

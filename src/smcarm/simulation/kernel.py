@@ -140,7 +140,8 @@ def check_state(x, nc, q_max, dq_max):
 @kernel
 def _split_continuous(work, n, ns, m):
     k = (ns + 4) * n
-    return work[:n], work[n:2 * n], work[2 * n:3 * n], work[3 * n:k], work[k:k + m]
+    return (work[:n], work[n:2 * n], work[2 * n:3 * n], work[3 * n:k], work[k:k + m],
+            work[k + m:k + m + ns + 1])
 
 
 @kernel
@@ -163,7 +164,7 @@ def run_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
                    out, stats):
     """Adaptive Dormand–Prince 5(4) with scipy's RK45 step control and dense output."""
     n = x0.shape[0]
-    work = np.zeros((B.shape[0] + 4) * n + 4 + nc)
+    work = np.zeros((B.shape[0] + 4) * n + 4 + nc + B.shape[0] + 1)
     work[:n] = x0
     continuous_loop(work, n, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
                     q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
@@ -175,11 +176,11 @@ def continuous_loop(work, n, nc, t_eval, rtol, atol, max_step, first_step, max_s
                     q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
                     out, stats):
     """`run_continuous` on the preallocated ``work`` = x (starting as x0), xs, xn,
-    K (len(B) + 1 stages), scaled errors. Compiled without reference counting,
+    K (len(B) + 1 stages), scaled errors, dense-output weights. Compiled without reference counting,
     which the allocation above needs and the loop does not."""
     m = 4 + nc  # components under error control
     ns = B.shape[0]
-    x, xs, xn, K, scaled = _split_continuous(work, n, ns, m)
+    x, xs, xn, K, scaled, weights = _split_continuous(work, n, ns, m)
     t_end = t_eval[-1]
     t = t_eval[0]
     for i in range(stats.shape[0]):
@@ -269,16 +270,19 @@ def continuous_loop(work, n, nc, t_eval, rtol, atol, max_step, first_step, max_s
                 accepted = True
                 # dense output at every output time in (t, t_new]
                 while k_out < t_eval.shape[0] and t_eval[k_out] <= t_new:
+                    # x(t + theta h) = x + h sum_j b_j(theta) K_j, b_j = sum_c P[j, c] theta^(c+1)
                     theta = (t_eval[k_out] - t) / hh
-                    for i in range(n):
+                    for j in range(ns + 1):
                         acc = 0.0
                         pw = theta
                         for c in range(P.shape[1]):
-                            qc = 0.0
-                            for j in range(ns + 1):
-                                qc += K[j * n + i] * P[j, c]
-                            acc += qc * pw
+                            acc += P[j, c] * pw
                             pw *= theta
+                        weights[j] = acc
+                    for i in range(n):
+                        acc = 0.0
+                        for j in range(ns + 1):
+                            acc += weights[j] * K[j * n + i]
                         xs[i] = x[i] + hh * acc
                     record(out, k_out, t_eval[k_out], xs, nc, code, cp, rp, fp)
                     k_out += 1

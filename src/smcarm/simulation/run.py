@@ -31,6 +31,10 @@ class SolverWarning(UserWarning):
 
 STATE_NAMES = ("q1", "q2", "dq1", "dq2")
 
+# what an omitted argument means; built once (frozen), since short runs feel the cost
+_DEFAULTS = dict(reference=Sinusoid.thesis(), friction=Friction(), disturbance=Disturbance(),
+                 noise=MeasurementNoise())
+
 
 def simulate(arm: Arm, controller: Controller, *, reference: Reference | None = None,
              friction: Friction | None = None, disturbance: Disturbance | None = None,
@@ -60,10 +64,11 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
     t_final = v.positive("t_final", t_final)
     arms, controllers, refs, frics, dists = (
         _as_list(arms, "arms"), _as_list(controllers, "controllers"),
-        _as_list(reference if reference is not None else Sinusoid.thesis(), "reference"),
-        _as_list(friction if friction is not None else Friction(), "friction"),
-        _as_list(disturbance if disturbance is not None else Disturbance(), "disturbance"))
-    noises = _as_list(noise if noise is not None else MeasurementNoise(), "noise")
+        _as_list(reference if reference is not None else _DEFAULTS["reference"], "reference"),
+        _as_list(friction if friction is not None else _DEFAULTS["friction"], "friction"),
+        _as_list(disturbance if disturbance is not None else _DEFAULTS["disturbance"],
+                 "disturbance"))
+    noises = _as_list(noise if noise is not None else _DEFAULTS["noise"], "noise")
     x0s = [None] if x0 is None else list(x0)
     size = max(map(len, (arms, controllers, refs, frics, dists, noises, x0s)))
     arms, controllers, refs, frics, dists, noises, x0s = (
@@ -89,17 +94,18 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
         if x0s[b] is not None:
             X0[b, :4] = v.vector("x0", x0s[b], 4)
         X0[b, 4:4 + nc] = controllers[b].initial_state()
-    pp = np.stack([a.pack() for a in arms])
-    fp = np.stack([f.pack() for f in frics])
-    dp = np.stack([d.pack() for d in dists])
-    cp = np.stack([c.pack(a) for c, a in zip(controllers, arms)])
-    rp = np.stack([r.pack(a) for r, a in zip(refs, arms)])
+    pp = np.array([a.pack() for a in arms])
+    fp = np.array([f.pack() for f in frics])
+    dp = np.array([d.pack() for d in dists])
+    cp = np.array([c.pack(a) for c, a in zip(controllers, arms)])
+    rp = np.array([r.pack(a) for r, a in zip(refs, arms)])
     stats = np.zeros((size, len(k.STATS)))
     code = first.code
     if isinstance(settings, Continuous):
-        steps = int(round(t_final / settings.output_dt))
-        t_eval = np.linspace(0.0, t_final, steps + 1)
-        rows = np.full((size, steps + 1, k.NCOL + k.NQ + nc), np.nan)
+        steps = max(1, int(round(t_final / settings.output_dt)))
+        t_eval = np.arange(steps + 1) * (t_final / steps)  # np.linspace's values, faster
+        t_eval[-1] = t_final
+        rows = np.empty((size, steps + 1, k.NCOL + k.NQ + nc))  # the kernel fills what it returns
         common = (t_eval, settings.rtol, settings.atol, settings.max_step,
                   settings.first_step or 0.0, int(settings.max_steps), settings.q_max,
                   settings.dq_max, settings.collapse_step)
@@ -120,7 +126,7 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
             raise ValueError(f"output_every must divide the number of samples ({samples}), "
                              f"got {settings.output_every}")
         tab = FIXED_STEP[settings.method]
-        rows = np.full((size, samples // settings.output_every + 1, k.NCOL + k.NQ + nc), np.nan)
+        rows = np.empty((size, samples // settings.output_every + 1, k.NCOL + k.NQ + nc))
         noise_p = np.array([n.pack() for n in noises])
         common = (t_final, settings.period, int(settings.substeps), int(settings.output_every),
                   settings.q_max, settings.dq_max)

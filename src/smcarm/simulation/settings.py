@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 
 from smcarm import _validate as v
 from smcarm.simulation.tableaux import FIXED_STEP
@@ -48,7 +48,7 @@ class Continuous:
         v.positive("dq_max", self.dq_max)
 
     def describe(self) -> dict:
-        return {"mode": self.mode, **asdict(self)}
+        return {"mode": self.mode, **{f.name: getattr(self, f.name) for f in fields(self)}}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -83,7 +83,7 @@ class Sampled:
         return 1.0 / self.rate
 
     def describe(self) -> dict:
-        return {"mode": self.mode, **asdict(self)}
+        return {"mode": self.mode, **{f.name: getattr(self, f.name) for f in fields(self)}}
 
 
 @dataclass(frozen=True, kw_only=True)
