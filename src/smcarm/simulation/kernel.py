@@ -150,6 +150,22 @@ def _split_sampled(work, n, ns, nc):
     return work[:n], work[n:2 * n], work[2 * n:k], work[k:k + max(nc, 1)]
 
 
+@kernel(inline="always")
+def combine(w, count, K, n, lo, hi, out):
+    """out[i] = sum_{j < count} w[j] K[j*n + i] for lo <= i < hi: a stage sum, added in
+    the order of j for each i. Looped j-outer over views indexed from 0, so that the
+    inner loop runs over contiguous memory with no negative-index handling and the
+    compiler vectorises it (views cost nothing without reference counting)."""
+    dst = out[lo:hi]
+    for i in range(dst.shape[0]):
+        dst[i] = 0.0
+    for j in range(count):
+        wj = w[j]
+        src = K[j * n + lo:j * n + hi]
+        for i in range(dst.shape[0]):
+            dst[i] += wj * src[i]
+
+
 @kernel
 def _norm(v, m):
     acc = 0.0
@@ -241,21 +257,17 @@ def continuous_loop(work, n, nc, t_eval, rtol, atol, max_step, first_step, max_s
             hh = t_new - t
             t_last, ref_last = rk_stages(A, C, t, ref, x, hh, K, xs, nc, False, 0.0, 0.0,
                                          pp, fp, dp, code, cp, rp)
+            combine(B, ns, K, n, 0, n, xn)
             for i in range(n):
-                acc = 0.0
-                for j in range(ns):
-                    acc += B[j] * K[j * n + i]
-                xn[i] = x[i] + hh * acc
+                xn[i] = x[i] + hh * xn[i]
             ref_new = ref_last if t_last == t_new else reference(rp, t_new)
             rhs(t_new, ref_new, xn, K, ns * n, nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
             evals += ns
             worst = 0
             wmax = -1.0
+            combine(E, ns + 1, K, n, 0, m, scaled)
             for i in range(m):
-                acc = 0.0
-                for j in range(ns + 1):
-                    acc += E[j] * K[j * n + i]
-                scaled[i] = hh * acc / (atol + max(abs(x[i]), abs(xn[i])) * rtol)
+                scaled[i] = hh * scaled[i] / (atol + max(abs(x[i]), abs(xn[i])) * rtol)
                 if abs(scaled[i]) > wmax:
                     wmax = abs(scaled[i])
                     worst = i
@@ -279,11 +291,9 @@ def continuous_loop(work, n, nc, t_eval, rtol, atol, max_step, first_step, max_s
                             acc += P[j, c] * pw
                             pw *= theta
                         weights[j] = acc
+                    combine(weights, ns + 1, K, n, 0, n, xs)
                     for i in range(n):
-                        acc = 0.0
-                        for j in range(ns + 1):
-                            acc += weights[j] * K[j * n + i]
-                        xs[i] = x[i] + hh * acc
+                        xs[i] = x[i] + hh * xs[i]
                     record(out, k_out, t_eval[k_out], xs, nc, code, cp, rp, fp)
                     k_out += 1
                 if hh < stats[S_H_MIN] and t_new < t_end:
