@@ -25,6 +25,7 @@ from smcarm._jit import kernel
 THESIS_CENTRES = (-math.pi / 6, -math.pi / 12, 0.0, math.pi / 12, math.pi / 6)
 WIDTH_TEXT = math.pi / 4
 WIDTH_CODE = math.pi / 24
+UNDERFLOW = 746.0  # exp(-x) rounds to 0.0 for every x above this
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -80,7 +81,9 @@ class FuzzyBasis:
 @kernel
 def membership(centre, width, x):
     y = (x - centre) / width
-    return math.exp(-y * y)
+    y2 = y * y
+    # exp(-y2) is exactly 0 for y2 > 745.2; libm takes a slow error path to say so
+    return math.exp(-y2) if y2 < UNDERFLOW else 0.0
 
 
 @kernel
