@@ -58,6 +58,14 @@ def test_estimate_and_adapt_are_the_thesis_formulas(x, theta, s, gamma, basis):
     np.testing.assert_allclose(basis.basis(x)[0], xi, rtol=1e-12, atol=1e-15)
 
 
+@pytest.mark.parametrize("width", [fuzzy.WIDTH_CODE, fuzzy.WIDTH_TEXT])
+def test_membership_is_the_gaussian_bit_for_bit_into_underflow(width):
+    """The kernel skips exp where it underflows; the values must not change."""
+    for x in np.linspace(-40.0, 40.0, 20001):
+        y = (x - 0.3) / width
+        assert fuzzy.membership(0.3, width, x) == math.exp(-y * y)
+
+
 def test_basis_partitions_unity_without_epsilon():
     """Σ xi = 1 for epsilon = 0: a constant is exactly representable, θ* = c·1."""
     x = np.linspace(-1.0, 1.0, 101)
