@@ -166,6 +166,26 @@ def combine(w, count, K, n, lo, hi, out):
             dst[i] += wj * src[i]
 
 
+@kernel(inline="always")
+def advance(x, K, B, ns, n, h, lo, hi):
+    """x[i] += h sum_j B[j] K[j*n + i] for lo <= i < hi, summed in the order of j."""
+    if ns == 4:  # RK4: the weights in registers, the sums independent of each other
+        b0, b1, b2, b3 = B[0], B[1], B[2], B[3]
+        for i in range(lo, hi):
+            acc = 0.0
+            acc += b0 * K[i]
+            acc += b1 * K[n + i]
+            acc += b2 * K[2 * n + i]
+            acc += b3 * K[3 * n + i]
+            x[i] += h * acc
+        return
+    for i in range(lo, hi):
+        acc = 0.0
+        for j in range(ns):
+            acc += B[j] * K[j * n + i]
+        x[i] += h * acc
+
+
 @kernel
 def _norm(v, m):
     acc = 0.0
@@ -396,13 +416,8 @@ def sampled_loop(work, n, nc, t_end, period, substeps, output_every, q_max, dq_m
             rhs(ts, ref, x, K, 0, nc, True, u[0], u[1], pp, fp, dp, code, cp, rp)
             t_ref, ref = rk_stages(A, C, ts, ref, x, h, K, xs, nc, True, u[0], u[1],
                                    pp, fp, dp, code, cp, rp)
-            for i in range(n):
-                if 4 <= i < 4 + nc:  # the controller state moves once per sample, below
-                    continue
-                acc = 0.0
-                for j in range(ns):
-                    acc += B[j] * K[j * n + i]
-                x[i] += h * acc
+            advance(x, K, B, ns, n, h, 0, 4)
+            advance(x, K, B, ns, n, h, 4 + nc, n)  # the controller state moves below
             evals += ns
         for i in range(nc):
             x[4 + i] += period * dxc[i]
