@@ -15,8 +15,12 @@
 from __future__ import annotations
 
 from numba import njit
+from numba.core.options import DefaultOptions
 
-OPTIONS = dict(cache=True, error_model="numpy", _nrt=False)
+# ``_nrt`` is numba's switch for its runtime's reference counting, there since the
+# runtime was introduced; should a numba version drop it, kernels still run, slower
+_NO_REFCOUNT = {"_nrt": False} if hasattr(DefaultOptions, "_nrt") else {}
+OPTIONS = dict(cache=True, error_model="numpy", **_NO_REFCOUNT)
 
 
 def kernel(fn=None, /, **options):
