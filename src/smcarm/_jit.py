@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 from numba.core.options import DefaultOptions
 
@@ -28,3 +29,11 @@ def kernel(fn=None, /, **options):
     if fn is None:
         return lambda f: njit(f, **OPTIONS, **options)
     return njit(fn, **OPTIONS, **options)
+
+
+def offset(value: int) -> np.int64:
+    """A layout offset as kernels should receive it. numba compiles a callee once per
+    literal integer a kernel passes it (a 4 and a 0 make two machine-code copies of
+    the whole call tree); a NumPy integer constant is typed int64, so one compiled
+    version serves every offset."""
+    return np.int64(value)

@@ -11,14 +11,14 @@ from typing import ClassVar
 import numpy as np
 
 from smcarm import _validate as v
-from smcarm._jit import kernel
+from smcarm._jit import kernel, offset
 from smcarm.control.base import HEADER, Q_ADAPTIVE_DE, Q_ADAPTIVE_INPUTS, Q_C21, Controller
 from smcarm.control.fuzzy import (FuzzyBasis, adaptation, adaptive_law_inputs,
                                   compensate_and_adapt, compensation, pack_fuzzy)
 from smcarm.control.surface import equivalent_control, sat
 
 CODE = 2
-FUZZY = HEADER + 5
+FUZZY = offset(HEADER + 5)
 
 
 class AdaptiveFuzzy:

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 from smcarm import _validate as v
-from smcarm._jit import kernel
+from smcarm._jit import kernel, offset
 from smcarm.control.afsmc import AdaptiveFuzzy
 from smcarm.control.base import HEADER, Q_ADAPTIVE_DE, Q_ADAPTIVE_INPUTS, Q_C21, Controller
 from smcarm.control.fuzzy import (FuzzyBasis, adaptation, adaptive_law_inputs,
@@ -22,7 +22,7 @@ from smcarm.control.stsmc import twisting, twisting_gains
 from smcarm.control.surface import equivalent_control
 
 CODE = 3
-FUZZY = HEADER + 6
+FUZZY = offset(HEADER + 6)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from smcarm._jit import kernel
+from smcarm._jit import kernel, offset
 from smcarm.control.dispatch import controller_output, controller_step
 from smcarm.control.references import reference
 from smcarm.model.disturbance import disturbance_torque
@@ -43,6 +43,8 @@ STATS = ("status", "t_status", "joint", "steps", "rejected", "evaluations", "h_m
 (S_STATUS, S_T_STATUS, S_JOINT, S_STEPS, S_REJECTED, S_EVALS, S_H_MIN, S_T_H_MIN,
  S_COLLAPSED, S_T_COLLAPSE, S_STIFF, S_ROWS) = range(len(STATS))
 
+XC, ZERO = offset(4), offset(0)  # where the controller state starts in x; a first index
+
 #: Run status codes.
 OK, DIVERGED, STEP_BUDGET, STEP_TOO_SMALL = 0, 1, 2, 3
 
@@ -59,7 +61,7 @@ def rhs(t, ref, x, dx, o, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
     if held:
         tau1, tau2 = th1, th2
     else:
-        out = controller_step(code, cp, t, q1, q2, dq1, dq2, ref, x, 4, dx, o + 4)
+        out = controller_step(code, cp, t, q1, q2, dq1, dq2, ref, x, XC, dx, o + XC)
         tau1, tau2 = out[0], out[1]
     f1, f2 = friction_torque(fp, dq1, dq2)
     d1, d2 = disturbance_torque(dp, t)
@@ -104,7 +106,7 @@ def record(out, r, t, x, nc, code, cp, rp, fp):
     """Write output row ``r``: state, reference, the applied torque and diagnostics."""
     q1, q2, dq1, dq2 = x[0], x[1], x[2], x[3]
     ref = reference(rp, t)
-    u = controller_output(code, cp, t, q1, q2, dq1, dq2, ref, x, 4)
+    u = controller_output(code, cp, t, q1, q2, dq1, dq2, ref, x, XC)
     record_held(out, r, t, x, nc, ref, u, fp)
 
 
@@ -227,8 +229,8 @@ def continuous_loop(work, n, nc, t_eval, rtol, atol, max_step, first_step, max_s
     ref = reference(rp, t)
     rhs(t, ref, x, K, 0, nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
     evals = 1
-    record(out, 0, t, x, nc, code, cp, rp, fp)
-    k_out = 1
+    record(out, ZERO, t, x, nc, code, cp, rp, fp)
+    k_out = ZERO + 1
     # initial step as scipy's select_initial_step (error order 4)
     if first_step > 0.0:
         h = first_step
@@ -385,7 +387,7 @@ def sampled_loop(work, n, nc, t_end, period, substeps, output_every, q_max, dq_m
     noisy = noise[0] > 0.0 or noise[1] > 0.0
     if noisy:
         np.random.seed(int(noise[2]))
-    k_out = 0
+    k_out = ZERO
     evals = 0
     status = OK
     t = 0.0
@@ -402,7 +404,7 @@ def sampled_loop(work, n, nc, t_end, period, substeps, output_every, q_max, dq_m
         if t != t_ref:
             ref = reference(rp, t)
             t_ref = t
-        u = controller_step(code, cp, t, q1, q2, dq1, dq2, ref, x, 4, dxc, 0)
+        u = controller_step(code, cp, t, q1, q2, dq1, dq2, ref, x, XC, dxc, ZERO)
         if k % output_every == 0 and k_out < out.shape[0]:
             record_held(out, k_out, t, x, nc, ref, u, fp)
             k_out += 1
