@@ -65,6 +65,24 @@ def test_continuous_batch_of_three_plants_equals_three_single_runs():
     assert len({r.stats["steps"] for r in batch}) > 1
 
 
+def test_measurement_noise_reaches_the_controller_with_its_std_and_repeats_by_seed():
+    """At the first sample every run has the same state, so a P controller's torque
+    differs from the noiseless one by -Kp n: its spread over seeds is Kp q_std."""
+    kp, q_std = 100.0, 1e-3
+    ctrl = smcarm.PID(Kp=(kp, kp), Kd=(0.0, 0.0), Ki=(0.0, 0.0), gravity_compensation=False)
+    settings = smcarm.Sampled(rate=1000)
+    noises = [smcarm.MeasurementNoise(q_std=q_std, seed=s) for s in range(400)]
+    runs = smcarm.simulate_batch(ARM, ctrl, noise=noises, settings=settings, t_final=0.01)
+    clean = smcarm.simulate(ARM, ctrl, settings=settings, t_final=0.01)
+    d = np.array([r.tau[0] - clean.tau[0] for r in runs])
+    np.testing.assert_allclose(d.std(axis=0), kp * q_std, rtol=0.15)  # 4 standard errors
+    assert abs(np.corrcoef(d.T)[0, 1]) < 0.2  # the joints draw independent noise
+    _assert_same_run(smcarm.simulate(ARM, ctrl, noise=noises[7], settings=settings, t_final=0.01),
+                     runs[7])
+    assert not np.array_equal(runs[0].tau, runs[1].tau)
+    np.testing.assert_array_equal(runs[0].q[0], clean.q[0])  # the plant's state is not noisy
+
+
 def test_batch_of_mismatched_lengths_names_the_argument():
     with pytest.raises(ValueError, match="controllers"):
         smcarm.simulate_batch(PLANTS, [smcarm.SMC(), smcarm.SMC()], t_final=0.1)
