@@ -12,9 +12,10 @@ Each run writes rows of `COLUMNS` (then its controller state) at its output time
 and a vector of statistics (`STATS`). A batch is a loop over runs in one compiled
 call (threaded with ``prange``); a single run is a batch of one.
 
-Inside a run no array view is made: vectors travel as (array, offset) pairs and the
-RK stages live in one flat array, stage s at ``K[s*n:(s+1)*n]``. A view costs two
-atomic reference-count updates, which here would cost more than the physics.
+The run entry points allocate one work array per run and hand it to a loop compiled
+without reference counting (`smcarm._jit`), where handing arrays between kernels
+costs nothing. Vectors travel as (array, offset) pairs; the RK stages live in one
+flat array, stage s at ``K[s*n:(s+1)*n]``.
 """
 
 from __future__ import annotations
@@ -80,8 +81,9 @@ def rhs(t, ref, x, dx, o, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
 @kernel(inline="always")
 def rk_stages(A, C, t, ref, x, h, K, xs, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
     """Fill stages 1 .. len(C)-1 of the flat ``K`` given stage 0 = f(t, x) and the
-    reference ``ref`` at ``t``: the generic explicit RK step. Returns the last stage's time and reference, which
-    the caller reuses when its next evaluation falls on that time."""
+    reference ``ref`` at ``t``: the generic explicit RK step. Returns the last stage's
+    time and reference, which the caller reuses when its next evaluation falls on
+    that time."""
     n = x.shape[0]
     # the right-hand side reads only the plant state and a moving controller state:
     # the index integrals (and a held controller state) are combined once, at the end
@@ -213,9 +215,9 @@ def run_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
 def continuous_loop(work, n, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
                     q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
                     out, stats):
-    """`run_continuous` on the preallocated ``work`` = x (starting as x0), xs, xn,
-    K (len(B) + 1 stages), scaled errors, dense-output weights. Compiled without reference counting,
-    which the allocation above needs and the loop does not."""
+    """`run_continuous` on the preallocated ``work``: x (starting as x0), xs, xn,
+    K (len(B) + 1 stages), scaled errors, dense-output weights. Compiled without
+    reference counting, which the allocation above needs and the loop does not."""
     m = 4 + nc  # components under error control
     ns = B.shape[0]
     x, xs, xn, K, scaled, weights = _split_continuous(work, n, ns, m)
