@@ -83,6 +83,36 @@ def test_measurement_noise_reaches_the_controller_with_its_std_and_repeats_by_se
     np.testing.assert_array_equal(runs[0].q[0], clean.q[0])  # the plant's state is not noisy
 
 
+UNROLL_CASES = {
+    "afstsmc, thesis-code, sgn friction": (smcarm.Arm.thesis("thesis-code"),
+                                            smcarm.AFSTSMC.preset("appendix"),
+                                            smcarm.Friction.thesis(), smcarm.Disturbance(), 1),
+    "afsmc, physical, sin friction, noise disturbance, 3 substeps": (
+        ARM, smcarm.AFSMC(), smcarm.Friction.thesis(law="sin"),
+        smcarm.Disturbance(kind="noise", amplitude=(2.0, -1.0), frequency=5.0), 3),
+    "stsmc, thesis-printed, tanh friction, step disturbance": (
+        smcarm.Arm.thesis("thesis-printed"), smcarm.STSMC(), SMOOTH,
+        smcarm.Disturbance(kind="step", amplitude=(1.0, 1.0), start=0.3), 1),
+    "pid, diverging": (ARM, smcarm.PID(Kp=(1e5, 1e5), Kd=(0.0, 0.0)), smcarm.Friction(),
+                       smcarm.Disturbance(), 1),
+}
+
+
+@pytest.mark.parametrize("case", list(UNROLL_CASES))
+def test_unrolled_rk4_step_gives_the_generic_steps_numbers_bit_for_bit(case, monkeypatch):
+    from smcarm.simulation import run
+    arm, ctrl, friction, disturbance, substeps = UNROLL_CASES[case]
+    settings = smcarm.Sampled(rate=500, substeps=substeps, method="rk4")
+
+    def go():
+        return smcarm.simulate(arm, ctrl, friction=friction, disturbance=disturbance,
+                               settings=settings, t_final=1.0, x0=[0.1, -0.2, 0.3, 0.0])
+
+    fast = go()
+    monkeypatch.setattr(run, "UNROLLED", False)
+    _assert_same_run(fast, go())
+
+
 def test_batch_of_mismatched_lengths_names_the_argument():
     with pytest.raises(ValueError, match="controllers"):
         smcarm.simulate_batch(PLANTS, [smcarm.SMC(), smcarm.SMC()], t_final=0.1)

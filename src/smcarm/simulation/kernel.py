@@ -53,6 +53,22 @@ SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0  # scipy's RK45 step control
 
 
 @kernel(inline="always")
+def plant_acceleration(t, q1, q2, dq1, dq2, tau1, tau2, pp, fp, dp):
+    """ddq of the plant under the applied torque, its friction and disturbance."""
+    f1, f2 = friction_torque(fp, dq1, dq2)
+    d1, d2 = disturbance_torque(dp, t)
+    return forward_dynamics(pp, q1, q2, dq1, dq2, tau1 + d1 - f1, tau2 + d2 - f2)
+
+
+@kernel(inline="always")
+def index_integrands(t, q1, q2, dq1, dq2, ref, tau1, tau2):
+    """The integrands of `QUAD`: |e|, t|e|, e², t e², tau dq, tau² per joint."""
+    e1, e2 = q1 - ref[0], q2 - ref[1]
+    return (abs(e1), abs(e2), t * abs(e1), t * abs(e2), e1 * e1, e2 * e2,
+            t * e1 * e1, t * e2 * e2, tau1 * dq1, tau2 * dq2, tau1 * tau1, tau2 * tau2)
+
+
+@kernel(inline="always")
 def rhs(t, ref, x, dx, o, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
     """dx[o:o+n] = d/dt of the closed loop at x; ``ref`` is the reference at ``t`` (the
     caller keeps it, since RK stages share times). With ``held`` the torque is
@@ -64,18 +80,12 @@ def rhs(t, ref, x, dx, o, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
     else:
         out = controller_step(code, cp, t, q1, q2, dq1, dq2, ref, x, XC, dx, o + XC)
         tau1, tau2 = out[0], out[1]
-    f1, f2 = friction_torque(fp, dq1, dq2)
-    d1, d2 = disturbance_torque(dp, t)
-    ddq1, ddq2 = forward_dynamics(pp, q1, q2, dq1, dq2, tau1 + d1 - f1, tau2 + d2 - f2)
+    ddq1, ddq2 = plant_acceleration(t, q1, q2, dq1, dq2, tau1, tau2, pp, fp, dp)
     dx[o], dx[o + 1], dx[o + 2], dx[o + 3] = dq1, dq2, ddq1, ddq2
-    e1, e2 = q1 - ref[0], q2 - ref[1]
+    w = index_integrands(t, q1, q2, dq1, dq2, ref, tau1, tau2)
     k = o + 4 + nc
-    dx[k], dx[k + 1] = abs(e1), abs(e2)
-    dx[k + 2], dx[k + 3] = t * abs(e1), t * abs(e2)
-    dx[k + 4], dx[k + 5] = e1 * e1, e2 * e2
-    dx[k + 6], dx[k + 7] = t * e1 * e1, t * e2 * e2
-    dx[k + 8], dx[k + 9] = tau1 * dq1, tau2 * dq2
-    dx[k + 10], dx[k + 11] = tau1 * tau1, tau2 * tau2
+    for i in range(NQ):
+        dx[k + i] = w[i]
 
 
 @kernel(inline="always")
@@ -100,6 +110,72 @@ def rk_stages(A, C, t, ref, x, h, K, xs, nc, held, th1, th2, pp, fp, dp, code, c
                 acc += A[s, j] * K[j * n + i]
             xs[i] = x[i] + h * acc
         rhs(ts, ref, xs, K, s * n, nc, held, th1, th2, pp, fp, dp, code, cp, rp)
+    return t_ref, ref
+
+
+@kernel(inline="always")
+def held_step4(t, ref, t_ref, x, h, nc, C, A, B, tau1, tau2, pp, fp, dp, rp, acc):
+    """One step of a 4-stage explicit tableau with the torque held, for the sampled
+    loop: `rk_stages` and `advance` unrolled, each stage's plant derivative kept in
+    registers and the index integrands summed as they come (``acc``, NQ entries).
+    The same operations in the same order as the generic step, so the same numbers,
+    in about half the time. Returns the last stage's (time, reference)."""
+    q1, q2, v1, v2 = x[0], x[1], x[2], x[3]
+    if t != t_ref:
+        ref = reference(rp, t)
+        t_ref = t
+    # stage 0
+    a1, a2 = plant_acceleration(t, q1, q2, v1, v2, tau1, tau2, pp, fp, dp)
+    w = index_integrands(t, q1, q2, v1, v2, ref, tau1, tau2)
+    for i in range(NQ):
+        acc[i] = 0.0
+        acc[i] += B[0] * w[i]
+    k0 = (v1, v2, a1, a2)
+    # stage 1
+    ts = t + C[1] * h
+    if ts != t_ref:
+        ref = reference(rp, ts)
+        t_ref = ts
+    s1 = (q1 + h * (0.0 + A[1, 0] * k0[0]), q2 + h * (0.0 + A[1, 0] * k0[1]),
+          v1 + h * (0.0 + A[1, 0] * k0[2]), v2 + h * (0.0 + A[1, 0] * k0[3]))
+    b1, b2 = plant_acceleration(ts, s1[0], s1[1], s1[2], s1[3], tau1, tau2, pp, fp, dp)
+    w = index_integrands(ts, s1[0], s1[1], s1[2], s1[3], ref, tau1, tau2)
+    for i in range(NQ):
+        acc[i] += B[1] * w[i]
+    k1 = (s1[2], s1[3], b1, b2)
+    # stage 2
+    ts = t + C[2] * h
+    if ts != t_ref:
+        ref = reference(rp, ts)
+        t_ref = ts
+    s2 = (q1 + h * (0.0 + A[2, 0] * k0[0] + A[2, 1] * k1[0]),
+          q2 + h * (0.0 + A[2, 0] * k0[1] + A[2, 1] * k1[1]),
+          v1 + h * (0.0 + A[2, 0] * k0[2] + A[2, 1] * k1[2]),
+          v2 + h * (0.0 + A[2, 0] * k0[3] + A[2, 1] * k1[3]))
+    c1, c2 = plant_acceleration(ts, s2[0], s2[1], s2[2], s2[3], tau1, tau2, pp, fp, dp)
+    w = index_integrands(ts, s2[0], s2[1], s2[2], s2[3], ref, tau1, tau2)
+    for i in range(NQ):
+        acc[i] += B[2] * w[i]
+    k2 = (s2[2], s2[3], c1, c2)
+    # stage 3
+    ts = t + C[3] * h
+    if ts != t_ref:
+        ref = reference(rp, ts)
+        t_ref = ts
+    s3 = (q1 + h * (0.0 + A[3, 0] * k0[0] + A[3, 1] * k1[0] + A[3, 2] * k2[0]),
+          q2 + h * (0.0 + A[3, 0] * k0[1] + A[3, 1] * k1[1] + A[3, 2] * k2[1]),
+          v1 + h * (0.0 + A[3, 0] * k0[2] + A[3, 1] * k1[2] + A[3, 2] * k2[2]),
+          v2 + h * (0.0 + A[3, 0] * k0[3] + A[3, 1] * k1[3] + A[3, 2] * k2[3]))
+    d1, d2 = plant_acceleration(ts, s3[0], s3[1], s3[2], s3[3], tau1, tau2, pp, fp, dp)
+    w = index_integrands(ts, s3[0], s3[1], s3[2], s3[3], ref, tau1, tau2)
+    for i in range(NQ):
+        acc[i] += B[3] * w[i]
+    k3 = (s3[2], s3[3], d1, d2)
+    for i in range(4):
+        x[i] += h * (0.0 + B[0] * k0[i] + B[1] * k1[i] + B[2] * k2[i] + B[3] * k3[i])
+    k = 4 + nc
+    for i in range(NQ):
+        x[k + i] += h * acc[i]
     return t_ref, ref
 
 
@@ -356,7 +432,7 @@ def continuous_loop(work, n, nc, t_eval, rtol, atol, max_step, first_step, max_s
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def run_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                pp, fp, dp, code, cp, rp, noise, C, A, B, out, stats):
+                pp, fp, dp, code, cp, rp, noise, C, A, B, unrolled, out, stats):
     """Sampled-data loop: the controller runs every ``period`` with zero-order hold
     and advances its own state by forward Euler, as a discrete-time implementation
     does; the plant is integrated between samples by ``substeps`` fixed RK steps.
@@ -368,15 +444,16 @@ def run_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
     work = np.zeros((B.shape[0] + 2) * n + max(nc, 1))
     work[:n] = x0
     sampled_loop(work, n, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                 pp, fp, dp, code, cp, rp, noise, C, A, B, out, stats)
+                 pp, fp, dp, code, cp, rp, noise, C, A, B, unrolled, out, stats)
 
 
 @kernel(nogil=True)
 def sampled_loop(work, n, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                 pp, fp, dp, code, cp, rp, noise, C, A, B, out, stats):
+                 pp, fp, dp, code, cp, rp, noise, C, A, B, unrolled, out, stats):
     """`run_sampled` on the preallocated ``work``: x (starting as x0), xs, K (len(B)
     stages), the controller-state derivative. Compiled without reference counting,
-    which the allocation needs and the loop does not."""
+    which the allocation needs and the loop does not. ``unrolled`` (for a 4-stage
+    tableau) takes `held_step4`, which gives the generic step's numbers faster."""
     ns = B.shape[0]
     x, xs, K, dxc = _split_sampled(work, n, ns, nc)
     for i in range(stats.shape[0]):
@@ -414,14 +491,18 @@ def sampled_loop(work, n, nc, t_end, period, substeps, output_every, q_max, dq_m
             break
         for sub in range(substeps):
             ts = t + sub * h
-            if ts != t_ref:
-                ref = reference(rp, ts)
-                t_ref = ts
-            rhs(ts, ref, x, K, 0, nc, True, u[0], u[1], pp, fp, dp, code, cp, rp)
-            t_ref, ref = rk_stages(A, C, ts, ref, x, h, K, xs, nc, True, u[0], u[1],
-                                   pp, fp, dp, code, cp, rp)
-            advance(x, K, B, ns, n, h, 0, 4)
-            advance(x, K, B, ns, n, h, 4 + nc, n)  # the controller state moves below
+            if unrolled:
+                t_ref, ref = held_step4(ts, ref, t_ref, x, h, nc, C, A, B, u[0], u[1],
+                                        pp, fp, dp, rp, xs)
+            else:
+                if ts != t_ref:
+                    ref = reference(rp, ts)
+                    t_ref = ts
+                rhs(ts, ref, x, K, 0, nc, True, u[0], u[1], pp, fp, dp, code, cp, rp)
+                t_ref, ref = rk_stages(A, C, ts, ref, x, h, K, xs, nc, True, u[0], u[1],
+                                       pp, fp, dp, code, cp, rp)
+                advance(x, K, B, ns, n, h, 0, 4)
+                advance(x, K, B, ns, n, h, 4 + nc, n)  # the controller state moves below
             evals += ns
         for i in range(nc):
             x[4 + i] += period * dxc[i]
@@ -451,8 +532,9 @@ def batch_continuous(x0, nc, t_eval, rtol, atol, max_step, first_step, max_steps
 
 @njit(cache=True, error_model="numpy", parallel=True, nogil=True)
 def batch_sampled(x0, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                  pp, fp, dp, code, cp, rp, noise, C, A, B, out, stats):
+                  pp, fp, dp, code, cp, rp, noise, C, A, B, unrolled, out, stats):
     """`run_sampled` over the leading (batch) axis of every per-run array."""
     for b in prange(x0.shape[0]):
         run_sampled(x0[b], nc, t_end, period, substeps, output_every, q_max, dq_max,
-                    pp[b], fp[b], dp[b], code, cp[b], rp[b], noise[b], C, A, B, out[b], stats[b])
+                    pp[b], fp[b], dp[b], code, cp[b], rp[b], noise[b], C, A, B, unrolled, out[b],
+                    stats[b])

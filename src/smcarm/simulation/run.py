@@ -31,6 +31,10 @@ class SolverWarning(UserWarning):
 
 STATE_NAMES = ("q1", "q2", "dq1", "dq2")
 
+#: Sampled-data runs with a 4-stage method take the unrolled step `kernel.held_step4`
+#: (same numbers as the generic step, faster); False forces the generic step.
+UNROLLED = True
+
 # what an omitted argument means; built once (frozen), since short runs feel the cost
 _DEFAULTS = dict(reference=Sinusoid.thesis(), friction=Friction(), disturbance=Disturbance(),
                  noise=MeasurementNoise())
@@ -132,10 +136,10 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
                   settings.q_max, settings.dq_max)
         if size == 1:
             k.run_sampled(X0[0], nc, *common, pp[0], fp[0], dp[0], code, cp[0], rp[0], noise_p[0],
-                          tab.C, tab.A, tab.B, rows[0], stats[0])
+                          tab.C, tab.A, tab.B, UNROLLED and tab.stages == 4, rows[0], stats[0])
         else:
             k.batch_sampled(X0, nc, *common, pp, fp, dp, code, cp, rp, noise_p,
-                            tab.C, tab.A, tab.B, rows, stats)
+                            tab.C, tab.A, tab.B, UNROLLED and tab.stages == 4, rows, stats)
     described = {**settings.describe(), "t_final": t_final}
     results = []
     for b in range(size):
