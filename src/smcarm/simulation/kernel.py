@@ -89,18 +89,25 @@ def rhs(t, ref, x, dx, o, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
 
 
 @kernel(inline="always")
-def rk_stages(A, C, t, ref, x, h, K, xs, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
+def stage_time(c, t, t_end, h):
+    """t + c h, and exactly t_end for c = 1: a step's last stage then falls on the
+    next step's first time, and the reference computed there is reused."""
+    return t_end if c == 1.0 else t + c * h
+
+
+@kernel(inline="always")
+def rk_stages(A, C, t, t_end, ref, x, h, K, xs, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
     """Fill stages 1 .. len(C)-1 of the flat ``K`` given stage 0 = f(t, x) and the
-    reference ``ref`` at ``t``: the generic explicit RK step. Returns the last stage's
-    time and reference, which the caller reuses when its next evaluation falls on
-    that time."""
+    reference ``ref`` at ``t``: the generic explicit RK step over [t, t_end],
+    h = t_end − t. Returns the last stage's time and reference, which the caller
+    reuses when its next evaluation falls on that time."""
     n = x.shape[0]
     # the right-hand side reads only the plant state and a moving controller state:
     # the index integrals (and a held controller state) are combined once, at the end
     m = 4 if held else 4 + nc
     t_ref = t
     for s in range(1, C.shape[0]):
-        ts = t + C[s] * h
+        ts = stage_time(C[s], t, t_end, h)
         if ts != t_ref:
             ref = reference(rp, ts)
             t_ref = ts
@@ -114,7 +121,7 @@ def rk_stages(A, C, t, ref, x, h, K, xs, nc, held, th1, th2, pp, fp, dp, code, c
 
 
 @kernel(inline="always")
-def held_step4(t, ref, t_ref, x, h, nc, C, A, B, tau1, tau2, pp, fp, dp, rp, acc):
+def held_step4(t, t_end, ref, t_ref, x, h, nc, C, A, B, tau1, tau2, pp, fp, dp, rp, acc):
     """One step of a 4-stage explicit tableau with the torque held, for the sampled
     loop: `rk_stages` and `advance` unrolled, each stage's plant derivative kept in
     registers and the index integrands summed as they come (``acc``, NQ entries).
@@ -132,7 +139,7 @@ def held_step4(t, ref, t_ref, x, h, nc, C, A, B, tau1, tau2, pp, fp, dp, rp, acc
         acc[i] += B[0] * w[i]
     k0 = (v1, v2, a1, a2)
     # stage 1
-    ts = t + C[1] * h
+    ts = stage_time(C[1], t, t_end, h)
     if ts != t_ref:
         ref = reference(rp, ts)
         t_ref = ts
@@ -144,7 +151,7 @@ def held_step4(t, ref, t_ref, x, h, nc, C, A, B, tau1, tau2, pp, fp, dp, rp, acc
         acc[i] += B[1] * w[i]
     k1 = (s1[2], s1[3], b1, b2)
     # stage 2
-    ts = t + C[2] * h
+    ts = stage_time(C[2], t, t_end, h)
     if ts != t_ref:
         ref = reference(rp, ts)
         t_ref = ts
@@ -158,7 +165,7 @@ def held_step4(t, ref, t_ref, x, h, nc, C, A, B, tau1, tau2, pp, fp, dp, rp, acc
         acc[i] += B[2] * w[i]
     k2 = (s2[2], s2[3], c1, c2)
     # stage 3
-    ts = t + C[3] * h
+    ts = stage_time(C[3], t, t_end, h)
     if ts != t_ref:
         ref = reference(rp, ts)
         t_ref = ts
@@ -355,8 +362,8 @@ def continuous_loop(work, n, nc, t_eval, rtol, atol, max_step, first_step, max_s
             if t_new > t_end:
                 t_new = t_end
             hh = t_new - t
-            t_last, ref_last = rk_stages(A, C, t, ref, x, hh, K, xs, nc, False, 0.0, 0.0,
-                                         pp, fp, dp, code, cp, rp)
+            t_last, ref_last = rk_stages(A, C, t, t + hh, ref, x, hh, K, xs, nc, False,
+                                         0.0, 0.0, pp, fp, dp, code, cp, rp)
             combine(B, ns, K, n, 0, n, xn)
             for i in range(n):
                 xn[i] = x[i] + hh * xn[i]
@@ -491,15 +498,16 @@ def sampled_loop(work, n, nc, t_end, period, substeps, output_every, q_max, dq_m
             break
         for sub in range(substeps):
             ts = t + sub * h
+            te = (k + 1) * period if sub == substeps - 1 else t + (sub + 1) * h
             if unrolled:
-                t_ref, ref = held_step4(ts, ref, t_ref, x, h, nc, C, A, B, u[0], u[1],
+                t_ref, ref = held_step4(ts, te, ref, t_ref, x, h, nc, C, A, B, u[0], u[1],
                                         pp, fp, dp, rp, xs)
             else:
                 if ts != t_ref:
                     ref = reference(rp, ts)
                     t_ref = ts
                 rhs(ts, ref, x, K, 0, nc, True, u[0], u[1], pp, fp, dp, code, cp, rp)
-                t_ref, ref = rk_stages(A, C, ts, ref, x, h, K, xs, nc, True, u[0], u[1],
+                t_ref, ref = rk_stages(A, C, ts, te, ref, x, h, K, xs, nc, True, u[0], u[1],
                                        pp, fp, dp, code, cp, rp)
                 advance(x, K, B, ns, n, h, 0, 4)
                 advance(x, K, B, ns, n, h, 4 + nc, n)  # the controller state moves below
