@@ -60,7 +60,7 @@ def plant_acceleration(t, q1, q2, dq1, dq2, tau1, tau2, pp, fp, dp):
     return forward_dynamics(pp, q1, q2, dq1, dq2, tau1 + d1 - f1, tau2 + d2 - f2)
 
 
-@kernel(inline="always")
+@kernel
 def index_integrands(t, q1, q2, dq1, dq2, ref, tau1, tau2):
     """The integrands of `QUAD`: |e|, t|e|, e², t e², tau dq, tau² per joint."""
     e1, e2 = q1 - ref[0], q2 - ref[1]
