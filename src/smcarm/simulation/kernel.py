@@ -89,6 +89,15 @@ def rhs(t, ref, x, dx, o, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
 
 
 @kernel(inline="always")
+def reference_at(rp, t, t_ref, ref):
+    """(t, reference at t), reusing ``ref`` when it was computed at t_ref = t: RK
+    stages, sample times and step ends often share a time."""
+    if t != t_ref:
+        return t, reference(rp, t)
+    return t_ref, ref
+
+
+@kernel(inline="always")
 def stage_time(c, t, t_end, h):
     """t + c h, and exactly t_end for c = 1: a step's last stage then falls on the
     next step's first time, and the reference computed there is reused."""
@@ -98,26 +107,36 @@ def stage_time(c, t, t_end, h):
 @kernel(inline="always")
 def rk_stages(A, C, t, t_end, ref, x, h, K, xs, nc, held, th1, th2, pp, fp, dp, code, cp, rp):
     """Fill stages 1 .. len(C)-1 of the flat ``K`` given stage 0 = f(t, x) and the
-    reference ``ref`` at ``t``: the generic explicit RK step over [t, t_end],
-    h = t_end − t. Returns the last stage's time and reference, which the caller
-    reuses when its next evaluation falls on that time."""
+    reference ``ref`` at ``t``: the generic explicit RK step of length h, ending at
+    t_end (see `stage_time`). Returns the last stage's time and reference, which the
+    caller reuses when its next evaluation falls on that time."""
     n = x.shape[0]
     # the right-hand side reads only the plant state and a moving controller state:
     # the index integrals (and a held controller state) are combined once, at the end
     m = 4 if held else 4 + nc
     t_ref = t
     for s in range(1, C.shape[0]):
-        ts = stage_time(C[s], t, t_end, h)
-        if ts != t_ref:
-            ref = reference(rp, ts)
-            t_ref = ts
+        t_ref, ref = reference_at(rp, stage_time(C[s], t, t_end, h), t_ref, ref)
         for i in range(m):
             acc = 0.0
             for j in range(s):
                 acc += A[s, j] * K[j * n + i]
             xs[i] = x[i] + h * acc
-        rhs(ts, ref, xs, K, s * n, nc, held, th1, th2, pp, fp, dp, code, cp, rp)
+        rhs(t_ref, ref, xs, K, s * n, nc, held, th1, th2, pp, fp, dp, code, cp, rp)
     return t_ref, ref
+
+
+@kernel(inline="always")
+def held_stage(t, t_ref, ref, q1, q2, v1, v2, b, tau1, tau2, pp, fp, dp, rp, acc):
+    """One stage of `held_step4` at time t and state (q1, q2, v1, v2): returns its
+    derivative (v1, v2, ddq1, ddq2) and the stage's (time, reference), and adds b
+    times its index integrands to ``acc``."""
+    t_ref, ref = reference_at(rp, t, t_ref, ref)
+    a1, a2 = plant_acceleration(t, q1, q2, v1, v2, tau1, tau2, pp, fp, dp)
+    w = index_integrands(t, q1, q2, v1, v2, ref, tau1, tau2)
+    for i in range(NQ):
+        acc[i] += b * w[i]
+    return (v1, v2, a1, a2), t_ref, ref
 
 
 @kernel(inline="always")
@@ -128,56 +147,29 @@ def held_step4(t, t_end, ref, t_ref, x, h, nc, C, A, B, tau1, tau2, pp, fp, dp, 
     The same operations in the same order as the generic step, so the same numbers,
     in about half the time. Returns the last stage's (time, reference)."""
     q1, q2, v1, v2 = x[0], x[1], x[2], x[3]
-    if t != t_ref:
-        ref = reference(rp, t)
-        t_ref = t
-    # stage 0
-    a1, a2 = plant_acceleration(t, q1, q2, v1, v2, tau1, tau2, pp, fp, dp)
-    w = index_integrands(t, q1, q2, v1, v2, ref, tau1, tau2)
     for i in range(NQ):
         acc[i] = 0.0
-        acc[i] += B[0] * w[i]
-    k0 = (v1, v2, a1, a2)
-    # stage 1
-    ts = stage_time(C[1], t, t_end, h)
-    if ts != t_ref:
-        ref = reference(rp, ts)
-        t_ref = ts
-    s1 = (q1 + h * (0.0 + A[1, 0] * k0[0]), q2 + h * (0.0 + A[1, 0] * k0[1]),
-          v1 + h * (0.0 + A[1, 0] * k0[2]), v2 + h * (0.0 + A[1, 0] * k0[3]))
-    b1, b2 = plant_acceleration(ts, s1[0], s1[1], s1[2], s1[3], tau1, tau2, pp, fp, dp)
-    w = index_integrands(ts, s1[0], s1[1], s1[2], s1[3], ref, tau1, tau2)
-    for i in range(NQ):
-        acc[i] += B[1] * w[i]
-    k1 = (s1[2], s1[3], b1, b2)
-    # stage 2
-    ts = stage_time(C[2], t, t_end, h)
-    if ts != t_ref:
-        ref = reference(rp, ts)
-        t_ref = ts
-    s2 = (q1 + h * (0.0 + A[2, 0] * k0[0] + A[2, 1] * k1[0]),
-          q2 + h * (0.0 + A[2, 0] * k0[1] + A[2, 1] * k1[1]),
-          v1 + h * (0.0 + A[2, 0] * k0[2] + A[2, 1] * k1[2]),
-          v2 + h * (0.0 + A[2, 0] * k0[3] + A[2, 1] * k1[3]))
-    c1, c2 = plant_acceleration(ts, s2[0], s2[1], s2[2], s2[3], tau1, tau2, pp, fp, dp)
-    w = index_integrands(ts, s2[0], s2[1], s2[2], s2[3], ref, tau1, tau2)
-    for i in range(NQ):
-        acc[i] += B[2] * w[i]
-    k2 = (s2[2], s2[3], c1, c2)
-    # stage 3
-    ts = stage_time(C[3], t, t_end, h)
-    if ts != t_ref:
-        ref = reference(rp, ts)
-        t_ref = ts
-    s3 = (q1 + h * (0.0 + A[3, 0] * k0[0] + A[3, 1] * k1[0] + A[3, 2] * k2[0]),
-          q2 + h * (0.0 + A[3, 0] * k0[1] + A[3, 1] * k1[1] + A[3, 2] * k2[1]),
-          v1 + h * (0.0 + A[3, 0] * k0[2] + A[3, 1] * k1[2] + A[3, 2] * k2[2]),
-          v2 + h * (0.0 + A[3, 0] * k0[3] + A[3, 1] * k1[3] + A[3, 2] * k2[3]))
-    d1, d2 = plant_acceleration(ts, s3[0], s3[1], s3[2], s3[3], tau1, tau2, pp, fp, dp)
-    w = index_integrands(ts, s3[0], s3[1], s3[2], s3[3], ref, tau1, tau2)
-    for i in range(NQ):
-        acc[i] += B[3] * w[i]
-    k3 = (s3[2], s3[3], d1, d2)
+    k0, t_ref, ref = held_stage(t, t_ref, ref, q1, q2, v1, v2, B[0],
+                                tau1, tau2, pp, fp, dp, rp, acc)
+    a = A[1, 0]
+    k1, t_ref, ref = held_stage(stage_time(C[1], t, t_end, h), t_ref, ref,
+                                q1 + h * (0.0 + a * k0[0]), q2 + h * (0.0 + a * k0[1]),
+                                v1 + h * (0.0 + a * k0[2]), v2 + h * (0.0 + a * k0[3]),
+                                B[1], tau1, tau2, pp, fp, dp, rp, acc)
+    a, b = A[2, 0], A[2, 1]
+    k2, t_ref, ref = held_stage(stage_time(C[2], t, t_end, h), t_ref, ref,
+                                q1 + h * (0.0 + a * k0[0] + b * k1[0]),
+                                q2 + h * (0.0 + a * k0[1] + b * k1[1]),
+                                v1 + h * (0.0 + a * k0[2] + b * k1[2]),
+                                v2 + h * (0.0 + a * k0[3] + b * k1[3]),
+                                B[2], tau1, tau2, pp, fp, dp, rp, acc)
+    a, b, c = A[3, 0], A[3, 1], A[3, 2]
+    k3, t_ref, ref = held_stage(stage_time(C[3], t, t_end, h), t_ref, ref,
+                                q1 + h * (0.0 + a * k0[0] + b * k1[0] + c * k2[0]),
+                                q2 + h * (0.0 + a * k0[1] + b * k1[1] + c * k2[1]),
+                                v1 + h * (0.0 + a * k0[2] + b * k1[2] + c * k2[2]),
+                                v2 + h * (0.0 + a * k0[3] + b * k1[3] + c * k2[3]),
+                                B[3], tau1, tau2, pp, fp, dp, rp, acc)
     for i in range(4):
         x[i] += h * (0.0 + B[0] * k0[i] + B[1] * k1[i] + B[2] * k2[i] + B[3] * k3[i])
     k = 4 + nc
@@ -256,16 +248,6 @@ def combine(w, count, K, n, lo, hi, out):
 @kernel(inline="always")
 def advance(x, K, B, ns, n, h, lo, hi):
     """x[i] += h sum_j B[j] K[j*n + i] for lo <= i < hi, summed in the order of j."""
-    if ns == 4:  # RK4: the weights in registers, the sums independent of each other
-        b0, b1, b2, b3 = B[0], B[1], B[2], B[3]
-        for i in range(lo, hi):
-            acc = 0.0
-            acc += b0 * K[i]
-            acc += b1 * K[n + i]
-            acc += b2 * K[2 * n + i]
-            acc += b3 * K[3 * n + i]
-            x[i] += h * acc
-        return
     for i in range(lo, hi):
         acc = 0.0
         for j in range(ns):
@@ -367,7 +349,7 @@ def continuous_loop(work, n, nc, t_eval, rtol, atol, max_step, first_step, max_s
             combine(B, ns, K, n, 0, n, xn)
             for i in range(n):
                 xn[i] = x[i] + hh * xn[i]
-            ref_new = ref_last if t_last == t_new else reference(rp, t_new)
+            _, ref_new = reference_at(rp, t_new, t_last, ref_last)
             rhs(t_new, ref_new, xn, K, ns * n, nc, False, 0.0, 0.0, pp, fp, dp, code, cp, rp)
             evals += ns
             worst = 0
@@ -487,9 +469,7 @@ def sampled_loop(work, n, nc, t_end, period, substeps, output_every, q_max, dq_m
             q2 += noise[0] * np.random.standard_normal()
             dq1 += noise[1] * np.random.standard_normal()
             dq2 += noise[1] * np.random.standard_normal()
-        if t != t_ref:
-            ref = reference(rp, t)
-            t_ref = t
+        t_ref, ref = reference_at(rp, t, t_ref, ref)
         u = controller_step(code, cp, t, q1, q2, dq1, dq2, ref, x, XC, dxc, ZERO)
         if k % output_every == 0 and k_out < out.shape[0]:
             record_held(out, k_out, t, x, nc, ref, u, fp)
@@ -503,9 +483,7 @@ def sampled_loop(work, n, nc, t_end, period, substeps, output_every, q_max, dq_m
                 t_ref, ref = held_step4(ts, te, ref, t_ref, x, h, nc, C, A, B, u[0], u[1],
                                         pp, fp, dp, rp, xs)
             else:
-                if ts != t_ref:
-                    ref = reference(rp, ts)
-                    t_ref = ts
+                t_ref, ref = reference_at(rp, ts, t_ref, ref)
                 rhs(ts, ref, x, K, 0, nc, True, u[0], u[1], pp, fp, dp, code, cp, rp)
                 t_ref, ref = rk_stages(A, C, ts, te, ref, x, h, K, xs, nc, True, u[0], u[1],
                                        pp, fp, dp, code, cp, rp)
