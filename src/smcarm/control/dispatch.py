@@ -1,8 +1,8 @@
 """One compiled entry point for all controllers: dispatch on the controller code.
 
 A controller's state is x[xo:xo+nc] and its derivative goes to dx[do:do+nc]: arrays
-with offsets, not slices, since each slice in the inner loop costs two atomic
-reference-count updates.
+with offsets, the simulator's convention (the state and the RK stages each live in
+one array).
 
 Branching on an integer inside the compiled loop costs nothing measurable and keeps
 one cacheable kernel for every controller (numba cannot cache closures).

@@ -74,9 +74,9 @@ class FuzzyBasis:
         return out / np.where(total > 0.0, total, 1.0)
 
 
-# Compiled kernels. Vectors travel as (array, offset) pairs rather than slices: in the
-# simulator's inner loop every slice costs two atomic reference-count updates, which
-# cost more than the arithmetic here.
+# Compiled kernels. Vectors travel as (array, offset) pairs, the simulator's convention
+# (`smcarm.simulation.kernel`): centres inside the packed controller vector, weights
+# inside the state.
 
 @kernel
 def membership(centre, width, x):

@@ -130,16 +130,17 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
             raise ValueError(f"output_every must divide the number of samples ({samples}), "
                              f"got {settings.output_every}")
         tab = FIXED_STEP[settings.method]
+        unrolled = UNROLLED and tab.stages == 4
         rows = np.empty((size, samples // settings.output_every + 1, k.NCOL + k.NQ + nc))
         noise_p = np.array([n.pack() for n in noises])
         common = (t_final, settings.period, int(settings.substeps), int(settings.output_every),
                   settings.q_max, settings.dq_max)
         if size == 1:
             k.run_sampled(X0[0], nc, *common, pp[0], fp[0], dp[0], code, cp[0], rp[0], noise_p[0],
-                          tab.C, tab.A, tab.B, UNROLLED and tab.stages == 4, rows[0], stats[0])
+                          tab.C, tab.A, tab.B, unrolled, rows[0], stats[0])
         else:
             k.batch_sampled(X0, nc, *common, pp, fp, dp, code, cp, rp, noise_p,
-                            tab.C, tab.A, tab.B, UNROLLED and tab.stages == 4, rows, stats)
+                            tab.C, tab.A, tab.B, unrolled, rows, stats)
     described = {**settings.describe(), "t_final": t_final}
     results = []
     for b in range(size):
