@@ -236,10 +236,14 @@ def run_job(job: Job) -> Run:
 
 
 def _sensors(scenario, settings) -> dict:
-    """The measurement chain's argument, where it applies (sampled mode, smcarm's plant)."""
+    """The measurement chain's and the motors' arguments, where they apply (sampled
+    mode, smcarm's plant)."""
+    out = {}
     if scenario.sensors.active and isinstance(settings, Sampled) and not scenario.engine.mujoco:
-        return {"sensors": scenario.sensors}
-    return {}
+        out["sensors"] = scenario.sensors
+    if scenario.motors is not None and isinstance(settings, Sampled) and not scenario.engine.mujoco:
+        out["motors"] = scenario.motors
+    return out
 
 
 def _mujoco(options):

@@ -55,6 +55,20 @@ def motor_derivatives(mp, current, speed, voltage, load_torque):
     return di, dw
 
 
+@kernel(inline="always")
+def current_derivative(mp, current, dq_joint, voltage):
+    """di/dt of the armature of a geared motor driving a joint at rate ``dq_joint``:
+    (V − Ra i − kv N dq) / La (3.69 with w = N dq)."""
+    return (voltage - mp[RA] * current - mp[KV] * mp[N] * dq_joint) / mp[LA]
+
+
+@kernel(inline="always")
+def reflected_damping_torque(mp, dq_joint):
+    """Torque N² B dq that the rotor's viscous damping takes from its joint, N·m."""
+    n = mp[N]
+    return n * n * mp[B] * dq_joint
+
+
 @kernel
 def clip_voltage(mp, voltage):
     """The armature voltage limited to ±voltage_limit."""
@@ -62,7 +76,7 @@ def clip_voltage(mp, voltage):
     return min(max(voltage, -vmax), vmax)
 
 
-@kernel
+@kernel(inline="always")
 def joint_torque(mp, current):
     """Torque N kt i that the motor applies to its joint, N·m."""
     return mp[N] * mp[KT] * current

@@ -400,6 +400,11 @@ QUANTITIES: dict[str, Quantity] = {
                                   only_if="fhat", file="friction_estimate"),
     "sliding_surface": Quantity("Sliding surface", "s", "rad/s", "s", zero_line=True,
                                 thin=True, file="sliding_surface"),
+    # runs with motors only (smcarm.simulation.drive)
+    "voltage": Quantity("Armature voltage", "V", "V", "voltage", thin=True, only_if="voltage",
+                        file="voltage"),
+    "current": Quantity("Armature current", "i", "A", "current", thin=True, only_if="current",
+                        file="current"),
 }
 
 
@@ -546,12 +551,13 @@ def joint_figure(results, quantity: str = "tracking", *, reduce: bool = True,
 
 #: The quantities `smcarm run` and `smcarm compare` draw (velocity is left to
 #: `Result.plot`: its error is the position error's derivative).
-REPORT_QUANTITIES = ("tracking", "error", "torque", "friction_estimate", "sliding_surface")
+REPORT_QUANTITIES = ("tracking", "error", "torque", "friction_estimate", "sliding_surface",
+                     "voltage", "current")
 
 
 def joint_figure_quantities(results, quantities=REPORT_QUANTITIES) -> list[str]:
     """The ``quantities`` worth drawing for ``results``: less the friction estimate
-    when no controller estimates friction."""
+    when no controller estimates friction, less the motors' signals without motors."""
     items = list(results.values()) if isinstance(results, Mapping) else list(results)
     return [q for q in quantities if QUANTITIES[q].only_if is None
             or any(np.any(getattr(r, QUANTITIES[q].only_if)) for r in items)]

@@ -28,6 +28,11 @@ COLUMNS = (
     ("chatter_amplitude", "dense", "chatter amplitude", "N·m"),
     ("energy", "dense", "energy", "J"),
 )
+#: With motors, after `COLUMNS`.
+MOTOR_COLUMNS = (
+    ("supply_energy", "dense", "supply energy", "J"),
+    ("copper_loss", "dense", "copper loss", "J"),
+)
 #: The columns of the table printed on stdout.
 TEXT_COLUMNS = ("IAE", "ISE", "max_error_after_transient", "TV", "chatter_frequency",
                 "chatter_amplitude")
@@ -36,7 +41,10 @@ CAPTIONS = {
     "tracking": "Position q of each controller (reference q_d dashed black)",
     "error": "Tracking error e = q − q_d",
     "velocity": "Velocity dq of each controller (reference dq_d dashed black)",
-    "torque": "Applied torque tau (after saturation, as held by the controller)",
+    "torque": "Applied torque tau (after saturation, as held by the controller; with "
+              "motors the controllers' demand)",
+    "voltage": "Armature voltage V of each joint's motor (held by the drive)",
+    "current": "Armature current i of each joint's motor",
     "friction_estimate": "The controllers' friction estimate F̂ (solid) and the plant's "
                          "friction F (dashed)",
     "sliding_surface": "Sliding variable s = de + λ e",
@@ -64,7 +72,12 @@ def explain(scenario) -> list[str]:
         f"{CHATTER_MIN_HZ:g} Hz after t = {m.transient:g} s (Hz) and its amplitude (N·m), "
         f"from a Hann-windowed FFT up to the output Nyquist frequency; a peak at the band's "
         f"lower edge with a small amplitude means no distinct chattering",
-        "energy: ∫tau·dq dt, the mechanical work done by the actuator (J)",
+        *(["energy: ∫N kt i·dq dt, the mechanical work of the motors' torque at the joints "
+           "(J); supply energy: ∫V i dt, drawn from the supply (J); copper loss: ∫Ra i² dt, "
+           "lost in the windings (J). Supply = copper loss + energy + ½ La i² at the end "
+           "(rotor damping and inertia are part of the mechanical side)"]
+          if scenario.motors is not None else
+          ["energy: ∫tau·dq dt, the mechanical work done by the actuator (J)"]),
     ]
 
 
@@ -90,6 +103,12 @@ def results_text(scenario, runs) -> str:
                 f"{m.transient:g} s (Hz) and its amplitude (N·m)")
     names = ["controller", "joint", "status", "IAE", "ISE", f"max|e|>{m.transient:g}s", "TV",
              "chatter Hz", "chatter N·m"]
+    columns = TEXT_COLUMNS
+    if scenario.motors is not None:
+        head.append("  motors: energy ∫N kt i·dq dt at the joints (J), supply ∫V i dt (J), "
+                    "copper ∫Ra i² dt (J)")
+        names += ["energy J", "supply J", "copper J"]
+        columns += ("energy", "supply_energy", "copper_loss")
     rows = []
     for run in runs:
         r = run.result
@@ -100,7 +119,7 @@ def results_text(scenario, runs) -> str:
         rec = _records(run)
         for j in range(1, n + 1):
             rows.append([run.label if j == 1 else "", str(j), status if j == 1 else "",
-                         *(fmt(rec.get((c, j, "dense"))) for c in TEXT_COLUMNS)])
+                         *(fmt(rec.get((c, j, "dense"))) for c in columns)])
     full = [row for row in rows if len(row) == len(names)]
     width = [max([len(names[i])] + [len(row[i]) for row in full]) for i in range(len(names))]
     lines = head + ["  ".join(h.rjust(w) if i >= 3 else h.ljust(w)
@@ -207,11 +226,12 @@ def build(scenario, runs, figures: dict[Path, list[Path]], root: Path, *, comman
     if not ok:
         doc.p("No run completed, so there are no indices to show.")
     records = {run.label: _records(run) for run in ok}
+    columns = COLUMNS + (MOTOR_COLUMNS if scenario.motors is not None else ())
     for j in range(1, n + 1):
         doc.h(2, f"Joint {j}")
-        table = [[run.label, *(records[run.label].get((m, j, g)) for m, g, _, _ in COLUMNS)]
+        table = [[run.label, *(records[run.label].get((m, j, g)) for m, g, _, _ in columns)]
                  for run in ok]
-        doc.table(["controller", *(f"{h} ({u})" for _, _, h, u in COLUMNS)], table,
+        doc.table(["controller", *(f"{h} ({u})" for _, _, h, u in columns)], table,
                   f"Joint {j}: indices over 0–{scenario.t_final:g} s (dense: along the solution)")
     grid = f"{scenario.metrics.grid:g}"
     if ok and any(("IAE", 1, grid) in records[r.label] for r in ok):

@@ -27,6 +27,9 @@ Sections::
                                 ("smcarm" | "mujoco"), MuJoCo's timestep, integrator
     [sensors]                   smcarm.simulation.sensors.Sensors fields: encoder,
                                 velocity estimate, delay, jitter (sampled mode)
+    [motors]                    smcarm.simulation.drive.Motors fields: a motor on
+                                every joint and its drive (sampled mode); absent: the
+                                controllers' torque is applied directly
     [sweep], [tune]             read and validated by smcarm.study
 """
 
@@ -50,6 +53,7 @@ from smcarm.control.registry import CONTROLLERS
 from smcarm.model.arm import Arm
 from smcarm.model.disturbance import Disturbance
 from smcarm.model.friction import Friction
+from smcarm.simulation.drive import Motors
 from smcarm.simulation.sensors import Sensors
 from smcarm.simulation.settings import Continuous, MeasurementNoise, Sampled
 
@@ -158,6 +162,7 @@ class Scenario:
     initial: Initial = field(default_factory=Initial)
     engine: PlantOptions = field(default_factory=PlantOptions)  # the [plant] table
     sensors: Sensors = field(default_factory=Sensors)
+    motors: Motors | None = None  # the [motors] table; None: torque applied directly
     source: str = "<dict>"
     raw: dict = field(default_factory=dict, repr=False)
 
@@ -200,6 +205,7 @@ class Scenario:
             "reference": {"kind": _reference_kind(self.reference), **_fields(self.reference)},
             "simulation": sim, "metrics": _fields(self.metrics), "outputs": _fields(self.outputs),
             "plant": _fields(self.engine), "sensors": _fields(self.sensors),
+            **({"motors": _fields(self.motors)} if self.motors is not None else {}),
             "controllers": {label: {"type": c.name, **_fields(c, skip=("model",))}
                             for label, c in self.controllers.items()},
         }
@@ -214,7 +220,7 @@ class Scenario:
             tables = [(out[name], getattr(self, attr)) for name, attr in
                       (("arm", "arm"), ("friction", "friction"), ("disturbance", "disturbance"),
                        ("mismatch", "mismatch"), ("initial", "initial"),
-                       ("reference", "reference"), ("sensors", "sensors"))
+                       ("reference", "reference"), ("sensors", "sensors"), ("motors", "motors"))
                       if name in out]
             tables += [(out["controllers"][label], c) for label, c in self.controllers.items()]
             for table, obj in tables:
@@ -356,7 +362,7 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
     ctx = _Context(source, text, overridden)
     top = {"name", "description", "arm", "friction", "disturbance", "noise", "mismatch",
            "initial", "reference", "simulation", "metrics", "outputs", "controllers", "plant",
-           "sensors", *STUDY_TABLES}
+           "sensors", "motors", *STUDY_TABLES}
     ctx.unknown(data, top, "")
     name = ctx.typed(data, "name", str, "", default=Path(source).stem)
     description = ctx.typed(data, "description", str, "", default="")
@@ -381,6 +387,15 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
                            inertia=mismatch.inertia_scale)
     except ValueError as exc:
         raise ctx.error("mismatch", str(exc)) from None
+    motors = None
+    if "motors" in data:
+        motors = ctx.build(Motors, ctx.section(data, "motors"), "motors")
+        ctx.joint_lengths(motors, "motors", n)
+        if arm.model != "physical":
+            raise ctx.error("motors", f"motors: the rotors' inertia adds to a rigid-body arm; "
+                            f"they need arm.model = \"physical\", got {arm.model!r}")
+        if motors.model_rotors:
+            model = motors.with_rotors(model)
 
     ref_raw = dict(ctx.section(data, "reference"))
     kind = ctx.choice(ref_raw.pop("kind", "sinusoid"), tuple(REFERENCES), "reference.kind")
@@ -428,6 +443,18 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
                 check()
             except ValueError as exc:
                 raise ctx.error(f"sensors.{key}", f"sensors.{exc}") from None
+    if motors is not None:
+        if mode != "sampled":
+            raise ctx.error("motors", "motors: the drive runs at the controller's samples; it needs "
+                            "simulation.mode = \"sampled\"")
+        if engine.mujoco:
+            raise ctx.error("motors", "motors: the motors' electrical dynamics run on smcarm's plant "
+                            "only; set plant.engine = \"smcarm\" or remove [motors]")
+        try:
+            motors.pack(n, settings.rate, settings.substeps)
+        except ValueError as exc:
+            first = str(exc).split(" ", 1)[0]
+            raise ctx.error(f"motors.{first}", f"motors.{exc}") from None
     if engine.mujoco and not _divides(engine.timestep, settings.period):
         raise ctx.error("plant.timestep", f"plant.timestep must divide the controller period "
                         f"(1/rate = {settings.period:g} s), got {engine.timestep:g}")
@@ -448,7 +475,8 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
                         friction=friction, disturbance=disturbance, noise=noise, mismatch=mismatch,
                         reference=reference, controllers=controllers, settings=settings,
                         setting_name=setting_name, t_final=t_final, metrics=metrics,
-                        outputs=outputs, initial=initial, engine=engine, sensors=sensors, source=source, raw=data)
+                        outputs=outputs, initial=initial, engine=engine, sensors=sensors, motors=motors,
+                        source=source, raw=data)
     if isinstance(settings, Continuous) and noise.active:
         raise ctx.error("noise", "measurement noise needs simulation.mode = \"sampled\"")
     if isinstance(settings, Sampled) and not math.isclose(round(t_final * settings.rate),

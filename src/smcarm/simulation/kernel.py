@@ -35,7 +35,7 @@ from smcarm.model import arm_dynamics
 from smcarm.model import dynamics as two_link
 from smcarm.model.disturbance import joint_disturbance
 from smcarm.model.friction import friction_torque, joint_friction
-from smcarm.simulation import sensors
+from smcarm.simulation import drive, sensors
 from smcarm.simulation.layout import NQ, NS, QUAD, SIGNALS, row_layout, row_size, state_layout, state_size  # noqa: F401
 
 STATS = ("status", "t_status", "joint", "steps", "rejected", "evaluations", "h_min", "t_h_min",
@@ -174,6 +174,55 @@ def held_step(t, t_end, t_ref, x, h, n, nc, C, A, B, tau, pp, fp, dp, rp, K, xs,
     oi = 2 * n + nc
     for i in range(NQ * n):
         x[oi + i] += h * acc[i]
+    return t_ref
+
+
+@kernel(inline="always")
+def held_step_motors(t, t_end, t_ref, x, h, n, nc, C, A, B, dv, pp, fp, dp, rp, K, xs, ref,
+                     net, acc, aw, dw):
+    """`held_step` with a motor on every joint (`smcarm.simulation.drive`): the stages
+    cover q, dq and the armature currents (3n), the drive's voltage held; the energy
+    integrand is the motors' torque at the joints, and the supply and copper
+    integrals are summed beside the indices. ``dw``: scratch of 4n."""
+    m = 3 * n
+    ns = B.shape[0]
+    od = 2 * n + nc + NQ * n
+    ds = x[od:od + len(drive.DRIVE_STATE) * n]
+    em, tq, eacc = dw[0:n], dw[n:2 * n], dw[2 * n:4 * n]
+    for i in range(NQ * n):
+        acc[i] = 0.0
+    for i in range(2 * n):
+        eacc[i] = 0.0
+    for s in range(ns):
+        ts = stage_time(C[s], t, t_end, h)
+        t_ref = reference_at(rp, ts, t_ref, ref)
+        for i in range(m):
+            a = 0.0
+            for j in range(s):
+                a += A[s, j] * K[j * m + i]
+            base = x[i] if i < 2 * n else x[od + i - 2 * n]
+            xs[i] = base if s == 0 else base + h * a
+        q, v, cur = xs[0:n], xs[n:2 * n], xs[2 * n:m]
+        k = K[s * m:(s + 1) * m]
+        for j in range(n):
+            k[j] = v[j]
+        drive.joint_torques(dv, cur, v, em, tq)
+        plant_acceleration(ts, q, v, tq, pp, fp, dp, k[n:2 * n], net, aw)
+        drive.add_stage(dv, ds, cur, v, k[2 * n:m], B[s], eacc)
+        add_integrands(ts, q, v, ref, em, B[s], acc)
+    for i in range(m):
+        a = 0.0
+        for j in range(ns):
+            a += B[j] * K[j * m + i]
+        if i < 2 * n:
+            x[i] += h * a
+        else:
+            x[od + i - 2 * n] += h * a
+    oi = 2 * n + nc
+    for i in range(NQ * n):
+        x[oi + i] += h * acc[i]
+    for i in range(2 * n):
+        x[od + n + i] += h * eacc[i]
     return t_ref
 
 
@@ -488,7 +537,7 @@ def _record_at(out, r, t, x, n, nc, code, cp, ref, sw, fp):
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def run_sampled(x0, n, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                pp, fp, dp, code, cp, rp, noise, C, A, B, two_link_fast, out, stats):
+                pp, fp, dp, code, cp, rp, noise, dv, C, A, B, two_link_fast, out, stats):
     """Sampled-data loop: the controller runs every ``period`` with zero-order hold
     and advances its own state by forward Euler, as a discrete-time implementation
     does; the plant is integrated between samples by ``substeps`` fixed RK steps.
@@ -497,28 +546,37 @@ def run_sampled(x0, n, nc, t_end, period, substeps, output_every, q_max, dq_max,
     the controller sees, drawn from a generator seeded per run (so a run repeats
     exactly, in a batch too: one run never changes thread). Entries after those three
     configure the measurement chain (`smcarm.simulation.sensors`; its state follows
-    the scratch)."""
+    the scratch). ``dv``: the motors and their drive (`smcarm.simulation.drive`;
+    `drive.OFF` for none), whose state ends x0."""
     size = x0.shape[0]
-    work = np.zeros(size + (B.shape[0] + 1) * 2 * n + scratch_size_k(n, nc)
-                    + sensors.work_size_k(noise))
+    m = 3 * n if drive.active(dv) else 2 * n
+    work = np.zeros(size + (B.shape[0] + 1) * m + scratch_size_k(n, nc)
+                    + sensors.work_size_k(noise) + 4 * n)
     work[:size] = x0
     sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                 pp, fp, dp, code, cp, rp, noise, C, A, B, two_link_fast, out, stats)
+                 pp, fp, dp, code, cp, rp, noise, dv, C, A, B, two_link_fast, out, stats)
 
 
 @kernel(nogil=True)
 def sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                 pp, fp, dp, code, cp, rp, noise, C, A, B, two_link_fast, out, stats):
+                 pp, fp, dp, code, cp, rp, noise, dv, C, A, B, two_link_fast, out, stats):
     """`run_sampled` on the preallocated ``work``: x (starting as x0), xs, the plant's
-    RK stages, scratch. With ``two_link_fast`` a two-link closed-form arm with a
-    4-stage tableau takes `held_step_two_link` (the same numbers, faster)."""
+    RK stages, scratch, the measurement chain's state, the drive's scratch. With
+    ``two_link_fast`` a two-link closed-form arm with a 4-stage tableau takes
+    `held_step_two_link` (the same numbers, faster)."""
     ns = B.shape[0]
-    m = 2 * n
+    motors = drive.active(dv)
+    m = 3 * n if motors else 2 * n
     x = work[:size]
     xs = work[size:size + m]
     K = work[size + m:size + m + ns * m]
     sw = work[size + m + ns * m:]
     ref, u, mq, mdq, net, dz, acc, cw, aw = _scratch(sw, n, nc)
+    dw = work[work.shape[0] - 4 * n:]
+    od = 2 * n + nc + NQ * n
+    ds = x[od:]
+    ticks = int(dv[drive.TICKS]) if motors else 1
+    per_tick = substeps // ticks
     for i in range(stats.shape[0]):
         stats[i] = 0.0
     stats[S_H_MIN] = period / substeps
@@ -542,7 +600,8 @@ def sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max
     t_ref = 0.0  # the time of the reference in the scratch
     oz = 2 * n
     z = x[oz:oz + nc]
-    fast = two_link_fast and n == 2 and pp[0] == arm_dynamics.TWO_LINK and ns == 4
+    fast = two_link_fast and n == 2 and pp[0] == arm_dynamics.TWO_LINK and ns == 4 and not motors
+    at_drive = 1 + NS * n + NQ * n + nc + (2 * n if sensing else 0)
     for k in range(samples + 1):
         t = k * period
         if sensing:
@@ -563,10 +622,14 @@ def sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max
             break
         if sensing:
             sensors.actuate(noise, sense, cp, u)
+        if motors:
+            drive.command(dv, ds, u, mdq, period / ticks)
         if k % output_every == 0 and k_out < out.shape[0]:
             record(out, k_out, t, x, n, nc, ref, u, fp, net)
             if sensing:
                 sensors.record(out[k_out], 1 + NS * n + NQ * n + nc, mq, mdq)
+            if motors:
+                drive.record(out[k_out], at_drive, ds, n)
             k_out += 1
         if k == samples:
             break
@@ -579,7 +642,12 @@ def sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max
         for sub in range(substeps):
             ts = t + sub * hk
             te = t_next if sub == substeps - 1 else t + (sub + 1) * hk
-            if fast:
+            if motors:
+                if sub > 0 and sub % per_tick == 0:
+                    drive.tick(dv, ds, n, per_tick * hk)
+                t_ref = held_step_motors(ts, te, t_ref, x, hk, n, nc, C, A, B, dv, pp, fp, dp,
+                                         rp, K, xs, ref, net, acc, aw, dw)
+            elif fast:
                 t_ref = held_step_two_link(ts, te, t_ref, x, hk, nc, C, A, B, tau, pp, fp, dp, rp,
                                            ref, acc)
             else:
@@ -614,9 +682,9 @@ def batch_continuous(x0, n, nc, t_eval, rtol, atol, max_step, first_step, max_st
 
 @njit(cache=True, error_model="numpy", parallel=True, nogil=True)
 def batch_sampled(x0, n, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                  pp, fp, dp, code, cp, rp, noise, C, A, B, two_link_fast, out, stats):
+                  pp, fp, dp, code, cp, rp, noise, dv, C, A, B, two_link_fast, out, stats):
     """`run_sampled` over the leading (batch) axis of every per-run array."""
     for b in prange(x0.shape[0]):
         run_sampled(x0[b], n, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                    pp[b], fp[b], dp[b], code, cp[b], rp[b], noise[b], C, A, B, two_link_fast,
-                    out[b], stats[b])
+                    pp[b], fp[b], dp[b], code, cp[b], rp[b], noise[b], dv[b], C, A, B,
+                    two_link_fast, out[b], stats[b])

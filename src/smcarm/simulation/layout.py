@@ -11,16 +11,27 @@ NQ = len(QUAD)
 #: Per-joint signal columns of an output row, after t.
 SIGNALS = ("q", "dq", "qd", "dqd", "tau", "fhat", "friction", "s")
 NS = len(SIGNALS)
+#: With motors (`smcarm.simulation.drive`): the drive's entries of the state, n each,
+#: after the integrals -- integrated along the solution (current, supply, copper),
+#: then held by the drive between its updates.
+DRIVE_STATE = ("current", "supply_energy", "copper_loss", "voltage", "current_integral",
+               "current_demand", "feedforward")
+#: What a run with motors records, n columns each, after the row (and after the
+#: measured q, dq of a measurement chain).
+MOTOR_SIGNALS = ("voltage", "current", "supply_energy", "copper_loss")
 
 
-def state_layout(n: int, nc: int) -> dict[str, slice]:
+def state_layout(n: int, nc: int, motors: bool = False) -> dict[str, slice]:
     """Where each part of the state vector lives, for n joints and nc controller states."""
-    return {"q": slice(0, n), "dq": slice(n, 2 * n), "controller": slice(2 * n, 2 * n + nc),
-            "integrals": slice(2 * n + nc, 2 * n + nc + NQ * n)}
+    out = {"q": slice(0, n), "dq": slice(n, 2 * n), "controller": slice(2 * n, 2 * n + nc),
+           "integrals": slice(2 * n + nc, 2 * n + nc + NQ * n)}
+    if motors:
+        out["drive"] = slice(2 * n + nc + NQ * n, state_size(n, nc, True))
+    return out
 
 
-def state_size(n: int, nc: int) -> int:
-    return 2 * n + nc + NQ * n
+def state_size(n: int, nc: int, motors: bool = False) -> int:
+    return 2 * n + nc + NQ * n + (len(DRIVE_STATE) * n if motors else 0)
 
 
 def row_layout(n: int, nc: int) -> dict[str, slice]:

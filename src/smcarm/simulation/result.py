@@ -11,7 +11,10 @@ import numpy as np
 
 from smcarm import metrics as mx
 from smcarm._io import atomic_write
-from smcarm.simulation.layout import QUAD, row_layout
+from smcarm.simulation.layout import MOTOR_SIGNALS, QUAD, row_layout
+
+#: Signals a run has only with a measurement chain or motors, (N, n) each.
+OPTIONAL_SIGNALS = ("q_measured", "dq_measured", *MOTOR_SIGNALS)
 
 STATUS = {0: "ok", 1: "diverged", 2: "step-budget", 3: "step-too-small", 4: "bad-controller"}
 
@@ -49,6 +52,12 @@ class Result:
     # used at each output time (quantised, estimated), (N, n); None without one
     q_measured: np.ndarray | None = None
     dq_measured: np.ndarray | None = None
+    # with motors (smcarm.simulation.drive): armature voltage and current, and the
+    # running supply energy ∫ V i dt and copper loss ∫ Ra i² dt, (N, n); None without
+    voltage: np.ndarray | None = None
+    current: np.ndarray | None = None
+    supply_energy: np.ndarray | None = None
+    copper_loss: np.ndarray | None = None
     # metrics() by its arguments; not an init field, so dataclasses.replace starts afresh
     _metrics: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
@@ -155,6 +164,9 @@ class Result:
                 add("TV", gname, mx.total_variation(self.tau[idx, j]))
             add("TV", "dense", mx.total_variation(self.tau[:, j]))
             add("energy", "dense", self._integral("work", j))
+            if self.supply_energy is not None:
+                add("supply_energy", "dense", self.supply_energy[-1, j])
+                add("copper_loss", "dense", self.copper_loss[-1, j])
             add("effort", "dense", self._integral("effort", j))
             add("rms_error", "dense", mx.rms(e[:, j]))
             add("max_error", "dense", np.max(np.abs(e[:, j])))
@@ -193,6 +205,11 @@ class Result:
                 cols[f"int_{name}{j + 1}"] = self.integrals[:, k * n + j]
         for k, name in enumerate(self.state_labels):
             cols[name] = self.controller_state[:, k]
+        for name in OPTIONAL_SIGNALS:
+            value = getattr(self, name)
+            if value is not None:
+                for j in range(n):
+                    cols[f"{name}{j + 1}"] = value[:, j]
         return cols
 
     def to_pandas(self):
@@ -241,13 +258,15 @@ class Result:
             for k_, x in settings.items():  # JSON writes inf as null
                 if x is None and k_ in ("max_step",):
                     settings[k_] = math.inf
+            optional = {name: joints(name) for name in OPTIONAL_SIGNALS
+                        if f"{name}1" in data.files}
             return cls(controller=meta["controller"], t=t, q=joints("q"), dq=joints("dq"),
                        qd=joints("qd"), dqd=joints("dqd"), tau=joints("tau"),
                        fhat=joints("fhat"), friction=joints("friction"), s=joints("s"),
                        integrals=np.column_stack([data[k_] for k_ in data.files
                                                   if k_.startswith("int_")]),
                        controller_state=state, state_labels=labels, status=meta["status"],
-                       message=meta["message"], stats=stats, settings=settings)
+                       message=meta["message"], stats=stats, settings=settings, **optional)
 
     def export(self, stem, formats=("csv",)) -> list[Path]:
         """Write the trajectories (`columns`) as ``<stem>.csv`` (one header row, one row

@@ -20,7 +20,10 @@ from smcarm.control.references import Reference, Sinusoid
 from smcarm.model.arm import Arm
 from smcarm.model.disturbance import Disturbance
 from smcarm.model.friction import Friction
+from smcarm.simulation import drive
 from smcarm.simulation import kernel as k
+from smcarm.simulation.drive import Motors
+from smcarm.simulation.layout import MOTOR_SIGNALS
 from smcarm.simulation.result import Result
 from smcarm.simulation.sensors import Sensors
 from smcarm.simulation.settings import Continuous, MeasurementNoise, Sampled
@@ -49,25 +52,31 @@ def simulate(arm: Arm, controller: Controller, *, reference: Reference | None = 
              friction: Friction | None = None, disturbance: Disturbance | None = None,
              noise: MeasurementNoise | None = None,
              settings: Continuous | Sampled | None = None, t_final: float = 10.0,
-             x0=None, sensors: Sensors | None = None) -> Result:
+             x0=None, sensors: Sensors | None = None, motors: Motors | None = None) -> Result:
     """Simulate one closed loop from ``x0`` (q then dq, 2n entries; default rest at 0).
 
     Defaults: the thesis reference, no friction, no disturbance, no measurement
-    noise, sampled-data at 1 kHz.
+    noise, no motors, sampled-data at 1 kHz.
     """
     return simulate_batch([arm], [controller], reference=reference, friction=friction,
                           disturbance=disturbance, noise=noise, settings=settings,
-                          t_final=t_final, x0=None if x0 is None else [x0], sensors=sensors)[0]
+                          t_final=t_final, x0=None if x0 is None else [x0], sensors=sensors,
+                          motors=motors)[0]
 
 
 def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] | Controller, *,
                    reference=None, friction=None, disturbance=None, noise=None,
                    settings: Continuous | Sampled | None = None, t_final: float = 10.0,
-                   x0=None, sensors: Sensors | None = None) -> list[Result]:
+                   x0=None, sensors: Sensors | None = None,
+                   motors: Motors | None = None) -> list[Result]:
     """Run a batch in one compiled call; each argument is one value or a sequence of
     length B (one per run). All arms must have one joint count, all controllers one
     class and state size. ``sensors`` (one for the whole batch; sampled-data mode):
-    the measurement chain, `smcarm.simulation.sensors.Sensors`."""
+    the measurement chain, `smcarm.simulation.sensors.Sensors`. ``motors`` (one for
+    the whole batch; sampled-data mode): a motor on every joint,
+    `smcarm.simulation.drive.Motors`; the plant arms get the rotors' reflected
+    inertia (the controllers' models only what they are given: see
+    `Motors.with_rotors`)."""
     settings = Sampled() if settings is None else settings
     if not isinstance(settings, (Continuous, Sampled)):
         raise ValueError("settings must be smcarm.Continuous or smcarm.Sampled, "
@@ -92,6 +101,11 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
     sensing = sensors is not None and sensors.active
     if sensing and isinstance(settings, Continuous):
         raise ValueError("sensors need sampled-data simulation (settings=Sampled(...))")
+    if motors is not None and not isinstance(motors, Motors):
+        raise ValueError(f"motors must be smcarm.Motors, got {type(motors).__name__}")
+    if motors is not None and isinstance(settings, Continuous):
+        raise ValueError("motors need sampled-data simulation (settings=Sampled(...)): their "
+                         "drive runs at the controller's samples")
     first = controllers[0]
     for a in arms:
         if not isinstance(a, Arm):
@@ -107,12 +121,13 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
             raise ValueError("controllers of one batch must share one class and state size")
     nc = first.state_size(n)
     layout = k.state_layout(n, nc)
-    X0 = np.zeros((size, k.state_size(n, nc)))
+    X0 = np.zeros((size, k.state_size(n, nc, motors is not None)))
     for b in range(size):
         if x0s[b] is not None:
             X0[b, :2 * n] = v.vector("x0", x0s[b], 2 * n)
         X0[b, layout["controller"]] = controllers[b].initial_state(n)
-    pp = np.array([a.pack() for a in arms])
+    plants = arms if motors is None else [motors.with_rotors(a) for a in arms]
+    pp = np.array([a.pack() for a in plants])
     fp = np.array([f.pack(n) for f in frics])
     dp = np.array([d.pack(n) for d in dists])
     cp = np.array([c.pack(a) for c, a in zip(controllers, arms)])
@@ -147,6 +162,10 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
                              f"got {settings.output_every}")
         tab = FIXED_STEP[settings.method]
         width += 2 * n if sensing else 0  # the measured q, dq after the row
+        width += len(MOTOR_SIGNALS) * n if motors is not None else 0  # then the motors'
+        dv = (drive.OFF if motors is None else
+              motors.pack(n, settings.rate, int(settings.substeps)))
+        dv = np.repeat(dv[None, :], size, axis=0)
         rows = np.empty((size, samples // settings.output_every + 1, width))
         noise_p = np.array([x.pack() for x in noises])
         if sensing:
@@ -156,9 +175,9 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
                   settings.q_max, settings.dq_max)
         if size == 1:
             k.run_sampled(X0[0], n, nc, *common, pp[0], fp[0], dp[0], code, cp[0], rp[0],
-                          noise_p[0], tab.C, tab.A, tab.B, TWO_LINK_FAST_PATH, rows[0], stats[0])
+                          noise_p[0], dv[0], tab.C, tab.A, tab.B, TWO_LINK_FAST_PATH, rows[0], stats[0])
         else:
-            k.batch_sampled(X0, n, nc, *common, pp, fp, dp, code, cp, rp, noise_p,
+            k.batch_sampled(X0, n, nc, *common, pp, fp, dp, code, cp, rp, noise_p, dv,
                             tab.C, tab.A, tab.B, TWO_LINK_FAST_PATH, rows, stats)
     described = {**settings.describe(), "t_final": t_final}
     results = []
@@ -168,10 +187,17 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
             warnings.warn(message, SolverWarning, stacklevel=2)
         result = Result.from_rows(first.name, rows[b], stats[b], first.state_labels(n),
                                   described, message, list(k.STATS), n, arms[b].joint_names)
+        w0, count = k.row_size(n, nc), result.t.size
+        extra = {}
         if sensing:
-            w0, count = k.row_size(n, first.state_size(n)), result.t.size
-            result = dataclasses.replace(result, q_measured=rows[b, :count, w0:w0 + n],
-                                         dq_measured=rows[b, :count, w0 + n:w0 + 2 * n])
+            extra.update(q_measured=rows[b, :count, w0:w0 + n],
+                         dq_measured=rows[b, :count, w0 + n:w0 + 2 * n])
+            w0 += 2 * n
+        if motors is not None:
+            for i, name in enumerate(MOTOR_SIGNALS):
+                extra[name] = rows[b, :count, w0 + i * n:w0 + (i + 1) * n]
+        if extra:
+            result = dataclasses.replace(result, **extra)
         results.append(result)
     return results
 

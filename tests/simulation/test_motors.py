@@ -1,0 +1,196 @@
+"""Motors in the loop (`smcarm.simulation.drive`): checked against python-control's
+transfer function of the motor (thesis 3.79), the reflected inertia, the energy
+balance of the armature, and the current loop's designed bandwidth."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import control
+import numpy as np
+import pytest
+
+import smcarm
+from smcarm.control.pid import PID
+from smcarm.control.references import Step
+from smcarm.model.motor import Motor
+from smcarm.scenario import ScenarioError
+from smcarm.simulation.drive import Motors
+
+
+def _pushing_pid():
+    """A PD pushing joint 1 towards a far-away reference: its demand stays large and
+    positive, so a drive with a voltage limit applies a constant voltage (a step)."""
+    return PID(Kp=1e6, Kd=0.0, Ki=0.0, gravity_compensation=False)
+
+
+def _single_joint(inertia):
+    """One revolute joint without gravity: a link of rotational inertia ``inertia``
+    (a point mass of 1e-9 kg at 1e-3 m adds 1e-15 kg·m²)."""
+    return smcarm.Arm.planar(masses=[1e-9], lengths=[1e-3], inertias=[inertia], gravity=0.0)
+
+
+def _step_run(arm, motors, t_final=0.5, rate=10_000.0):
+    ref = Step(final=[100.0], time=0.0)
+    return smcarm.simulate(arm, _pushing_pid(), reference=ref, motors=motors,
+                           settings=smcarm.Sampled(rate=rate, substeps=1), t_final=t_final)
+
+
+def test_step_response_equals_the_motor_transfer_function():
+    """With the link's inertia negligible, the joint is the motor's shaft: a 1 V step
+    (the drive saturated at 1 V) gives the speed of w/Va = kt / ((Ra + La s)(J s + B)
+    + kt kv) (3.79) exactly, to the integrator's error."""
+    motors = Motors(voltage_limit=1.0)
+    r = _step_run(_single_joint(0.0), motors)
+    assert r.ok, r.message
+    assert np.all(r.voltage[:, 0] == 1.0)
+    resp = control.step_response(Motor.thesis().transfer_function(), timepts=r.t)
+    w = np.asarray(resp.outputs).reshape(-1)
+    assert np.max(np.abs(r.dq[:, 0] - w)) < 1e-6 * np.max(np.abs(w))
+    # the current too: i/Va = (J s + B) / ((Ra + La s)(J s + B) + kt kv)
+    m = Motor.thesis()
+    den = m.transfer_function().den[0][0]
+    i_tf = control.tf([m.inertia, m.damping], den)
+    i = np.asarray(control.step_response(i_tf, timepts=r.t).outputs).reshape(-1)
+    assert np.max(np.abs(r.current[:, 0] - i)) < 1e-6 * np.max(np.abs(i))
+
+
+@pytest.mark.parametrize("gear", [1.0, 10.0])
+def test_reflected_inertia_and_damping(gear):
+    """A link of inertia I_L behind a gear N: the motor sees J + I_L / N² and the joint
+    moves at w / N; the transfer function with that inertia predicts the joint's speed,
+    and the one without the reflection (J + I_L) does not."""
+    link = 0.5
+    motors = Motors(voltage_limit=1.0, gear_ratio=gear)
+    r = _step_run(_single_joint(link), motors)
+    assert r.ok, r.message
+    m = Motor.thesis()
+    loaded = dataclasses.replace(m, inertia=m.inertia + link / gear ** 2)
+    w = np.asarray(control.step_response(loaded.transfer_function(), timepts=r.t).outputs)
+    predicted = w.reshape(-1) / gear
+    assert np.max(np.abs(r.dq[:, 0] - predicted)) < 1e-6 * np.max(np.abs(predicted))
+    unreflected = dataclasses.replace(m, inertia=m.inertia + link)
+    w0 = np.asarray(control.step_response(unreflected.transfer_function(), timepts=r.t).outputs)
+    if gear > 1.0:
+        assert np.max(np.abs(r.dq[:, 0] - w0.reshape(-1) / gear)) > 0.1 * np.max(predicted)
+
+
+def test_the_plant_gets_the_rotors_and_the_acceleration_they_predict():
+    """The reflected inertia in the two-link arm: the plant's armature is N² J, and the
+    simulated acceleration from rest equals (M + diag N² J)⁻¹ (N kt i − G) at the
+    currents the run logged."""
+    arm = smcarm.Arm.thesis()
+    motors = Motors(gear_ratio=[20.0, 10.0])
+    plant = motors.with_rotors(arm)
+    np.testing.assert_allclose(plant.armature, [400 * 0.0236, 100 * 0.0236], rtol=1e-15)
+    sc = smcarm.load_scenario("physical-motors")
+    r = sc.simulate("smc", t_final=0.01)
+    assert r.ok
+    k = 5  # an output row: dq from a central difference of the rows around it
+    dt = r.t[k + 1] - r.t[k - 1]
+    ddq = (r.dq[k + 1] - r.dq[k - 1]) / dt
+    p = sc.motors.with_rotors(sc.plant)
+    gear = np.array([20.0, 20.0])
+    tau = gear * 1.25 * r.current[k] - gear ** 2 * 0.003 * r.dq[k] - sc.friction.torque(r.dq[k])
+    expected = p.forward_dynamics(r.q[k], r.dq[k], tau)
+    np.testing.assert_allclose(ddq, expected, rtol=2e-3)
+    without = sc.plant.forward_dynamics(r.q[k], r.dq[k], tau)
+    assert np.max(np.abs(without - ddq)) > 0.05 * np.max(np.abs(ddq))
+
+
+def test_supply_energy_balance():
+    """∫V i dt = ∫Ra i² dt + ½ La i(T)² + ∫kv N i dq dt: with kt = kv the last is the
+    run's energy index (the motors' work at the joints), per joint."""
+    sc = smcarm.load_scenario("physical-motors")
+    r = sc.simulate("afstsmc", t_final=2.0)
+    assert r.ok
+    la = 0.16273
+    lhs = r.supply_energy[-1]
+    rhs = r.copper_loss[-1] + 0.5 * la * r.current[-1] ** 2 + r.integral("work")
+    np.testing.assert_allclose(lhs, rhs, rtol=1e-7)
+    assert np.all(lhs > 0)
+    rec = {(m["metric"], m["joint"]): m["value"] for m in r.metrics()}
+    assert rec[("supply_energy", 1)] == lhs[0] and rec[("copper_loss", 2)] == r.copper_loss[-1, 1]
+
+
+def test_current_loop_tracks_with_its_bandwidth():
+    """The PI loop (Kp = La ωc, Ki = Ra ωc) makes i/i* = ωc / (s + ωc) once back-EMF is
+    fed forward: a locked joint (huge link inertia) and a step demand give
+    i(t) = i*(1 − exp(−ωc t)), to the discretisation of a 50 kHz loop."""
+    bw = 200.0
+    motors = Motors(drive="current", current_rate=50_000.0, current_bandwidth=bw)
+    arm = _single_joint(1e9)
+    # the joint barely moves, so the demand tau = Kp (q_d − q) stays 2 N·m
+    ctrl = PID(Kp=1.0, Kd=0.0, Ki=0.0, gravity_compensation=False)
+    ref = Step(final=[2.0], time=0.0)
+    r = smcarm.simulate(arm, ctrl, reference=ref, motors=motors,
+                        settings=smcarm.Sampled(rate=1000.0, substeps=50), t_final=0.05)
+    assert r.ok, r.message
+    demand = r.tau[:, 0] / 1.25
+    wc = 2 * math.pi * bw
+    expected = demand * (1.0 - np.exp(-wc * r.t))
+    assert np.max(np.abs(r.current[:, 0] - expected)) < 0.02 * np.max(np.abs(demand))
+    assert abs(r.current[-1, 0] - demand[-1]) < 1e-3 * abs(demand[-1])
+
+
+def test_voltage_limit_holds():
+    motors = Motors(voltage_limit=24.0, drive="current")
+    sc = smcarm.load_scenario("physical-motors")
+    r = smcarm.simulate(sc.plant, sc.controllers["smc"], reference=sc.reference,
+                        friction=sc.friction, motors=motors,
+                        settings=smcarm.Sampled(rate=10_000.0), t_final=1.0)
+    assert np.max(np.abs(r.voltage)) == 24.0
+
+
+def test_motors_on_a_urdf_arm():
+    """n joints: UR5 with a motor on each of its six joints tracks its preset reference."""
+    sc = smcarm.load_scenario("ur5", ["motors.gear_ratio=50.0",
+                                                  "motors.drive=\"current\""])
+    r = sc.simulate("smc", t_final=1.0)
+    assert r.ok, r.message
+    assert r.current.shape == (r.t.size, 6) and r.voltage.shape == (r.t.size, 6)
+    assert np.max(np.abs(r.e[r.t > 0.5])) < 0.05
+
+
+def test_without_motors_nothing_changes():
+    """No [motors]: the run is the one of the direct-torque loop, bit for bit."""
+    sc = smcarm.load_scenario("physical")
+    a = sc.simulate("afstsmc", t_final=0.5)
+    b = smcarm.simulate(sc.plant, sc.controllers["afstsmc"], reference=sc.reference,
+                        friction=sc.friction, settings=sc.settings, t_final=0.5, motors=None)
+    assert np.array_equal(a.q, b.q) and a.voltage is None
+
+
+def test_saved_run_keeps_the_motor_signals(tmp_path):
+    sc = smcarm.load_scenario("physical-motors")
+    r = sc.simulate("smc", t_final=0.1)
+    path, _ = r.save(tmp_path / "run")
+    back = smcarm.Result.load(path)
+    for name in ("voltage", "current", "supply_energy", "copper_loss"):
+        assert np.array_equal(getattr(back, name), getattr(r, name))
+
+
+@pytest.mark.parametrize("key, value, field", [
+    ("motors.gear_ratio", -1.0, "motors.gear_ratio"),
+    ("motors.inductance", 0.0, "motors.inductance"),
+    ("motors.drive", "torque", "motors.drive"),
+    ("motors.resistance", [1.0, 2.0, 3.0], "motors.resistance"),
+    ("motors.current_rate", 15000.0, "motors.current_rate"),
+    ("motors.current_bandwidth", 5000.0, "motors.current_bandwidth"),
+    ("motors.voltage_limit", 0.0, "motors.voltage_limit"),
+    ("simulation.mode", "continuous", "motors"),
+    ("plant.engine", "mujoco", "motors"),
+])
+def test_bad_motors_values_name_the_field(key, value, field):
+    import json
+    with pytest.raises(ScenarioError) as info:
+        smcarm.load_scenario("physical-motors", [f"{key}={json.dumps(value)}"])
+    text = str(info.value)
+    assert "\n" not in text and field in text
+
+
+def test_continuous_mode_is_refused():
+    with pytest.raises(ValueError, match="motors need sampled-data"):
+        smcarm.simulate(smcarm.Arm.thesis(), _pushing_pid(), motors=Motors(),
+                        settings=smcarm.Continuous())
