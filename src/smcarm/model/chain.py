@@ -25,7 +25,10 @@ Body i -- everything rigidly attached to F_i up to the next joint -- has mass
 ``masses[i]``, centre of mass ``coms[i]`` in F_i and rotational inertia
 ``inertias[i]`` about that centre, in F_i's axes. The tip frame sits at
 ``(tip_rotation, tip_translation)`` in the last joint frame. Gravity is a
-vector in the base frame.
+vector in the base frame. Joint i's ``armature[i]`` is the rotor inertia reflected
+through its gear (N^2 J_rotor; kg m^2, or kg for a prismatic joint): it adds to
+M_ii alone, M(q) + diag(armature), as MuJoCo's joint ``armature`` and Pinocchio's
+``model.armature``.
 
 Packed layout
 -------------
@@ -34,7 +37,8 @@ Packed layout
 declarations. Joint i's block starts at ``HEADER_SIZE + i * JOINT_SIZE``. A
 joint block carries the rigid-body inertia about the joint origin, which is
 what the recursions use: m, the first moment ``h = m c`` and
-``Ibar = I_c + m (|c|^2 1 - c c^T)`` as (xx, yy, zz, xy, xz, yz).
+``Ibar = I_c + m (|c|^2 1 - c c^T)`` as (xx, yy, zz, xy, xz, yz), then the
+joint's armature.
 """
 
 from __future__ import annotations
@@ -55,7 +59,7 @@ KIND_CHAIN = 1.0
 HEADER_FIELDS = (("kind", 1), ("n", 1), ("gravity", 3), ("tip_rotation", 9),
                  ("tip_translation", 3))
 JOINT_FIELDS = (("type", 1), ("rotation", 9), ("translation", 3), ("mass", 1),
-                ("first_moment", 3), ("inertia", 6))
+                ("first_moment", 3), ("inertia", 6), ("armature", 1))
 
 
 def _offsets(fields) -> tuple[dict[str, int], int]:
@@ -69,7 +73,7 @@ def _offsets(fields) -> tuple[dict[str, int], int]:
 _HEADER, HEADER_SIZE = _offsets(HEADER_FIELDS)
 _JOINT, JOINT_SIZE = _offsets(JOINT_FIELDS)
 KIND, N, GRAVITY, TIP_ROTATION, TIP_TRANSLATION = (_HEADER[k] for k, _ in HEADER_FIELDS)
-J_TYPE, J_ROTATION, J_TRANSLATION, J_MASS, J_FIRST_MOMENT, J_INERTIA = (
+J_TYPE, J_ROTATION, J_TRANSLATION, J_MASS, J_FIRST_MOMENT, J_INERTIA, J_ARMATURE = (
     _JOINT[k] for k, _ in JOINT_FIELDS)
 
 #: Tolerances of the construction checks, relative to the entries' scale:
@@ -165,6 +169,9 @@ class Chain:
     limits : (n, 2) array
         Lower and upper position limit per joint (rad or m), informational only;
         -inf and +inf where none is given.
+    armature : (n,) array, kg m^2 (kg for a prismatic joint), >= 0
+        Rotor inertia reflected through each joint's gear, N^2 J_rotor, added to
+        M_ii (default zeros: no motor modelled).
 
     Every joint moves along the +z axis of its frame (module docstring).
     """
@@ -182,6 +189,7 @@ class Chain:
     base: str = "base"
     tip: str = "tip"
     limits: np.ndarray | None = None
+    armature: np.ndarray | None = None
 
     def __post_init__(self):
         names = self.joint_names
@@ -229,10 +237,16 @@ class Chain:
             if limits.shape != (n, 2) or np.any(np.isnan(limits)) or np.any(limits[:, 0] > limits[:, 1]):
                 raise ValueError(f"limits must have shape ({n}, 2) with lower <= upper and no NaN, "
                                  f"got {limits.tolist()}")
+        if self.armature is None:
+            armature = np.zeros(n)
+        else:
+            armature = _array("armature", self.armature, (n,))
+            for i, a in enumerate(armature):
+                v.nonnegative(f"armature[{i}]", a)
         fields = dict(joint_names=names, joint_types=types, rotations=rotations,
                       translations=translations, masses=masses, coms=coms, inertias=inertias,
                       tip_rotation=tip_rotation, tip_translation=tip_translation,
-                      gravity=gravity, limits=limits)
+                      gravity=gravity, limits=limits, armature=armature)
         for key, value in fields.items():
             object.__setattr__(self, key, _readonly(value) if isinstance(value, np.ndarray) else value)
         object.__setattr__(self, "_packed", self._pack())
@@ -260,6 +274,7 @@ class Chain:
             mp[b + J_MASS] = m
             mp[b + J_FIRST_MOMENT:b + J_FIRST_MOMENT + 3] = m * c
             mp[b + J_INERTIA:b + J_INERTIA + 6] = about_origin[(0, 1, 2, 0, 0, 1), (0, 1, 2, 1, 2, 2)]
+            mp[b + J_ARMATURE] = self.armature[i]
         mp.setflags(write=False)
         return mp
 
@@ -286,14 +301,16 @@ class Chain:
                       rotations=self.rotations, translations=self.translations,
                       masses=self.masses, coms=self.coms, inertias=self.inertias,
                       tip_rotation=self.tip_rotation, tip_translation=self.tip_translation,
-                      gravity=self.gravity, base=self.base, tip=self.tip, limits=self.limits)
+                      gravity=self.gravity, base=self.base, tip=self.tip, limits=self.limits,
+                      armature=self.armature)
         fields.update(changes)
         return Chain(**fields)
 
     # -- builders -----------------------------------------------------------------------
 
     @classmethod
-    def planar(cls, masses, lengths, inertias=None, gravity: float = 9.81) -> "Chain":
+    def planar(cls, masses, lengths, inertias=None, gravity: float = 9.81,
+               armature=None) -> "Chain":
         """n-link planar arm in the vertical x-y plane (the two-link `smcarm.Arm`, any n).
 
         Every joint turns about z; link i lies along the x axis of its joint frame,
@@ -312,6 +329,8 @@ class Chain:
         lengths : sequence of n floats, m, > 0
         inertias : sequence of n floats, kg m^2, >= 0, or None (zeros)
         gravity : float, m/s^2, >= 0
+        armature : sequence of n floats, kg m^2, >= 0, or None (zeros)
+            Each joint's reflected rotor inertia (the class's ``armature``).
         """
         try:
             n = len(masses)
@@ -335,7 +354,8 @@ class Chain:
                    masses=np.array(ms), coms=coms,
                    inertias=np.array([np.diag([j / 2, j / 2, j]) for j in js]),
                    tip_translation=np.array([ls[-1], 0.0, 0.0]),
-                   gravity=np.array([0.0, -g, 0.0]), base="base", tip="tip")
+                   gravity=np.array([0.0, -g, 0.0]), base="base", tip="tip",
+                   armature=None if armature is None else v.vector("armature", armature, n))
 
     @classmethod
     def from_urdf(cls, path, base: str | None = None, tip: str | None = None,
@@ -370,7 +390,7 @@ class Chain:
 
         ``masses`` is a factor per body, shape (n,), or one factor for all; each
         finite and >= 0. Centres of mass stay where they are, so the scaled body is
-        the same shape with another density.
+        the same shape with another density. The armature is the motors' and stays.
         """
         n = self.n_joints
         if np.ndim(masses) == 0:

@@ -36,10 +36,15 @@ and s_i^T f is one component of f.
   check it against differences of M and against Pinocchio's
   ``computeCoriolisMatrix``.
 * CRBA (RBDA ch. 6): composite inertias I^c_i = I_i + X^T I^c_{i+1} X,
-  M_ii = s_i^T I^c_i s_i, M_ji = s_j^T (X^T ... I^c_i s_i) for j < i. A
+  M_ii = s_i^T I^c_i s_i (+ a_i), M_ji = s_j^T (X^T ... I^c_i s_i) for j < i. A
   composite of rigid bodies is a rigid body, so I^c travels as (m, h, Ibar):
   rotated, then shifted by the parallel-axis theorem -- ten numbers, not 21.
 * ABA (RBDA ch. 7), articulated inertias as three 3x3 blocks.
+* Armature a_i (a rotor's inertia reflected through its gear, `chain`): a body
+  that turns with the joint coordinate alone, so M becomes M + diag(a) and
+  nothing else does. RNEA and Slotine--Li add a_i ddq_i (a_i a[i]) to tau_i,
+  CRBA a_i to M_ii, ABA a_i to D_i = s_i^T I^A_i s_i, the kinetic energy
+  1/2 a_i dq_i^2; C, G, the potential and the kinematics have no term in it.
 
 Forward dynamics: CRBA + LDL^T, not ABA
 ---------------------------------------
@@ -68,9 +73,9 @@ from __future__ import annotations
 import math
 
 from smcarm._jit import kernel
-from smcarm.model.chain import (GRAVITY, HEADER_SIZE, J_FIRST_MOMENT, J_INERTIA, J_MASS,
-                                J_ROTATION, J_TRANSLATION, J_TYPE, JOINT_SIZE, N, PRISMATIC,
-                                REVOLUTE, TIP_ROTATION, TIP_TRANSLATION, _offsets)
+from smcarm.model.chain import (GRAVITY, HEADER_SIZE, J_ARMATURE, J_FIRST_MOMENT, J_INERTIA,
+                                J_MASS, J_ROTATION, J_TRANSLATION, J_TYPE, JOINT_SIZE, N,
+                                PRISMATIC, REVOLUTE, TIP_ROTATION, TIP_TRANSLATION, _offsets)
 
 WORK_JOINT_FIELDS = (("rotation", 9), ("offset", 3), ("force", 6), ("bias_acceleration", 6),
                      ("articulated", 21), ("bias_force", 6), ("u_column", 6), ("d_u", 2),
@@ -296,13 +301,14 @@ def _rnea(mp, dq, ddq, gscale, tau, work):
         k = o + W_F
         work[k], work[k + 1], work[k + 2] = f0 + c0, f1 + c1, f2 + c2
         work[k + 3], work[k + 4], work[k + 5] = f3 + c3, f4 + c4, f5 + c5
-    _backward_forces(mp, tau, work)
+    _backward_forces(mp, ddq, tau, work)
 
 
 @kernel
-def _backward_forces(mp, tau, work):
-    """tau_i = s_i^T f_i with f_i the body's own force plus its children's, summed
-    from the tip down (RBDA ch. 5, the backward loop)."""
+def _backward_forces(mp, acc, tau, work):
+    """tau_i = s_i^T f_i + a_i acc[i] with f_i the body's own force plus its
+    children's, summed from the tip down (RBDA ch. 5, the backward loop), and a_i
+    the joint's armature times its acceleration."""
     n = int(mp[N])
     nx = ny = nz = fx = fy = fz = 0.0
     for i in range(n - 1, -1, -1):
@@ -315,7 +321,7 @@ def _backward_forces(mp, tau, work):
         fx += work[k + 3]
         fy += work[k + 4]
         fz += work[k + 5]
-        tau[i] = nz if mp[b + J_TYPE] == _REVOLUTE else fz
+        tau[i] = (nz if mp[b + J_TYPE] == _REVOLUTE else fz) + mp[b + J_ARMATURE] * acc[i]
         if i > 0:
             nx, ny, nz, fx, fy, fz = _force_out(work, o, nx, ny, nz, fx, fy, fz)
 
@@ -374,7 +380,7 @@ def _slotine_li(mp, dq, vr, ar, gscale, tau, work):
         work[k + 3] = f3 + 0.5 * (c3 + e3)
         work[k + 4] = f4 + 0.5 * (c4 + e4)
         work[k + 5] = f5 + 0.5 * (c5 + e5)
-    _backward_forces(mp, tau, work)
+    _backward_forces(mp, ar, tau, work)
 
 
 @kernel
@@ -407,10 +413,10 @@ def _crba(mp, work):
         # F = I^c_i s_i
         if mp[b + J_TYPE] == _REVOLUTE:
             nx, ny, nz, fx, fy, fz = ixz, iyz, izz, -hy, hx, 0.0
-            work[wm + i * n + i] = nz
+            work[wm + i * n + i] = nz + mp[b + J_ARMATURE]
         else:
             nx, ny, nz, fx, fy, fz = hy, -hx, 0.0, 0.0, 0.0, m
-            work[wm + i * n + i] = fz
+            work[wm + i * n + i] = fz + mp[b + J_ARMATURE]
         for j in range(i, 0, -1):
             nx, ny, nz, fx, fy, fz = _force_out(work, j * WORK_JOINT_SIZE, nx, ny, nz, fx, fy, fz)
             sj = nz if mp[HEADER_SIZE + (j - 1) * JOINT_SIZE + J_TYPE] == _REVOLUTE else fz
@@ -532,7 +538,7 @@ def _aba(mp, dq, tau, ddq, work):
 
     Articulated inertias are [[A, B], [B^T, D]] at W_IA as A and D symmetric
     (xx, yy, zz, xy, xz, yz) and B row-major; with s_i = e_z, U_i = I^A_i s_i is
-    one column of it.
+    one column of it, and D_i = s_i^T U_i + a_i (the armature).
     """
     n = int(mp[N])
     wx = wy = wz = vx = vy = vz = 0.0
@@ -571,11 +577,11 @@ def _aba(mp, dq, tau, ddq, work):
         if mp[b + J_TYPE] == _REVOLUTE:  # column 2: (A[:, 2]; B[2, :])
             u0, u1, u2 = work[k + 4], work[k + 5], work[k + 2]
             u3, u4, u5 = work[k + 12], work[k + 13], work[k + 14]
-            d, uu = u2, tau[i] - work[p + 2]
+            d, uu = u2 + mp[b + J_ARMATURE], tau[i] - work[p + 2]
         else:  # column 5: (B[:, 2]; D[:, 2])
             u0, u1, u2 = work[k + 8], work[k + 11], work[k + 14]
             u3, u4, u5 = work[k + 19], work[k + 20], work[k + 17]
-            d, uu = u5, tau[i] - work[p + 5]
+            d, uu = u5 + mp[b + J_ARMATURE], tau[i] - work[p + 5]
         work[u], work[u + 1], work[u + 2], work[u + 3], work[u + 4], work[u + 5] = u0, u1, u2, u3, u4, u5
         work[o + W_DU], work[o + W_DU + 1] = d, uu
         if i == 0:
@@ -778,7 +784,8 @@ def jacobian(mp, q, J, work):
 
 @kernel
 def kinetic_energy(mp, q, dq, work):
-    """T = 1/2 dq^T M(q) dq = 1/2 sum_i v_i^T I_i v_i, J."""
+    """T = 1/2 dq^T M(q) dq = 1/2 sum_i (v_i^T I_i v_i + a_i dq_i^2), J (a_i the
+    armature)."""
     n = int(mp[N])
     _transforms(mp, q, work)
     wx = wy = wz = vx = vy = vz = 0.0
@@ -786,12 +793,14 @@ def kinetic_energy(mp, q, dq, work):
     for i in range(n):
         b = HEADER_SIZE + i * JOINT_SIZE
         wx, wy, wz, vx, vy, vz = _motion_in(work, i * WORK_JOINT_SIZE, wx, wy, wz, vx, vy, vz)
+        qd = dq[i]
         if mp[b + J_TYPE] == _REVOLUTE:
-            wz += dq[i]
+            wz += qd
         else:
-            vz += dq[i]
+            vz += qd
         n0, n1, n2, f0, f1, f2 = _inertia_times(mp, b, wx, wy, wz, vx, vy, vz)
-        total += wx * n0 + wy * n1 + wz * n2 + vx * f0 + vy * f1 + vz * f2
+        total += (wx * n0 + wy * n1 + wz * n2 + vx * f0 + vy * f1 + vz * f2
+                  + mp[b + J_ARMATURE] * qd * qd)
     return 0.5 * total
 
 
