@@ -55,6 +55,13 @@ class Arm:
     urdf, base, tip : str, optional
         A URDF file and the links that start and end the chain (defaults: the
         root link, the single end of the chain of moving joints).
+    armature : float or n floats, kg·m² (kg for a prismatic joint), >= 0
+        Any arm: the rotor inertia reflected through each joint's gear, N² J_rotor,
+        added to the mass matrix's diagonal, M(q) + diag(armature) -- MuJoCo's joint
+        ``armature``, Pinocchio's ``model.armature``. One number for every joint or
+        one per joint; default 0 (no motor modelled). The physical model only: the
+        thesis's two models have no rotor inertia. It belongs to the motors, so
+        `scaled` leaves it as it is and `with_payload` keeps it.
 
     Notes
     -----
@@ -70,6 +77,7 @@ class Arm:
     urdf: str | None = None
     base: str | None = None
     tip: str | None = None
+    armature: float | tuple[float, ...] = v.per_joint_field(0.0)
     # the chain of a URDF or shipped arm after any payload or scaling (not a field a
     # user sets: `with_payload` and `scaled` make it)
     chain: object = field(default=None, compare=False, repr=False)
@@ -97,11 +105,20 @@ class Arm:
             object.__setattr__(self, "inertias", inertias)
         object.__setattr__(self, "gravity", v.nonnegative("gravity", self.gravity))
         v.choice("model", self.model, tuple(dyn.MODELS))
+        armature = v.per_joint("armature", self.armature, v.nonnegative)
+        object.__setattr__(self, "armature", armature)
         if self.chain is None and sources:
             object.__setattr__(self, "chain", self._load_chain())
         if self.model != "physical" and not self.is_two_link_planar:
             raise ValueError(f"model {self.model!r} is the thesis's two-link equations; this "
                              f"arm has {self.n_joints} joints: use model 'physical'")
+        per_joint = v.broadcast("armature", armature, self.n_joints)
+        if self.model != "physical" and any(per_joint):
+            raise ValueError(f"armature applies to the physical model only (model "
+                             f"{self.model!r} has no rotor inertia), got {list(per_joint)!r}: "
+                             f"set armature = 0 or model = 'physical'")
+        if self.chain is not None and tuple(self.chain.armature) != per_joint:
+            object.__setattr__(self, "chain", self.chain._replace(armature=per_joint))
         object.__setattr__(self, "_packed", self._pack())
 
     # -- constructors -------------------------------------------------------------------
@@ -119,17 +136,20 @@ class Arm:
                    model=model)
 
     @classmethod
-    def planar(cls, *, masses, lengths, inertias=0.0, gravity: float = 9.81) -> "Arm":
+    def planar(cls, *, masses, lengths, inertias=0.0, gravity: float = 9.81,
+               armature=0.0) -> "Arm":
         """The n-link planar arm in a vertical plane: point masses at the link ends."""
-        return cls(masses=masses, lengths=lengths, inertias=inertias, gravity=gravity)
+        return cls(masses=masses, lengths=lengths, inertias=inertias, gravity=gravity,
+                   armature=armature)
 
     @classmethod
     def from_urdf(cls, path, *, base: str | None = None, tip: str | None = None,
-                  gravity: float = 9.81) -> "Arm":
+                  gravity: float = 9.81, armature=0.0) -> "Arm":
         """The chain from link ``base`` to link ``tip`` of a URDF file (MoveIt/KDL
         convention): joints off the chain locked at 0, fixed joints merged, every body
-        that hangs from the chain kept where it hangs, geometry ignored."""
-        return cls(urdf=str(path), base=base, tip=tip, gravity=gravity)
+        that hangs from the chain kept where it hangs, geometry ignored. A URDF has
+        no rotor inertia: ``armature`` gives it (class docstring)."""
+        return cls(urdf=str(path), base=base, tip=tip, gravity=gravity, armature=armature)
 
     @classmethod
     def shipped(cls, name: str) -> "Arm":
@@ -174,10 +194,15 @@ class Arm:
         """True for the planar two-link arm of the closed-form equations."""
         return self.chain is None and len(self.masses) == 2
 
+    @property
+    def joint_armature(self) -> tuple[float, ...]:
+        """The armature as n numbers, one per joint."""
+        return v.broadcast("armature", self.armature, self.n_joints)
+
     def _planar_chain(self):
         from smcarm.model.chain import Chain
         return Chain.planar(masses=self.masses, lengths=self.lengths, inertias=self.inertias,
-                            gravity=self.gravity)
+                            gravity=self.gravity, armature=self.joint_armature)
 
     def as_chain(self):
         """The arm as a `smcarm.model.chain.Chain` (planar arms built on demand)."""
@@ -192,7 +217,7 @@ class Arm:
         if self.is_two_link_planar:
             p = np.empty(ad.HEAD + len(dyn.ARM_FIELDS))
             p[:] = (ad.TWO_LINK, 2, *self.masses, *self.lengths, *self.inertias, self.gravity,
-                    dyn.MODELS[self.model])
+                    dyn.MODELS[self.model], *self.joint_armature)
         else:
             p = np.array(self.as_chain().pack(), dtype=float)
         p.setflags(write=False)
@@ -217,7 +242,8 @@ class Arm:
     def scaled(self, *, mass=1.0, length=1.0, inertia=1.0) -> "Arm":
         """The arm with per-joint factors on masses, lengths and inertias (planar arms;
         on a chain, ``mass`` scales each body's mass and rotational inertia together):
-        a controller's wrong belief about the plant."""
+        a controller's wrong belief about the plant. The armature is the motors', not
+        the links': it is not scaled."""
         n = self.n_joints
         mass = v.broadcast("mass_scale", v.per_joint("mass_scale", mass, v.positive), n)
         length = v.broadcast("length_scale", v.per_joint("length_scale", length, v.positive), n)
@@ -351,7 +377,7 @@ class Arm:
         return tau
 
     def kinetic_energy(self, q, dq) -> float:
-        """½ dqᵀ M(q) dq, J."""
+        """½ dqᵀ M(q) dq, J (the rotors' ½ Σ armature_i dq_i² included, as M is)."""
         q, dq = self._q(q), self._q(dq, "dq")
         return float(ad.kinetic_energy(self._packed, q, dq, self._work()))
 

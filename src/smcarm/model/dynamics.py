@@ -13,7 +13,9 @@ with three selectable models (docs/thesis.md#plant-models):
 
 ``physical`` (code 0)
     point masses m_i at the link tips, rotational inertia I_i of link i about its
-    mass point; link 2's inertia sees the *absolute* rate dq1 + dq2.
+    mass point; link 2's inertia sees the *absolute* rate dq1 + dq2. Each joint's
+    rotor inertia behind its gear, the armature a_i (N^2 J_rotor), adds to M's
+    diagonal: M + diag(a1, a2), as MuJoCo's joint ``armature``.
 ``thesis-printed`` (code 1)
     eq. 3.60: M11 and M12 without the inertias, M22 = m2 l2^2 + I2.
 ``thesis-code`` (code 2)
@@ -28,9 +30,10 @@ import math
 from smcarm._jit import kernel
 
 
-#: Layout of the packed parameter vector ``p``.
-ARM_FIELDS = ("m1", "m2", "l1", "l2", "I1", "I2", "g", "model")
-M1, M2, L1, L2, I1, I2, G, MODEL = range(len(ARM_FIELDS))
+#: Layout of the packed parameter vector ``p``; the armatures a1, a2 come after
+#: "model" (read by the physical model only), so the older offsets stay.
+ARM_FIELDS = ("m1", "m2", "l1", "l2", "I1", "I2", "g", "model", "a1", "a2")
+M1, M2, L1, L2, I1, I2, G, MODEL, A1, A2 = range(len(ARM_FIELDS))
 
 #: Model names and their codes in ``p[MODEL]``.
 MODELS = {"physical": 0, "thesis-printed": 1, "thesis-code": 2}
@@ -61,9 +64,9 @@ def terms(p, q1, q2):
         g2 = m2 * l2 * c12
         return m11, m12, m22, h, (m1 + m2) * l1 * c2 + g2, g2
     if model == PHYSICAL:
-        m11 += p[I1] + p[I2]
+        m11 += p[I1] + p[I2] + p[A1]
         m12 += p[I2]
-        m22 += p[I2]
+        m22 += p[I2] + p[A2]
     else:  # thesis-printed, eq. 3.60
         m22 += p[I2]
     g = p[G]
