@@ -28,14 +28,17 @@ full inertia tensor, and the chain's gravity vector. Why from the Chain and not
 MuJoCo's own URDF loader: the plant must be the arm the scenario describes,
 payload and scaled masses included (`Arm.with_payload`, `Arm.scaled` change the
 Chain, not the file), with the off-chain joints (the Panda's fingers) locked as
-smcarm locks them, and without the joint damping, armature and limits that
-MuJoCo's loader would read from the file and smcarm's model does not have. What
-is independent is what the comparison tests: MuJoCo's dynamics and integrator.
+smcarm locks them, and without the joint damping and limits that MuJoCo's loader
+would read from the file and smcarm's model does not have (and with the Arm's
+armature, not one from the file). What is independent is what the comparison
+tests: MuJoCo's dynamics and integrator.
 The Chain itself is checked against MuJoCo's own URDF loader elsewhere
 (tests/model/test_rbda_against_mujoco.py, and `tests/backends` for this MJCF).
 
-Both: no geoms (hence no contacts), no damping, armature, friction loss,
-springs, limits or actuators: the joint torque enters as ``qfrc_applied``.
+Both: each joint's ``armature`` is the Arm's (`smcarm.Arm.armature`, the rotor
+inertia MuJoCo adds to ``qM``'s diagonal), written only where it is nonzero; no
+geoms (hence no contacts), no damping, friction loss, springs, limits or
+actuators: the joint torque enters as ``qfrc_applied``.
 
 Point masses and massless bodies
 --------------------------------
@@ -83,13 +86,14 @@ def _option(gravity, timestep, integrator) -> str:
     return f'<option gravity="{g}"{extra}/>'
 
 
-def _planar_bodies(masses, lengths, inertias):
-    """(name, pos, quat, joint name, joint type, mass, com, fullinertia) per body."""
+def _planar_bodies(masses, lengths, inertias, armature):
+    """(name, pos, quat, joint name, joint type, mass, com, fullinertia, armature) per
+    body."""
     out = []
-    for i, (m, l, j) in enumerate(zip(masses, lengths, inertias)):
+    for i, (m, l, j, a) in enumerate(zip(masses, lengths, inertias, armature)):
         pos = (0.0, 0.0, 0.0) if i == 0 else (lengths[i - 1], 0.0, 0.0)
         out.append((f"link{i + 1}", pos, None, f"q{i + 1}", "hinge", m, (l, 0.0, 0.0),
-                    (j, j, j, 0.0, 0.0, 0.0)))
+                    (j, j, j, 0.0, 0.0, 0.0), a))
     return out
 
 
@@ -103,13 +107,14 @@ def _chain_bodies(chain):
                 inertia[1, 2])
         kind = "hinge" if chain.joint_types[i] == "revolute" else "slide"
         out.append((f"body{i + 1}", tuple(chain.translations[i]), tuple(quat),
-                    chain.joint_names[i], kind, chain.masses[i], tuple(chain.coms[i]), full))
+                    chain.joint_names[i], kind, chain.masses[i], tuple(chain.coms[i]), full,
+                    chain.armature[i]))
     return out
 
 
 def _bodies_and_gravity(arm: Arm):
     if arm.chain is None:
-        return (_planar_bodies(arm.masses, arm.lengths, arm.inertias),
+        return (_planar_bodies(arm.masses, arm.lengths, arm.inertias, arm.joint_armature),
                 (0.0, -arm.gravity, 0.0), "smcarm-planar")
     return _chain_bodies(arm.chain), tuple(arm.chain.gravity), "smcarm-chain"
 
@@ -117,14 +122,15 @@ def _bodies_and_gravity(arm: Arm):
 def _write(bodies, gravity, name, timestep=None, integrator=None) -> str:
     f = _fmt
     text = ""
-    for bname, pos, quat, jname, jtype, m, com, full in reversed(bodies):
+    for bname, pos, quat, jname, jtype, m, com, full, armature in reversed(bodies):
         q = "" if quat is None else f' quat="{" ".join(f(x) for x in quat)}"'
+        a = f' armature="{f(armature)}"' if armature != 0.0 else ""
         if full[3:] == (0.0, 0.0, 0.0):
             inertia = f'diaginertia="{f(full[0])} {f(full[1])} {f(full[2])}"'
         else:
             inertia = f'fullinertia="{" ".join(f(x) for x in full)}"'
         text = (f'<body name="{bname}" pos="{" ".join(f(x) for x in pos)}"{q}>\n'
-                f'  <joint name="{jname}" type="{jtype}" axis="0 0 1" pos="0 0 0"/>\n'
+                f'  <joint name="{jname}" type="{jtype}" axis="0 0 1" pos="0 0 0"{a}/>\n'
                 f'  <inertial pos="{" ".join(f(x) for x in com)}" mass="{f(m)}" {inertia}/>\n'
                 + "".join(f"  {line}\n" for line in text.splitlines()) + "</body>")
     world = "".join(f"    {line}\n" for line in text.splitlines())
@@ -189,7 +195,8 @@ class MujocoArm:
         bodies, gravity, name = _bodies_and_gravity(arm)
         exact = {b[0]: b for b in bodies if _tiny(b[5], b[7])}
         compiled = [b if b[0] not in exact else
-                    (*b[:5], max(b[5], _PLACEHOLDER), b[6], (_PLACEHOLDER,) * 3 + (0.0,) * 3)
+                    (*b[:5], max(b[5], _PLACEHOLDER), b[6], (_PLACEHOLDER,) * 3 + (0.0,) * 3,
+                     *b[8:])
                     for b in bodies]
         self.model = mujoco.MjModel.from_xml_string(_write(compiled, gravity, name, timestep,
                                                            integrator))
