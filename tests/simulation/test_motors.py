@@ -78,25 +78,28 @@ def test_reflected_inertia_and_damping(gear):
 
 def test_the_plant_gets_the_rotors_and_the_acceleration_they_predict():
     """The reflected inertia in the two-link arm: the plant's armature is N² J, and the
-    simulated acceleration from rest equals (M + diag N² J)⁻¹ (N kt i − G) at the
-    currents the run logged."""
+    simulated acceleration equals (M + diag N² J)⁻¹ (N kt i − N² B dq − F − C dq − G)
+    at the state and currents the run logged -- not M⁻¹ (...)."""
     arm = smcarm.Arm.thesis()
-    motors = Motors(gear_ratio=[20.0, 10.0])
+    motors = Motors(gear_ratio=[20.0, 10.0], drive="current")
     plant = motors.with_rotors(arm)
     np.testing.assert_allclose(plant.armature, [400 * 0.0236, 100 * 0.0236], rtol=1e-15)
-    sc = smcarm.load_scenario("physical-motors")
-    r = sc.simulate("smc", t_final=0.01)
+    # viscous friction only: a Coulomb term's sign flips make a difference quotient of
+    # dq meaningless where a joint stops
+    friction = smcarm.Friction(viscous=[15.0, 15.0], coulomb=[0.0, 0.0])
+    pd = PID(Kp=[900.0, 500.0], Kd=[120.0, 70.0], Ki=0.0, gravity_compensation=True)
+    r = smcarm.simulate(arm, pd, friction=friction, motors=motors,
+                        settings=smcarm.Sampled(rate=10_000.0), t_final=0.2)
     assert r.ok
-    k = 5  # an output row: dq from a central difference of the rows around it
-    dt = r.t[k + 1] - r.t[k - 1]
-    ddq = (r.dq[k + 1] - r.dq[k - 1]) / dt
-    p = sc.motors.with_rotors(sc.plant)
-    gear = np.array([20.0, 20.0])
-    tau = gear * 1.25 * r.current[k] - gear ** 2 * 0.003 * r.dq[k] - sc.friction.torque(r.dq[k])
-    expected = p.forward_dynamics(r.q[k], r.dq[k], tau)
-    np.testing.assert_allclose(ddq, expected, rtol=2e-3)
-    without = sc.plant.forward_dynamics(r.q[k], r.dq[k], tau)
-    assert np.max(np.abs(without - ddq)) > 0.05 * np.max(np.abs(ddq))
+    gear = np.array([20.0, 10.0])
+    h = r.t[1] - r.t[0]
+    for k in (500, 1000, 1500):
+        ddq = (r.dq[k + 1] - r.dq[k - 1]) / (2 * h)
+        tau = gear * 1.25 * r.current[k] - gear ** 2 * 0.003 * r.dq[k] - friction.torque(r.dq[k])
+        expected = plant.forward_dynamics(r.q[k], r.dq[k], tau)
+        np.testing.assert_allclose(ddq, expected, rtol=1e-5)
+        without = arm.forward_dynamics(r.q[k], r.dq[k], tau)
+        assert np.max(np.abs(without - ddq)) > 0.05 * np.max(np.abs(ddq))
 
 
 def test_supply_energy_balance():
