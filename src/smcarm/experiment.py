@@ -87,10 +87,13 @@ class Job:
 # -- planning: memory bound, refusals -------------------------------------------------------
 
 def output_columns(scenario: Scenario, label: str) -> int:
-    """Columns of one output row: the signals, the index integrals, the controller state."""
-    from smcarm.simulation.layout import row_size
+    """Columns of one output row: the signals, the index integrals, the controller state,
+    the measurement chain's and the motors' signals."""
+    from smcarm.simulation.layout import MOTOR_SIGNALS, row_size
     n = scenario.n_joints
-    return row_size(n, scenario.controllers[label].state_size(n))
+    extra = (2 * n if scenario.sensors.active else 0) + (
+        len(MOTOR_SIGNALS) * n if scenario.motors is not None else 0)
+    return row_size(n, scenario.controllers[label].state_size(n)) + extra
 
 
 def plan(scenario: Scenario, label: str, settings: Continuous | Sampled | None = None,

@@ -65,6 +65,14 @@ def check_scenario(scenario: Scenario) -> None:
     if not isinstance(scenario.settings, Sampled):
         raise ValueError("validate runs the sampled-data loop on both plants: it needs "
                          "simulation.mode = \"sampled\"")
+    if scenario.motors is not None:
+        raise ValueError("validate compares rigid-body plants; [motors] adds the armatures' "
+                         "electrical dynamics, which MuJoCo's plant does not have: remove "
+                         "the [motors] table to validate the arm")
+    if scenario.sensors.active:
+        raise ValueError("validate compares the plants under exact measurements; the "
+                         "measurement chain runs on smcarm's plant only: switch the "
+                         "[sensors] off to validate the arm")
     from smcarm.scenario.schema import _divides
     if not _divides(scenario.engine.timestep, scenario.settings.period):
         raise ValueError(f"plant.timestep must divide the controller period (1/rate = "

@@ -9,6 +9,9 @@ State vector of one run, laid out by `state_layout` (``size = 2n + nc + NQ n``):
                       (`QUAD` kind k of joint j at k n + j), so that the "dense"
                       indices are exact to the solver's order; excluded from step-size
                       control
+    then, with motors  the drive's state (`layout.DRIVE_STATE`, n each): armature
+                      currents, supply and copper integrals, and what the drive holds
+                      (`smcarm.simulation.drive`; sampled loop only)
 
 Each run writes rows laid out by `row_layout` (t, then q, dq, q_d, dq_d, tau, F̂, F,
 s with n columns each, then the integrals, then the controller state) at its output

@@ -24,10 +24,12 @@ class Result:
     """Signals at the output times (arrays of shape (N,) or (N, n) for n joints).
 
     ``tau`` is the torque actually applied at each output time (after saturation;
-    held by the sampled-data controller), ``fhat`` the controller's friction
-    estimate, ``friction`` the plant's true friction, ``integrals`` the running
-    index integrals carried by the solver, (N, len(QUAD) n), kind-major (kind k of
-    joint j in column k n + j).
+    held by the sampled-data controller; with motors, the torque demanded of their
+    drive, and the motors' own torque is N kt ``current``), ``fhat`` the controller's
+    friction estimate, ``friction`` the plant's true friction, ``integrals`` the
+    running index integrals carried by the solver, (N, len(QUAD) n), kind-major (kind
+    k of joint j in column k n + j; with motors the work and effort integrands are
+    the motors' torque at the joints).
     """
 
     controller: str

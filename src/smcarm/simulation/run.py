@@ -72,8 +72,8 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
     """Run a batch in one compiled call; each argument is one value or a sequence of
     length B (one per run). All arms must have one joint count, all controllers one
     class and state size. ``sensors`` (one for the whole batch; sampled-data mode):
-    the measurement chain, `smcarm.simulation.sensors.Sensors`. ``motors`` (one for
-    the whole batch; sampled-data mode): a motor on every joint,
+    the measurement chain, `smcarm.simulation.sensors.Sensors`. ``motors`` (one, or
+    one per run; sampled-data mode): a motor on every joint,
     `smcarm.simulation.drive.Motors`; the plant arms get the rotors' reflected
     inertia (the controllers' models only what they are given: see
     `Motors.with_rotors`)."""
@@ -101,8 +101,10 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
     sensing = sensors is not None and sensors.active
     if sensing and isinstance(settings, Continuous):
         raise ValueError("sensors need sampled-data simulation (settings=Sampled(...))")
-    if motors is not None and not isinstance(motors, Motors):
-        raise ValueError(f"motors must be smcarm.Motors, got {type(motors).__name__}")
+    motors = None if motors is None else _broadcast(_as_list(motors, "motors"), size, "motors")
+    if motors is not None and not all(isinstance(m, Motors) for m in motors):
+        raise ValueError("motors must be smcarm.Motors (or one per run), got "
+                         f"{sorted({type(m).__name__ for m in motors})}")
     if motors is not None and isinstance(settings, Continuous):
         raise ValueError("motors need sampled-data simulation (settings=Sampled(...)): their "
                          "drive runs at the controller's samples")
@@ -126,7 +128,7 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
         if x0s[b] is not None:
             X0[b, :2 * n] = v.vector("x0", x0s[b], 2 * n)
         X0[b, layout["controller"]] = controllers[b].initial_state(n)
-    plants = arms if motors is None else [motors.with_rotors(a) for a in arms]
+    plants = arms if motors is None else [m.with_rotors(a) for m, a in zip(motors, arms)]
     pp = np.array([a.pack() for a in plants])
     fp = np.array([f.pack(n) for f in frics])
     dp = np.array([d.pack(n) for d in dists])
@@ -163,9 +165,8 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
         tab = FIXED_STEP[settings.method]
         width += 2 * n if sensing else 0  # the measured q, dq after the row
         width += len(MOTOR_SIGNALS) * n if motors is not None else 0  # then the motors'
-        dv = (drive.OFF if motors is None else
-              motors.pack(n, settings.rate, int(settings.substeps)))
-        dv = np.repeat(dv[None, :], size, axis=0)
+        dv = (np.repeat(drive.OFF[None, :], size, axis=0) if motors is None else
+              np.array([m.pack(n, settings.rate, int(settings.substeps)) for m in motors]))
         rows = np.empty((size, samples // settings.output_every + 1, width))
         noise_p = np.array([x.pack() for x in noises])
         if sensing:

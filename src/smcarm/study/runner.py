@@ -197,7 +197,21 @@ def simulate_scenarios(scenarios: list[Scenario], label: str):
             reference=[s.reference for s in scenarios], friction=[s.friction for s in scenarios],
             disturbance=[s.disturbance for s in scenarios],
             noise=[s.noise for s in scenarios],
-            settings=first.settings, t_final=first.t_final)
+            settings=first.settings, t_final=first.t_final, **_chain(scenarios))
+
+
+def _chain(scenarios: list[Scenario]) -> dict:
+    """The measurement chain (the first scenario's: one per batch) and the motors (one
+    per scenario) of a batch, where the scenarios have them."""
+    from smcarm.experiment import _sensors
+
+    first = scenarios[0]
+    out = _sensors(first, first.settings)
+    if "motors" in out:
+        if any(s.motors is None for s in scenarios):
+            raise ValueError("the scenarios of one batch must all have motors or none")
+        out["motors"] = [s.motors for s in scenarios]
+    return out
 
 
 def result_columns(result, scenario: Scenario) -> dict:
