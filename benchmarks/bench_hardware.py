@@ -9,8 +9,9 @@ Prints three tables, each with its ratios:
    same compiled step in one compiled loop): their difference is the Python call
    overhead (target: <= 10 us per `step` for AF-STSMC).
 2. The sampled-data loop with the measurement chain (encoder + difference, encoder +
-   EKF, with and without the disturbance state, delay + jitter) against the plain loop:
-   the cost factor of each.
+   EKF, with and without the disturbance state, delay + jitter) and with motors in
+   the loop (voltage drive, current loop, current loop + encoder + EKF) against the
+   plain loop: the cost factor of each.
 3. The MuJoCo plant (`smcarm.backends.mujoco_plant`, Python around ``mj_step``)
    against smcarm's compiled plant, one run each at the same controller rate.
 
@@ -28,6 +29,7 @@ import numpy as np
 
 import smcarm
 from smcarm import Arm, DiscreteController, Sampled, simulate
+from smcarm.simulation.drive import Motors
 from smcarm.simulation.estimators import EKF
 from smcarm.simulation.sensors import Sensors
 
@@ -85,28 +87,41 @@ def deploy_table(repeats):
 
 
 def sensors_table(repeats):
-    print("\n2. Sampled-data loop with the measurement chain vs the plain loop (1 kHz, 10 s; ms)")
-    print(f"{'arm':8s} {'controller':10s} {'chain':28s} {'ms':>8s} {'factor':>7s}")
-    chains = [("plain", None),
-              ("encoder", Sensors(encoder_counts=4096)),
-              ("encoder + difference", Sensors(encoder_counts=4096, velocity="difference", cutoff=50.0)),
-              ("encoder + EKF", Sensors(encoder_counts=4096, velocity="ekf")),
+    print("\n2. Sampled-data loop with the measurement chain and motors vs the plain loop "
+          "(1 kHz, 10 s; ms)")
+    print(f"{'arm':8s} {'controller':10s} {'chain':34s} {'ms':>8s} {'factor':>7s}  status")
+    ekf = Sensors(encoder_counts=4096, velocity="ekf")
+    # the current loop at 10 kHz (10 plant steps per sample) against the same plant steps
+    motors = Motors(gear_ratio=20.0, drive="current", current_rate=10_000.0)
+    chains = [("plain", None, None, 1),
+              ("encoder", Sensors(encoder_counts=4096), None, 1),
+              ("encoder + difference", Sensors(encoder_counts=4096, velocity="difference",
+                                               cutoff=50.0), None, 1),
+              ("encoder + EKF", ekf, None, 1),
               ("encoder + EKF + disturbance", Sensors(encoder_counts=4096, velocity="ekf",
-                                                      ekf_disturbance=True)),
-              ("delay 2 + jitter", Sensors(delay=2, jitter=1e-4))]
+                                                      ekf_disturbance=True), None, 1),
+              ("delay 2 + jitter", Sensors(delay=2, jitter=1e-4), None, 1),
+              ("plain, 10 substeps", None, None, 10),
+              ("motors, voltage drive, 10 substeps", None, Motors(gear_ratio=20.0), 10),
+              ("motors, current loop 10 kHz", None, motors, 10),
+              ("motors + encoder + EKF", ekf, motors, 10)]
     phys = smcarm.load_scenario("physical")
     panda = smcarm.load_scenario("panda")
     for arm_name, sc, label in (("thesis", phys, "afstsmc"), ("panda", panda, "afstsmc")):
         c = sc.controllers[label]
-        base = None
-        for name, s in chains:
-            def go(s=s):
-                simulate(sc.plant, c, reference=sc.reference, friction=sc.friction,
-                         settings=Sampled(rate=1000.0), t_final=10.0, sensors=s,
-                         x0=sc.initial.state(sc.n_joints))
+        base = {}
+        for name, s, m, sub in chains:
+            out = []
+
+            def go(s=s, m=m, sub=sub, out=out):
+                out.append(simulate(sc.plant, c, reference=sc.reference, friction=sc.friction,
+                                    settings=Sampled(rate=1000.0, substeps=sub), t_final=10.0,
+                                    sensors=s, motors=m, x0=sc.initial.state(sc.n_joints)))
             ms = best(go, repeats) * 1e3
-            base = base or ms
-            print(f"{arm_name:8s} {c.name:10s} {name:28s} {ms:8.2f} {ms / base:7.2f}")
+            base.setdefault(sub, ms)
+            print(f"{arm_name:8s} {c.name:10s} {name:34s} {ms:8.2f} {ms / base[sub]:7.2f}  "
+                  f"{out[-1].status}")
+        print("(factors against the plain loop with the same plant steps per sample)")
 
 
 def mujoco_table(repeats):

@@ -27,6 +27,7 @@ _EXPORTS = {
     "simulate": "smcarm.simulation.run", "simulate_batch": "smcarm.simulation.run",
     "Continuous": "smcarm.simulation.settings", "MeasurementNoise": "smcarm.simulation.settings",
     "Sampled": "smcarm.simulation.settings", "DiscreteController": "smcarm.deploy",
+    "Motors": "smcarm.simulation.drive", "Motor": "smcarm.model.motor",
     "load_scenario": ("smcarm.scenario.schema", "load"),
     # sweeps and tuning run on Dask and Optuna: imported on first use, not with smcarm
     "sweep": "smcarm.study", "tune": "smcarm.study",
