@@ -61,6 +61,21 @@ def test_a_per_joint_list_of_the_wrong_length_names_the_field_and_line(tmp_path)
         load(str(path))
 
 
+def test_an_armature_of_the_wrong_length_names_the_field_and_line(tmp_path):
+    path = write(tmp_path)
+    path.write_text(path.read_text().replace('tip = "tool0"\n', 'tip = "tool0"\narmature = [0.1, 0.2]\n'))
+    with pytest.raises(ScenarioError, match=r"^scenario.toml:6: arm.armature must hold one "
+                                            r"number per joint \(6 for this arm\), got 2"):
+        load(str(path))
+
+
+def test_an_armature_reaches_the_chain_of_a_urdf_arm(tmp_path):
+    path = write(tmp_path)
+    path.write_text(path.read_text().replace('tip = "tool0"\n', 'tip = "tool0"\narmature = 0.4\n'))
+    scenario = load(str(path))
+    assert scenario.plant.chain.armature.tolist() == [0.4] * 6
+
+
 def test_resolved_scenario_loads_back_the_same(tmp_path):
     import tomllib
 

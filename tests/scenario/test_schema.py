@@ -145,6 +145,23 @@ def test_resolved_round_trips_a_mode_switch(tmp_path):
     assert round_trip(tmp_path, sc).resolved() == sc.resolved()
 
 
+def test_resolved_round_trips_the_armature(tmp_path):
+    """[arm] armature reaches the nominal arm, the plant and the controllers' model
+    (payload and scaling keep it), and `show` writes it back."""
+    text = BASE.replace("masses = [1.0, 1.5]", "masses = [1.0, 1.5]\narmature = [0.25, 0.5]")
+    sc = load(str(write(tmp_path, "armature", text + "[mismatch]\npayload = 0.3\n"
+                                               "mass_scale = [1.2, 0.9]\n")))
+    for arm in (sc.arm, sc.plant, sc.model):
+        assert arm.armature == (0.25, 0.5)
+        assert arm.pack()[-2:].tolist() == [0.25, 0.5]
+    assert "armature = [0.25, 0.5]" in to_toml(sc)
+    back = round_trip(tmp_path, sc)
+    assert back.resolved() == sc.resolved() and back.plant == sc.plant
+    assert sc.resolved(per_joint_lists=True)["arm"]["armature"] == [0.25, 0.5]
+    one = load(str(write(tmp_path, "one", text.replace("[0.25, 0.5]", "0.25"))))
+    assert one.resolved(per_joint_lists=True)["arm"]["armature"] == [0.25, 0.25]
+
+
 # -- --set overrides --------------------------------------------------------------------
 
 @pytest.fixture
@@ -391,6 +408,15 @@ CORPUS = [
     case("friction-law", BASE + '[friction]\nlaw = "tanh2"\n', "friction.law", "law"),
     case("disturbance-kind", BASE + '[disturbance]\nkind = "wind"\n', "disturbance.kind", 'kind = "wind"'),
     case("arm-model", edit(MASSES, MASSES + '\nmodel = "phys"'), "arm.model", "model"),
+    # the armature: range, length, type, and only on the physical model
+    case("negative-armature", edit(MASSES, MASSES + "\narmature = -0.5"), "arm.armature", "armature"),
+    case("armature-element", edit(MASSES, MASSES + "\narmature = [0.1, -0.5]"), "arm.armature[1]",
+         "armature"),
+    case("armature-length", edit(MASSES, MASSES + "\narmature = [0.1, 0.2, 0.3]"),
+         "arm.armature must hold one number per joint", "armature"),
+    case("armature-string", edit(MASSES, MASSES + '\narmature = "big"'), "arm.armature", "armature"),
+    case("armature-thesis-printed", edit(MASSES, MASSES + '\nmodel = "thesis-printed"\narmature = 0.1'),
+         "arm.armature applies to the physical model only", "armature"),
     case("output-format", BASE + '[outputs]\nformats = ["jpg"]\n', "outputs.formats", "formats"),
     # references
     case("reference-kind", edit(KIND, 'kind = "sine"'), "reference.kind", 'kind = "sine"'),

@@ -12,7 +12,8 @@ Sections::
     name, description           strings
     [arm]                       smcarm.Arm fields (the nominal plant): planar masses,
                                 lengths, inertias; or urdf (path relative to the
-                                scenario file), base, tip; or robot (a shipped model)
+                                scenario file), base, tip; or robot (a shipped model);
+                                armature (rotor inertia per joint) for any of them
     [friction]                  smcarm.Friction fields
     [disturbance]               smcarm.Disturbance fields
     [noise]                     smcarm.MeasurementNoise fields (sampled mode)
