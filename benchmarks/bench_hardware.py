@@ -22,6 +22,7 @@ call, so compilation is excluded. Nothing fails when a target is missed.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import platform
 import time
 
@@ -113,8 +114,11 @@ def sensors_table(repeats):
         for name, s, m, sub in chains:
             out = []
 
-            def go(s=s, m=m, sub=sub, out=out):
-                out.append(simulate(sc.plant, c, reference=sc.reference, friction=sc.friction,
+            # the controller's model knows the rotors, as a scenario's [motors] gives it
+            cm = c if m is None else dataclasses.replace(c, model=m.with_rotors(c.model))
+
+            def go(s=s, m=m, sub=sub, out=out, cm=cm):
+                out.append(simulate(sc.plant, cm, reference=sc.reference, friction=sc.friction,
                                     settings=Sampled(rate=1000.0, substeps=sub), t_final=10.0,
                                     sensors=s, motors=m, x0=sc.initial.state(sc.n_joints)))
             ms = best(go, repeats) * 1e3

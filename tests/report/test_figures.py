@@ -21,7 +21,7 @@ from smcarm.report import figures as F
 
 PRESETS = {"smc": "table-5.4", "stsmc": "table-5.4", "afsmc": "table-5.4", "afstsmc": "table-5.3"}
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-UNITS = re.compile(r"\((s|rad|rad/s|N·m|–|m)\)$")
+UNITS = re.compile(r"\((s|rad|rad/s|N·m|–|m|V|A)\)$")
 
 
 @pytest.fixture(scope="module")
@@ -341,7 +341,8 @@ def fake_result(n_joints: int, controller="afstsmc", samples=3001, ok=True):
                          qd=q + 0.01, dqd=z, tau=np.sign(np.sin(400 * t))[:, None] * k,
                          fhat=q * 2, friction=q * 3, s=q - 0.5, integrals=np.zeros((samples, 1)),
                          controller_state=np.empty((samples, 0)), state_labels=(),
-                         status="ok" if ok else "diverged", message="", stats={}, settings={})
+                         status="ok" if ok else "diverged", message="", stats={}, settings={},
+                         voltage=q * 100, current=q * 10)
 
 
 @pytest.mark.parametrize("n", [1, 2, 6, 7])

@@ -197,3 +197,34 @@ def test_continuous_mode_is_refused():
     with pytest.raises(ValueError, match="motors need sampled-data"):
         smcarm.simulate(smcarm.Arm.thesis(), _pushing_pid(), motors=Motors(),
                         settings=smcarm.Continuous())
+
+
+def test_a_motor_side_encoder_turns_with_the_motors_gear():
+    sc = smcarm.load_scenario("physical-motors", ["sensors.encoder_counts=1000",
+                                                  "sensors.encoder_side=\"motor\""])
+    np.testing.assert_allclose(sc.sensors.steps(2), 2 * math.pi / (1000 * 20.0))
+    with pytest.raises(ScenarioError, match="sensors.gear_ratio must equal motors.gear_ratio"):
+        smcarm.load_scenario("physical-motors", ["sensors.encoder_counts=1000",
+                                                 "sensors.encoder_side=\"motor\"",
+                                                 "sensors.gear_ratio=10.0"])
+
+
+def test_a_controller_without_a_model_knows_the_rotors(monkeypatch):
+    """model None means the exact plant: with motors, the rotors are part of it (the
+    packed controller the kernel receives carries the plant with its armature)."""
+    from smcarm.simulation import kernel
+    arm = smcarm.Arm.thesis()
+    motors = Motors(gear_ratio=20.0)
+    captured = {}
+    real = kernel.run_sampled
+
+    def spy(x0, n, nc, t_end, period, substeps, output_every, q_max, dq_max, pp, fp, dp, code,
+            cp, *rest):
+        captured["pp"], captured["cp"] = pp.copy(), cp.copy()
+        return real(x0, n, nc, t_end, period, substeps, output_every, q_max, dq_max, pp, fp, dp,
+                    code, cp, *rest)
+    monkeypatch.setattr(kernel, "run_sampled", spy)
+    smcarm.simulate(arm, _pushing_pid(), motors=motors, t_final=0.01)
+    plant = motors.with_rotors(arm)
+    np.testing.assert_array_equal(captured["pp"], plant.pack())
+    np.testing.assert_array_equal(captured["cp"], _pushing_pid().pack(plant))

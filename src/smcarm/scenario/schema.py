@@ -431,6 +431,14 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
                         f"needs arm.model = \"physical\", got {plant.model!r}")
     sensors = ctx.build(Sensors, ctx.section(data, "sensors"), "sensors")
     ctx.joint_lengths(sensors, "sensors", n)
+    if motors is not None and sensors.encoder_side == "motor":
+        # an encoder on the motor turns with the motors' gear
+        if "gear_ratio" not in ctx.section(data, "sensors"):
+            sensors = dataclasses.replace(sensors, gear_ratio=motors.gear_ratio)
+        elif (v.broadcast("gear_ratio", sensors.gear_ratio, n)
+              != v.broadcast("gear_ratio", motors.gear_ratio, n)):
+            raise ctx.error("sensors.gear_ratio", "sensors.gear_ratio must equal motors.gear_ratio "
+                            "for an encoder on the motor (leave it out to take the motors')")
     if sensors.active:
         if mode != "sampled":
             raise ctx.error("sensors", "sensors: the measurement chain needs simulation.mode = "

@@ -75,8 +75,9 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
     the measurement chain, `smcarm.simulation.sensors.Sensors`. ``motors`` (one, or
     one per run; sampled-data mode): a motor on every joint,
     `smcarm.simulation.drive.Motors`; the plant arms get the rotors' reflected
-    inertia (the controllers' models only what they are given: see
-    `Motors.with_rotors`)."""
+    inertia. A controller without a model of its own knows the plant exactly, rotors
+    included; one with a model knows what it is given (`Motors.with_rotors` adds
+    them)."""
     settings = Sampled() if settings is None else settings
     if not isinstance(settings, (Continuous, Sampled)):
         raise ValueError("settings must be smcarm.Continuous or smcarm.Sampled, "
@@ -132,7 +133,7 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
     pp = np.array([a.pack() for a in plants])
     fp = np.array([f.pack(n) for f in frics])
     dp = np.array([d.pack(n) for d in dists])
-    cp = np.array([c.pack(a) for c, a in zip(controllers, arms)])
+    cp = np.array([c.pack(p) for c, p in zip(controllers, plants)])
     rp = np.array([r.pack(a) for r, a in zip(refs, arms)])
     stats = np.zeros((size, len(k.STATS)))
     code = first.code
