@@ -411,6 +411,17 @@ def test_bad_set_exits_2(tmp_path, monkeypatch, command, item):
         assert ".".join(key.split(".")[:2]) in line  # the message names the field
 
 
+BAD_MOTORS = ["motors.gear_ratio=-1", "motors.inductance=0", "motors.drive=torque",
+              "motors.resistance=[1,2,3]", "motors.current_rate=15000",
+              "motors.current_bandwidth=5000", "motors.bogus=1", "motors.model_rotors=1"]
+
+
+@pytest.mark.parametrize("item", BAD_MOTORS)
+def test_bad_motors_exit_2(tmp_path, monkeypatch, item):
+    line, stdout = check_bad(tmp_path, ["compare", "physical-motors", "--set", item], monkeypatch)
+    assert stdout == "" and item.split("=")[0] in line
+
+
 @pytest.mark.parametrize("item", ["arm.masses=[1,", "simulation.t_final=0", "reference.kind=sine"])
 def test_bad_set_show_and_reproduce(tmp_path, monkeypatch, item):
     check_bad(tmp_path, ["show", PRESET, "--set", item], monkeypatch)

@@ -17,7 +17,8 @@ import threading
 import time
 from pathlib import Path
 
-EPILOG = ("SCENARIO is a shipped preset (thesis-code, thesis-corrected, physical, ur5, panda) "
+EPILOG = ("SCENARIO is a shipped preset (thesis-code, thesis-corrected, physical, "
+          "physical-motors, ur5, panda) "
           "or a path to a .toml file. --set KEY=VALUE overrides any field, e.g. "
           "--set arm.masses=[1,2] --set simulation.rate=20000 --set controllers.smc.K=[30,30]")
 

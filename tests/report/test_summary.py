@@ -116,7 +116,7 @@ def test_any_number_of_joints(tmp_path):
                              stats={"steps": 10, "evaluations": 40})
     run = SimpleNamespace(label="smc", controller="smc", result=result, reused=False,
                           records=lambda: recs)
-    sc = SimpleNamespace(name="seven", t_final=1.0,
+    sc = SimpleNamespace(name="seven", t_final=1.0, motors=None,
                          metrics=SimpleNamespace(transient=0.5, grid=0.05),
                          description="", source="seven.toml", setting_name="s",
                          controllers={"smc": object()})

@@ -119,6 +119,12 @@ def round_trip(tmp_path, sc: Scenario) -> Scenario:
     ["controllers.extra.type=smc", "controllers.extra.K=[5, 6]", "controllers.extra.torque_limit=[40, 40]"],
 ], ids=lambda o: ",".join(o) or "as-shipped")
 def test_resolved_round_trips(tmp_path, name, overrides):
+    if "motors" in load(name).resolved() and (
+            "simulation.mode=continuous" in overrides or "simulation.preset=ode45" in overrides):
+        with pytest.raises(ScenarioError, match="motors: the drive runs at the controller's "
+                                                "samples"):
+            load(name, overrides)  # a digital drive has no continuous-time loop
+        return
     sc = load(name, overrides)
     back = round_trip(tmp_path, sc)
     assert back.resolved() == sc.resolved()

@@ -228,3 +228,22 @@ def test_a_controller_without_a_model_knows_the_rotors(monkeypatch):
     plant = motors.with_rotors(arm)
     np.testing.assert_array_equal(captured["pp"], plant.pack())
     np.testing.assert_array_equal(captured["cp"], _pushing_pid().pack(plant))
+
+
+@pytest.mark.parametrize("drive", ["voltage", "current"])
+def test_motor_work_becomes_the_arms_energy(drive):
+    """The mechanical side: without friction and rotor damping, the motors' work at the
+    joints ∫N kt i dq dt is the change of the arm's energy, rotors included
+    (½ dqᵀ (M + diag N² J) dq + P), and not of the arm's alone."""
+    arm = smcarm.Arm.thesis()
+    motors = Motors(gear_ratio=[20.0, 10.0], damping=0.0, drive=drive)
+    pd = PID(Kp=[900.0, 500.0], Kd=[120.0, 70.0], Ki=0.0, gravity_compensation=True)
+    r = smcarm.simulate(arm, pd, motors=motors, settings=smcarm.Sampled(rate=10_000.0),
+                        t_final=1.0)
+    assert r.ok
+    plant = motors.with_rotors(arm)
+    change = plant.total_energy(r.q[-1], r.dq[-1]) - plant.total_energy(r.q[0], r.dq[0])
+    work = r.integral("work").sum()
+    assert abs(work - change) < 1e-8 * abs(change)
+    bare = arm.total_energy(r.q[-1], r.dq[-1]) - arm.total_energy(r.q[0], r.dq[0])
+    assert abs(work - bare) > 1e-3 * abs(change)
