@@ -165,13 +165,17 @@ def test_without_motors_nothing_changes():
     assert np.array_equal(a.q, b.q) and a.voltage is None
 
 
-def test_saved_run_keeps_the_motor_signals(tmp_path):
-    sc = smcarm.load_scenario("physical-motors")
+def test_saved_run_keeps_the_motor_and_measured_signals(tmp_path):
+    sc = smcarm.load_scenario("physical-motors", ["sensors.encoder_counts=4096",
+                                                  'sensors.velocity="difference"'])
     r = sc.simulate("smc", t_final=0.1)
     path, _ = r.save(tmp_path / "run")
     back = smcarm.Result.load(path)
-    for name in ("voltage", "current", "supply_energy", "copper_loss"):
+    for name in ("voltage", "current", "supply_energy", "copper_loss", "q_measured",
+                 "dq_measured"):
+        assert getattr(r, name) is not None
         assert np.array_equal(getattr(back, name), getattr(r, name))
+    assert np.array_equal(back.q, r.q)
 
 
 @pytest.mark.parametrize("key, value, field", [
