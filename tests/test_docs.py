@@ -89,6 +89,23 @@ def _example_blocks():
     return blocks
 
 
+def _readme_hardware_blocks():
+    text = (ROOT / "README.md").read_text()
+    section = re.search(r"^## On your hardware$(.*?)^## ", text, flags=re.M | re.S).group(1)
+    return re.findall(r"^```python\n(.*?)^```", section, flags=re.M | re.S)
+
+
+def test_readme_hardware_example_runs(tmp_path, monkeypatch):
+    """The README's DiscreteController loop runs as printed."""
+    blocks = _readme_hardware_blocks()
+    assert blocks and any("DiscreteController" in b for b in blocks)
+    monkeypatch.chdir(tmp_path)
+    for code in blocks:
+        scope = {"__name__": "__readme__"}
+        exec(compile(code, "README.md", "exec"), scope)
+        assert scope["tau"].shape == (2,) and all(abs(x) < 1e4 for x in scope["tau"])
+
+
 @pytest.mark.parametrize("code", _example_blocks())
 def test_example_runs(code, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # an example that writes files writes them here
