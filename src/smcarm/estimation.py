@@ -36,8 +36,6 @@ def check(scenario: Scenario) -> None:
     if not scenario.sensors.quantised:
         raise ValueError("estimate compares estimators on encoder angles: set sensors.encoder_counts "
                          "(e.g. --set sensors.encoder_counts=4096)")
-    if scenario.engine.mujoco:
-        raise ValueError("estimate runs on smcarm's plant: set plant.engine = \"smcarm\"")
 
 
 def compare(scenario: Scenario, labels=None, progress=None) -> list[Row]:

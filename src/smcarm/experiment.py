@@ -240,9 +240,9 @@ def run_job(job: Job) -> Run:
 
 def _sensors(scenario, settings) -> dict:
     """The measurement chain's and the motors' arguments, where they apply (sampled
-    mode, smcarm's plant)."""
+    mode; motors on smcarm's plant only)."""
     out = {}
-    if scenario.sensors.active and isinstance(settings, Sampled) and not scenario.engine.mujoco:
+    if scenario.sensors.active and isinstance(settings, Sampled):
         out["sensors"] = scenario.sensors
     if scenario.motors is not None and isinstance(settings, Sampled) and not scenario.engine.mujoco:
         out["motors"] = scenario.motors

@@ -69,10 +69,7 @@ def check_scenario(scenario: Scenario) -> None:
         raise ValueError("validate compares rigid-body plants; [motors] adds the armatures' "
                          "electrical dynamics, which MuJoCo's plant does not have: remove "
                          "the [motors] table to validate the arm")
-    if scenario.sensors.active:
-        raise ValueError("validate compares the plants under exact measurements; the "
-                         "measurement chain runs on smcarm's plant only: switch the "
-                         "[sensors] off to validate the arm")
+
     from smcarm.scenario.schema import _divides
     if not _divides(scenario.engine.timestep, scenario.settings.period):
         raise ValueError(f"plant.timestep must divide the controller period (1/rate = "
@@ -133,9 +130,16 @@ def compare(label: str, ours, theirs) -> Agreement:
 
 def describe(scenario: Scenario, engine: PlantOptions | None = None) -> str:
     s, e = scenario.settings, engine or scenario.engine
+    chain = ""
+    if scenario.sensors.active:
+        c = scenario.sensors
+        parts = ([f"encoder {c.encoder_counts} counts/rev"] if c.quantised else []) + (
+            [f"velocity by {c.velocity}"] if c.velocity != "exact" else []) + (
+            [f"delay {c.delay}"] if c.delay else []) + ([f"jitter {c.jitter:g} s"] if c.jitter else [])
+        chain = f"; both with the measurement chain ({', '.join(parts)})"
     return (f"smcarm ({s.method}, {s.substeps} substep{'s' * (s.substeps > 1)} per sample) vs "
             f"MuJoCo ({e.integrator}, timestep {e.timestep:g} s), controller at {s.rate:g} Hz, "
-            f"{scenario.t_final:g} s")
+            f"{scenario.t_final:g} s{chain}")
 
 
 def table(agreements: list[Agreement]) -> list[str]:

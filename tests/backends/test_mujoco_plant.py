@@ -164,3 +164,63 @@ def test_scenario_runs_on_the_mujoco_engine():
 def test_mujoco_engine_refuses_what_it_cannot_integrate(setting, match):
     with pytest.raises(ValueError, match=match):
         smcarm.load_scenario("physical", ["plant.engine=mujoco", setting])
+
+
+# -- the measurement chain on MuJoCo's plant ---------------------------------------------
+
+CHAINS = {
+    "encoder": dict(encoder_counts=4096),
+    "encoder+ekf+delay": dict(encoder_counts=4096, velocity="ekf", delay=2),
+    "encoder+difference+jitter": dict(encoder_counts=4096, velocity="difference", cutoff=50.0,
+                                      jitter=2e-4, delay=1),
+}
+
+
+@pytest.mark.parametrize("chain", list(CHAINS))
+def test_the_measurement_chain_runs_on_mujocos_plant(chain):
+    """The same chain on both plants: the same sample times (jitter included), angles on
+    the encoder's grid, and AF-STSMC's IAE within 1 % (at 1 kHz, MuJoCo RK4 at 1e-4 s)."""
+    from smcarm.simulation.sensors import Sensors
+    sc = smcarm.load_scenario("physical", ["simulation.preset=hardware-1k",
+                                           "simulation.substeps=10"])
+    sensors = Sensors(**CHAINS[chain])
+    kw = dict(reference=sc.reference, friction=sc.friction, settings=sc.settings, t_final=5.0,
+              sensors=sensors)
+    ours = smcarm.simulate(sc.plant, sc.controllers["afstsmc"], **kw)
+    theirs = simulate_mujoco(sc.plant, sc.controllers["afstsmc"], timestep=1e-4, **kw)
+    assert ours.ok and theirs.ok
+    assert np.array_equal(ours.t, theirs.t)
+    if sensors.jitter:
+        assert np.abs(np.diff(theirs.t) - 1e-3).max() > 1e-4  # the samples did move
+    step = 2 * np.pi / 4096
+    if sensors.velocity == "exact":  # the controller saw the encoder's counts
+        np.testing.assert_allclose(theirs.q_measured / step, np.round(theirs.q_measured / step),
+                                   atol=1e-9)
+        assert np.abs(theirs.q_measured - theirs.q).max() <= step / 2 + 1e-12
+    np.testing.assert_allclose(theirs.integral("IAE"), ours.integral("IAE"), rtol=1e-2)
+    if sensors.delay:  # nothing reaches the arm before the first computed torque arrives
+        assert np.all(theirs.tau[:sensors.delay] == 0.0)
+        assert np.any(theirs.tau[sensors.delay] != 0.0)
+
+
+def test_estimate_runs_on_mujocos_plant():
+    from smcarm.estimation import compare
+    sc = smcarm.load_scenario("physical", ["plant.engine=mujoco", "simulation.preset=hardware-1k",
+                                           "simulation.t_final=1", "sensors.encoder_counts=4096"])
+    rows = compare(sc, ["afstsmc"])
+    assert [r.source for r in rows] == ["exact", "difference", "ekf"]
+    assert all(r.status == "ok" for r in rows)
+    assert rows[2].velocity_rms.max() < rows[1].velocity_rms.min()  # the EKF's velocity is better
+
+
+def test_validate_refuses_motors():
+    rc, out, err = _validate("physical-motors")
+    assert rc == 2 and "MuJoCo's plant does not have" in err and err.count("\n") == 1
+
+
+def test_validate_with_the_measurement_chain_agrees():
+    """Both plants behind the same encoder and EKF: they agree, and the header says so."""
+    rc, out, err = _validate("physical", "--controller", "afstsmc", "--set", "simulation.t_final=1",
+                             "--set", "sensors.encoder_counts=4096", "--set", "sensors.velocity=ekf")
+    assert rc == 0, out + err
+    assert "both with the measurement chain (encoder 4096.0 counts/rev, velocity by ekf)" in out

@@ -15,6 +15,13 @@ are set from the friction and disturbance kernels (`smcarm.model.friction`,
 the timestep, which is why `smcarm validate` shows the difference shrinking as the
 timestep does.
 
+With a measurement chain (``sensors``, `smcarm.simulation.sensors.Sensors`) the
+controller sees what the simulator's controller sees -- the same compiled kernels
+quantise the angles, estimate the velocities, delay the torque and tell the EKF the
+torque applied, in the same order -- and with jitter each sample period's MuJoCo
+steps are stretched to reach the true next sample time (``opt.timestep`` set per
+sample).
+
 The result is an `smcarm.Result` like the simulator's. Its "dense" indices are the
 trapezoidal rule over every MuJoCo step (second order in the timestep, the held
 torque of each step in the work and effort integrands); its rows are at the
@@ -23,6 +30,7 @@ controller samples (``output_every`` as in `smcarm.Sampled`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -36,7 +44,9 @@ from smcarm.model.arm import Arm
 from smcarm.model.disturbance import Disturbance, joint_disturbance
 from smcarm.model.friction import Friction, joint_friction
 from smcarm.simulation import kernel as k
+from smcarm.simulation import sensors as chain
 from smcarm.simulation.result import Result
+from smcarm.simulation.sensors import Sensors
 from smcarm.simulation.settings import MeasurementNoise, Sampled
 
 
@@ -74,11 +84,12 @@ def simulate_mujoco(arm: Arm, controller: Controller, *, reference: Reference,
                     friction: Friction | None = None, disturbance: Disturbance | None = None,
                     noise: MeasurementNoise | None = None, settings: Sampled | None = None,
                     t_final: float = 10.0, x0=None, timestep: float = 1e-4,
-                    integrator: str = "RK4") -> Result:
+                    integrator: str = "RK4", sensors: Sensors | None = None) -> Result:
     """Run ``controller`` on ``arm`` integrated by MuJoCo (module docstring).
 
-    Arguments as `smcarm.simulate` (sampled-data settings only), plus MuJoCo's
-    ``timestep`` (s; it must divide the controller period) and ``integrator``.
+    Arguments as `smcarm.simulate` (sampled-data settings only; ``sensors`` the
+    measurement chain), plus MuJoCo's ``timestep`` (s; it must divide the controller
+    period) and ``integrator``.
     Only the physical model is a rigid body: an arm with another ``model`` is
     refused (`smcarm.backends.mujoco.MujocoArm` would build the physical one)."""
     from smcarm.backends.mujoco import MujocoArm
@@ -122,44 +133,65 @@ def simulate_mujoco(arm: Arm, controller: Controller, *, reference: Reference,
     noisy = noise.active
     if noisy:
         seed_noise(int(noise.seed))
-    # per sample: q, dq, ref, tau, fhat, s, z
+    sensing = sensors is not None and sensors.active
+    jitter = sensing and sensors.jitter > 0.0
+    if sensing:  # the simulator's chain: its pack and state, its kernels
+        npack = np.concatenate([noise.pack(), sensors.pack(n, period, noise.q_std)])
+        sense = np.zeros(chain.work_size_k(npack))
+        chain.start(npack, sense)
+    # per sample: its time, q, dq, measured q, dq, ref, tau, fhat, s, z
     S = samples + 1
-    sq, sdq = np.empty((S, n)), np.empty((S, n))
+    st = np.empty(S)
+    sq, sdq, smq, smdq = (np.empty((S, n)) for _ in range(4))
     stau, sfhat, ss = np.empty((S, n)), np.empty((S, n)), np.empty((S, n))
     sz = np.empty((S, nc))
     sref = np.empty((S, 3 * n))
-    # every MuJoCo step's end state, for the dense integrals
+    # every MuJoCo step's end time and state, for the dense integrals
+    steps_t = np.empty(samples * sub + 1)
     steps_q = np.empty((samples * sub + 1, n))
     steps_dq = np.empty((samples * sub + 1, n))
-    steps_q[0], steps_dq[0] = qpos, qvel
+    steps_t[0], steps_q[0], steps_dq[0] = 0.0, qpos, qvel
     forces = np.empty(n)
-    mq, mdq = np.empty(n), np.empty(n)
+    mq, mdq, applied = np.empty(n), np.empty(n), np.empty(n)
     status, bad_joint, t_status, done = k.OK, 0, t_final, S
+    t_next = 0.0
     for kk in range(S):
-        t = kk * period
+        t = t_next
         mq[:] = qpos
         mdq[:] = qvel
-        sq[kk], sdq[kk] = mq, mdq
+        st[kk], sq[kk], sdq[kk] = t, mq, mdq
         sz[kk] = dc._z
         if noisy:
             draw_noise(noise.q_std, noise.dq_std, mq, mdq)
-        tau = dc.step(t, mq, mdq)
-        stau[kk], sfhat[kk], ss[kk] = tau, dc.fhat, dc.s
+        if sensing:
+            chain.measure(npack, sense, dc._cp, mq, mdq)
+        smq[kk], smdq[kk] = mq, mdq
+        applied[:] = dc.step(t, mq, mdq)
+        if sensing:
+            chain.actuate(npack, sense, dc._cp, applied)
+        stau[kk], sfhat[kk], ss[kk] = applied, dc.fhat, dc.s
         sref[kk] = dc._ref
         if kk == samples:
             break
+        t_next = (kk + 1) * period
+        hk = h
+        if jitter:  # the period's steps stretched to the true next sample time
+            t_next = chain.sample_time(npack, kk + 1, samples, period)
+            hk = (t_next - t) / sub
+            model.opt.timestep = hk
         i0 = kk * sub
         for i in range(sub):
-            joint_forces(fp, dp, t + i * h, qvel, tau, forces)
+            joint_forces(fp, dp, t + i * hk, qvel, applied, forces)
             qfrc[:] = forces
             mujoco.mj_step(model, data)
             steps_q[i0 + i + 1], steps_dq[i0 + i + 1] = qpos, qvel
+            steps_t[i0 + i + 1] = t_next if i == sub - 1 else t + (i + 1) * hk
         bad = np.nonzero(~(np.abs(qpos) <= settings.q_max) | ~(np.abs(qvel) <= settings.dq_max))[0]
         if bad.size:
-            status, bad_joint, t_status, done = k.DIVERGED, int(bad[0]) + 1, (kk + 1) * period, kk + 1
+            status, bad_joint, t_status, done = k.DIVERGED, int(bad[0]) + 1, t_next, kk + 1
             break
-    rows = _rows(dc, reference, arm, sq, sdq, sref, stau, sfhat, ss, sz, steps_q, steps_dq, fp,
-                 period, sub, done, settings.output_every)
+    rows = _rows(dc, reference, arm, st, sq, sdq, sref, stau, sfhat, ss, sz, steps_t, steps_q,
+                 steps_dq, fp, sub, done, settings.output_every)
     stats = np.zeros(len(k.STATS))
     stats[k.S_STATUS], stats[k.S_T_STATUS], stats[k.S_JOINT] = status, t_status, bad_joint
     stats[k.S_STEPS] = (done - 1) * sub
@@ -172,22 +204,23 @@ def simulate_mujoco(arm: Arm, controller: Controller, *, reference: Reference,
     message = ("completed" if status == k.OK else
                f"diverged at t = {t_status:.4g} s: joint {bad_joint} left |q| <= {settings.q_max:g} rad, "
                f"|dq| <= {settings.dq_max:g} rad/s or turned NaN (MuJoCo plant)")
-    return Result.from_rows(controller.name, rows, stats, controller.state_labels(n), described,
-                            message, list(k.STATS), n, arm.joint_names)
+    result = Result.from_rows(controller.name, rows, stats, controller.state_labels(n), described,
+                              message, list(k.STATS), n, arm.joint_names)
+    if sensing:
+        idx = np.arange(0, done, settings.output_every)
+        result = dataclasses.replace(result, q_measured=smq[idx], dq_measured=smdq[idx])
+    return result
 
 
-def _rows(dc, ref_obj, arm, sq, sdq, sref, stau, sfhat, ss, sz, steps_q, steps_dq, fp, period,
-          sub, done, every):
+def _rows(dc, ref_obj, arm, st, sq, sdq, sref, stau, sfhat, ss, sz, steps_t, steps_q, steps_dq,
+          fp, sub, done, every):
     """Output rows in the simulator's layout (`smcarm.simulation.kernel.row_layout`)."""
     n = sq.shape[1]
     nc = sz.shape[1]
     lay = k.row_layout(n, nc)
     # dense integrals: trapezoid over each MuJoCo step, the sample's torque held
     m = (done - 1) * sub
-    h = period / sub
-    t_steps = np.arange(m + 1) * h
-    for i in range(0, m + 1, sub):  # the sample times exactly, as the rows have them
-        t_steps[i] = (i // sub) * period
+    t_steps = steps_t[:m + 1]
     ref = np.empty((m + 1, 3 * n))
     references_at(dc._rp if dc._rp.size else np.asarray(ref_obj.pack(arm)), t_steps, ref)
     e = steps_q[:m + 1] - ref[:, :n]
@@ -195,10 +228,10 @@ def _rows(dc, ref_obj, arm, sq, sdq, sref, stau, sfhat, ss, sz, steps_q, steps_d
     left = _integrands(t_steps[:-1], e[:-1], steps_dq[:m], tau)
     right = _integrands(t_steps[1:], e[1:], steps_dq[1:m + 1], tau)
     cum = np.zeros((m + 1, left.shape[1]))
-    np.cumsum(0.5 * h * (left + right), axis=0, out=cum[1:])
+    np.cumsum(0.5 * np.diff(t_steps)[:, None] * (left + right), axis=0, out=cum[1:])
     idx = np.arange(0, done, every)
     rows = np.zeros((idx.size, k.row_size(n, nc)))
-    rows[:, 0] = idx * period
+    rows[:, 0] = st[idx]
     rows[:, lay["q"]], rows[:, lay["dq"]] = sq[idx], sdq[idx]
     rows[:, lay["qd"]], rows[:, lay["dqd"]] = sref[idx, :n], sref[idx, n:2 * n]
     rows[:, lay["tau"]], rows[:, lay["fhat"]], rows[:, lay["s"]] = stau[idx], sfhat[idx], ss[idx]

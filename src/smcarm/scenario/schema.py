@@ -443,9 +443,6 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
         if mode != "sampled":
             raise ctx.error("sensors", "sensors: the measurement chain needs simulation.mode = "
                             "\"sampled\"")
-        if engine.mujoco:
-            raise ctx.error("sensors", "sensors: the measurement chain runs on smcarm's plant only; "
-                            "set plant.engine = \"smcarm\" or switch the sensors off")
         for key, check in (("jitter", lambda: sensors.check(settings.period)),
                            ("ekf_measurement_std", lambda: sensors.estimator(n, noise.q_std))):
             try:
