@@ -61,13 +61,15 @@ def explain(scenario) -> list[str]:
     """What the columns mean, with their units (printed above the results table)."""
     m = scenario.metrics
     from smcarm.metrics import CHATTER_MIN_HZ
+    torque = ("torque tau demanded of the motors' drive" if scenario.motors is not None
+              else "applied torque tau")
     return [
         "IAE = ∫|e| dt (rad·s), ITAE = ∫t|e| dt (rad·s²), ISE = ∫e² dt (rad²·s), "
         "ITSE = ∫t e² dt (rad²·s²): integrated along the solution (dense), e = q − q_d",
         f"max |e| after transient: largest |e| for t ≥ {m.transient:g} s (rad); "
         "RMS e over the output samples (rad)",
-        "TV: total variation of the applied torque tau, Σ|tau(k+1) − tau(k)| over the "
-        "output samples (N·m): the chattering measure",
+        f"TV: total variation of the {torque}, Σ|tau(k+1) − tau(k)| over the output "
+        "samples (N·m): the chattering measure",
         f"chatter f, amplitude: the dominant frequency of tau at or above "
         f"{CHATTER_MIN_HZ:g} Hz after t = {m.transient:g} s (Hz) and its amplitude (N·m), "
         f"from a Hann-windowed FFT up to the output Nyquist frequency; a peak at the band's "
