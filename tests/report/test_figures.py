@@ -313,13 +313,27 @@ def test_display_trace_keeps_each_columns_range_and_the_ends():
     assert np.all(np.diff(tr) > 0)  # in time order, samples of the original
     idx = np.searchsorted(t, tr)
     np.testing.assert_array_equal(y[idx], yr)
-    # every run of samples keeps its minimum and maximum: the drawn envelope is the same
-    k = t.size // bins
-    for b in range(0, bins, 37):
+    # every run of samples, the last one too, keeps its minimum and maximum: the
+    # drawn envelope is the same
+    k = -(-t.size // bins)
+    for b in list(range(0, bins, 37)) + [t.size // k]:
         sel = (idx >= b * k) & (idx < (b + 1) * k)
         run = y[b * k:(b + 1) * k]
         assert yr[sel].min() == run.min() and yr[sel].max() == run.max()
     assert yr.min() == y.min() and yr.max() == y.max()
+    # and no stretch longer than two runs is drawn as one straight segment
+    assert np.diff(idx).max() <= 2 * k
+
+
+@pytest.mark.parametrize("samples", [10_001, 20_001, 9_999])
+def test_display_trace_draws_the_end_of_a_trace(samples):
+    """A chattering trace stays a band to its last sample: the samples that do not fill
+    a whole run are not reduced to two points (a straight line across the end)."""
+    t = np.linspace(0.0, 10.0, samples)
+    y = np.where(np.arange(samples) % 2, 1.0, -1.0)
+    tr, yr = F.display_trace(t, y, 600)
+    late = tr > 9.5
+    assert late.sum() > 20 and set(yr[late]) == {-1.0, 1.0}
 
 
 def test_display_trace_leaves_short_traces_alone():

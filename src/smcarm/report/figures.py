@@ -105,22 +105,24 @@ def _joint(joint, n: int = 2) -> int:
 def display_trace(t, y, bins: int):
     """``(t, y)`` reduced for display to at most about ``2 bins + 4`` points.
 
-    The samples are cut into ``bins`` runs of equal count; of each run the samples
-    holding its minimum and its maximum are kept, in time order, with the first and
-    last sample. Drawn as a line with one run per pixel column, it covers exactly the
-    pixels the full trace covers: every column spans the run's range, and
-    consecutive columns join as before. Returned unchanged with fewer than
-    ``2 bins`` samples."""
+    The samples are cut into at most ``bins`` runs of k = ⌈N / bins⌉ samples and a
+    shorter last one; of each run the samples holding its minimum and its maximum are
+    kept, in time order, with the first and last sample. Drawn as a line with at most
+    one run per pixel column, it covers the pixels the full trace covers: every column
+    spans its run's range, and consecutive columns join as before (the runs are no
+    longer than a column, so no stretch of the trace is drawn as one straight
+    segment). Returned unchanged with fewer than ``2 bins`` samples."""
     t, y = np.asarray(t), np.asarray(y)
     n = y.size
     if bins < 1 or n <= 2 * bins + 2:
         return t, y
-    k = n // bins
-    m = k * bins
-    runs = y[:m].reshape(bins, k)
+    k = -(-n // bins)
+    full = n // k
+    m = k * full
+    runs = y[:m].reshape(full, k)
     lo, hi = runs.argmin(axis=1), runs.argmax(axis=1)
-    start = np.arange(bins) * k
-    idx = np.empty((bins, 2), dtype=np.int64)
+    start = np.arange(full) * k
+    idx = np.empty((full, 2), dtype=np.int64)
     idx[:, 0] = start + np.minimum(lo, hi)
     idx[:, 1] = start + np.maximum(lo, hi)
     parts = [[0], idx.ravel()]
