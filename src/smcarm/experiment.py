@@ -89,11 +89,11 @@ class Job:
 def output_columns(scenario: Scenario, label: str) -> int:
     """Columns of one output row: the signals, the index integrals, the controller state,
     the measurement chain's and the motors' signals."""
-    from smcarm.simulation.layout import MOTOR_SIGNALS, row_size
+    from smcarm.simulation.layout import extra_layout, row_size
     n = scenario.n_joints
-    extra = (2 * n if scenario.sensors.active else 0) + (
-        len(MOTOR_SIGNALS) * n if scenario.motors is not None else 0)
-    return row_size(n, scenario.controllers[label].state_size(n)) + extra
+    nc = scenario.controllers[label].state_size(n)
+    extras = extra_layout(n, nc, scenario.sensors.active, scenario.motors is not None)
+    return row_size(n, nc) + n * len(extras)
 
 
 def plan(scenario: Scenario, label: str, settings: Continuous | Sampled | None = None,

@@ -130,13 +130,17 @@ def compare(label: str, ours, theirs) -> Agreement:
 
 def describe(scenario: Scenario, engine: PlantOptions | None = None) -> str:
     s, e = scenario.settings, engine or scenario.engine
-    chain = ""
-    if scenario.sensors.active:
-        c = scenario.sensors
-        parts = ([f"encoder {c.encoder_counts} counts/rev"] if c.quantised else []) + (
-            [f"velocity by {c.velocity}"] if c.velocity != "exact" else []) + (
-            [f"delay {c.delay}"] if c.delay else []) + ([f"jitter {c.jitter:g} s"] if c.jitter else [])
-        chain = f"; both with the measurement chain ({', '.join(parts)})"
+    c = scenario.sensors
+    parts = []
+    if c.quantised:
+        parts.append(f"encoder {c.encoder_counts} counts/rev")
+    if c.velocity != "exact":
+        parts.append(f"velocity by {c.velocity}")
+    if c.delay:
+        parts.append(f"delay {c.delay}")
+    if c.jitter:
+        parts.append(f"jitter {c.jitter:g} s")
+    chain = f"; both with the measurement chain ({', '.join(parts)})" if parts else ""
     return (f"smcarm ({s.method}, {s.substeps} substep{'s' * (s.substeps > 1)} per sample) vs "
             f"MuJoCo ({e.integrator}, timestep {e.timestep:g} s), controller at {s.rate:g} Hz, "
             f"{scenario.t_final:g} s{chain}")

@@ -91,9 +91,19 @@ def voltage_for_torque(mp, tau_joint, dq_joint):
     inertia and damping are not compensated here; they belong to the joint model
     (reflected N² J, N² B).
     """
-    n = mp[N]
-    current = tau_joint / (n * mp[KT])
-    return clip_voltage(mp, mp[RA] * current + mp[KV] * n * dq_joint)
+    return clip_voltage(mp, mp[RA] * current_for_torque(mp, tau_joint) + back_emf(mp, dq_joint))
+
+
+@kernel(inline="always")
+def current_for_torque(mp, tau_joint):
+    """Armature current i = tau / (N kt) whose torque at the joint is ``tau_joint``, A."""
+    return tau_joint / (mp[N] * mp[KT])
+
+
+@kernel(inline="always")
+def back_emf(mp, dq_joint):
+    """Back-EMF kv N dq of the motor driving its joint at rate ``dq_joint``, V."""
+    return mp[KV] * mp[N] * dq_joint
 
 
 # -- public API -----------------------------------------------------------------------

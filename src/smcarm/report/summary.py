@@ -61,8 +61,13 @@ def explain(scenario) -> list[str]:
     """What the columns mean, with their units (printed above the results table)."""
     m = scenario.metrics
     from smcarm.metrics import CHATTER_MIN_HZ
-    torque = ("torque tau demanded of the motors' drive" if scenario.motors is not None
-              else "applied torque tau")
+    motors = scenario.motors is not None
+    torque = "torque tau demanded of the motors' drive" if motors else "applied torque tau"
+    energy = ("energy: ∫N kt i·dq dt, the mechanical work of the motors' torque at the joints "
+              "(J); supply energy: ∫V i dt, drawn from the supply (J); copper loss: ∫Ra i² dt, "
+              "lost in the windings (J). Supply = copper loss + energy + ½ La i² at the end "
+              "(rotor damping and inertia are part of the mechanical side)" if motors else
+              "energy: ∫tau·dq dt, the mechanical work done by the actuator (J)")
     return [
         "IAE = ∫|e| dt (rad·s), ITAE = ∫t|e| dt (rad·s²), ISE = ∫e² dt (rad²·s), "
         "ITSE = ∫t e² dt (rad²·s²): integrated along the solution (dense), e = q − q_d",
@@ -74,12 +79,7 @@ def explain(scenario) -> list[str]:
         f"{CHATTER_MIN_HZ:g} Hz after t = {m.transient:g} s (Hz) and its amplitude (N·m), "
         f"from a Hann-windowed FFT up to the output Nyquist frequency; a peak at the band's "
         f"lower edge with a small amplitude means no distinct chattering",
-        *(["energy: ∫N kt i·dq dt, the mechanical work of the motors' torque at the joints "
-           "(J); supply energy: ∫V i dt, drawn from the supply (J); copper loss: ∫Ra i² dt, "
-           "lost in the windings (J). Supply = copper loss + energy + ½ La i² at the end "
-           "(rotor damping and inertia are part of the mechanical side)"]
-          if scenario.motors is not None else
-          ["energy: ∫tau·dq dt, the mechanical work done by the actuator (J)"]),
+        energy,
     ]
 
 

@@ -203,8 +203,8 @@ def command(dv, ds, tau, mdq, dt):
         if dv[MODE] == VOLTAGE:
             ds[I_VOLT * n + j] = mo.voltage_for_torque(mj, tau[j], mdq[j])
         else:
-            ds[I_DEMAND * n + j] = tau[j] / (mj[mo.N] * mj[mo.KT])
-            ds[I_FF * n + j] = mj[mo.KV] * mj[mo.N] * mdq[j]
+            ds[I_DEMAND * n + j] = mo.current_for_torque(mj, tau[j])
+            ds[I_FF * n + j] = mo.back_emf(mj, mdq[j])
             _pi(mj, ds, n, j, dt)
 
 

@@ -181,16 +181,16 @@ def held_step(t, t_end, t_ref, x, h, n, nc, C, A, B, tau, pp, fp, dp, rp, K, xs,
 
 
 @kernel(inline="always")
-def held_step_motors(t, t_end, t_ref, x, h, n, nc, C, A, B, dv, pp, fp, dp, rp, K, xs, ref,
-                     net, acc, aw, dw):
-    """`held_step` with a motor on every joint (`smcarm.simulation.drive`): the stages
-    cover q, dq and the armature currents (3n), the drive's voltage held; the energy
-    integrand is the motors' torque at the joints, and the supply and copper
-    integrals are summed beside the indices. ``dw``: scratch of 4n."""
+def held_step_motors(t, t_end, t_ref, x, ds, h, n, nc, C, A, B, dv, pp, fp, dp, rp, K, xs,
+                     ref, net, acc, aw, dw):
+    """`held_step` with a motor on every joint (`smcarm.simulation.drive`; ``ds`` the
+    drive's part of the state): the stages cover q, dq and the armature currents (3n),
+    the drive's voltage held; the energy integrand is the motors' torque at the
+    joints, and the supply and copper integrals are summed beside the indices.
+    ``dw``: scratch of 4n."""
     m = 3 * n
     ns = B.shape[0]
-    od = 2 * n + nc + NQ * n
-    ds = x[od:od + len(drive.DRIVE_STATE) * n]
+    cur0 = drive.I_CUR * n
     em, tq, eacc = dw[0:n], dw[n:2 * n], dw[2 * n:4 * n]
     for i in range(NQ * n):
         acc[i] = 0.0
@@ -203,7 +203,7 @@ def held_step_motors(t, t_end, t_ref, x, h, n, nc, C, A, B, dv, pp, fp, dp, rp, 
             a = 0.0
             for j in range(s):
                 a += A[s, j] * K[j * m + i]
-            base = x[i] if i < 2 * n else x[od + i - 2 * n]
+            base = x[i] if i < 2 * n else ds[cur0 + i - 2 * n]
             xs[i] = base if s == 0 else base + h * a
         q, v, cur = xs[0:n], xs[n:2 * n], xs[2 * n:m]
         k = K[s * m:(s + 1) * m]
@@ -220,12 +220,13 @@ def held_step_motors(t, t_end, t_ref, x, h, n, nc, C, A, B, dv, pp, fp, dp, rp, 
         if i < 2 * n:
             x[i] += h * a
         else:
-            x[od + i - 2 * n] += h * a
+            ds[cur0 + i - 2 * n] += h * a
     oi = 2 * n + nc
     for i in range(NQ * n):
         x[oi + i] += h * acc[i]
-    for i in range(2 * n):
-        x[od + n + i] += h * eacc[i]
+    for i in range(n):
+        ds[drive.I_SUPPLY * n + i] += h * eacc[i]
+        ds[drive.I_COPPER * n + i] += h * eacc[n + i]
     return t_ref
 
 
@@ -576,8 +577,7 @@ def sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max
     sw = work[size + m + ns * m:]
     ref, u, mq, mdq, net, dz, acc, cw, aw = _scratch(sw, n, nc)
     dw = work[work.shape[0] - 4 * n:]
-    od = 2 * n + nc + NQ * n
-    ds = x[od:]
+    ds = x[2 * n + nc + NQ * n:]
     ticks = int(dv[drive.TICKS]) if motors else 1
     per_tick = substeps // ticks
     for i in range(stats.shape[0]):
@@ -648,8 +648,8 @@ def sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max
             if motors:
                 if sub > 0 and sub % per_tick == 0:
                     drive.tick(dv, ds, n, per_tick * hk)
-                t_ref = held_step_motors(ts, te, t_ref, x, hk, n, nc, C, A, B, dv, pp, fp, dp,
-                                         rp, K, xs, ref, net, acc, aw, dw)
+                t_ref = held_step_motors(ts, te, t_ref, x, ds, hk, n, nc, C, A, B, dv, pp, fp,
+                                         dp, rp, K, xs, ref, net, acc, aw, dw)
             elif fast:
                 t_ref = held_step_two_link(ts, te, t_ref, x, hk, nc, C, A, B, tau, pp, fp, dp, rp,
                                            ref, acc)

@@ -16,8 +16,11 @@ NS = len(SIGNALS)
 #: then held by the drive between its updates.
 DRIVE_STATE = ("current", "supply_energy", "copper_loss", "voltage", "current_integral",
                "current_demand", "feedforward")
+#: What a run with a measurement chain records after the row, n columns each: the
+#: q, dq the controller used.
+SENSOR_SIGNALS = ("q_measured", "dq_measured")
 #: What a run with motors records, n columns each, after the row (and after the
-#: measured q, dq of a measurement chain).
+#: measurement chain's).
 MOTOR_SIGNALS = ("voltage", "current", "supply_energy", "copper_loss")
 
 
@@ -47,3 +50,11 @@ def row_layout(n: int, nc: int) -> dict[str, slice]:
 
 def row_size(n: int, nc: int) -> int:
     return 1 + NS * n + NQ * n + nc
+
+
+def extra_layout(n: int, nc: int, sensing: bool = False, motors: bool = False) -> dict[str, slice]:
+    """Where the measurement chain's and the motors' signals live, after the row of
+    `row_layout` (the compiled loop writes them there)."""
+    names = (SENSOR_SIGNALS if sensing else ()) + (MOTOR_SIGNALS if motors else ())
+    at = row_size(n, nc)
+    return {name: slice(at + k * n, at + (k + 1) * n) for k, name in enumerate(names)}

@@ -11,10 +11,10 @@ import numpy as np
 
 from smcarm import metrics as mx
 from smcarm._io import atomic_write
-from smcarm.simulation.layout import MOTOR_SIGNALS, QUAD, row_layout
+from smcarm.simulation.layout import MOTOR_SIGNALS, QUAD, SENSOR_SIGNALS, row_layout
 
 #: Signals a run has only with a measurement chain or motors, (N, n) each.
-OPTIONAL_SIGNALS = ("q_measured", "dq_measured", *MOTOR_SIGNALS)
+OPTIONAL_SIGNALS = (*SENSOR_SIGNALS, *MOTOR_SIGNALS)
 
 STATUS = {0: "ok", 1: "diverged", 2: "step-budget", 3: "step-too-small", 4: "bad-controller"}
 

@@ -23,7 +23,7 @@ from smcarm.model.friction import Friction
 from smcarm.simulation import drive
 from smcarm.simulation import kernel as k
 from smcarm.simulation.drive import Motors
-from smcarm.simulation.layout import MOTOR_SIGNALS
+from smcarm.simulation.layout import extra_layout
 from smcarm.simulation.result import Result
 from smcarm.simulation.sensors import Sensors
 from smcarm.simulation.settings import Continuous, MeasurementNoise, Sampled
@@ -137,7 +137,9 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
     rp = np.array([r.pack(a) for r, a in zip(refs, arms)])
     stats = np.zeros((size, len(k.STATS)))
     code = first.code
-    width = k.row_size(n, nc)
+    # the measurement chain's and the motors' signals after the row (sampled mode only)
+    extras = extra_layout(n, nc, sensing, motors is not None)
+    width = k.row_size(n, nc) + n * len(extras)
     if isinstance(settings, Continuous):
         steps = max(1, int(round(t_final / settings.output_dt)))
         t_eval = np.arange(steps + 1) * (t_final / steps)  # np.linspace's values, faster
@@ -164,8 +166,6 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
             raise ValueError(f"output_every must divide the number of samples ({samples}), "
                              f"got {settings.output_every}")
         tab = FIXED_STEP[settings.method]
-        width += 2 * n if sensing else 0  # the measured q, dq after the row
-        width += len(MOTOR_SIGNALS) * n if motors is not None else 0  # then the motors'
         dv = (np.repeat(drive.OFF[None, :], size, axis=0) if motors is None else
               np.array([m.pack(n, settings.rate, int(settings.substeps)) for m in motors]))
         rows = np.empty((size, samples // settings.output_every + 1, width))
@@ -189,17 +189,10 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
             warnings.warn(message, SolverWarning, stacklevel=2)
         result = Result.from_rows(first.name, rows[b], stats[b], first.state_labels(n),
                                   described, message, list(k.STATS), n, arms[b].joint_names)
-        w0, count = k.row_size(n, nc), result.t.size
-        extra = {}
-        if sensing:
-            extra.update(q_measured=rows[b, :count, w0:w0 + n],
-                         dq_measured=rows[b, :count, w0 + n:w0 + 2 * n])
-            w0 += 2 * n
-        if motors is not None:
-            for i, name in enumerate(MOTOR_SIGNALS):
-                extra[name] = rows[b, :count, w0 + i * n:w0 + (i + 1) * n]
-        if extra:
-            result = dataclasses.replace(result, **extra)
+        if extras:
+            count = result.t.size
+            result = dataclasses.replace(result, **{name: rows[b, :count, at]
+                                                    for name, at in extras.items()})
         results.append(result)
     return results
 
