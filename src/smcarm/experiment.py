@@ -23,7 +23,7 @@ from functools import cached_property
 
 from smcarm.scenario.schema import Scenario, ScenarioError
 from smcarm.simulation.result import Result
-from smcarm.simulation.run import SolverWarning, simulate
+from smcarm.simulation.run import SolverWarning
 from smcarm.simulation.settings import Continuous, Sampled
 
 Progress = Callable[[str], None]
@@ -220,40 +220,106 @@ def needs_compiling(jobs: Iterable[Job]) -> bool:
     return any(not _cache.compiled(entries[m]) for m in modes if m in entries)
 
 
+# -- the one path from a scenario to a simulation --------------------------------------------
+
+@dataclass(frozen=True, kw_only=True)
+class RunInputs:
+    """Everything one simulation of a scenario takes: what `smcarm.simulate` (or, with
+    ``engine`` MuJoCo, `smcarm.backends.mujoco_plant.simulate_mujoco`) is called with.
+
+    Built by `inputs` only, so that every command -- run, compare, reproduce, sweep,
+    tune, validate, estimate -- simulates a scenario from the same initial state, on
+    the same plant engine, with the same settings. ``noise``, ``sensors`` and ``motors``
+    are None where they do not apply (a continuous setting; motors on MuJoCo's plant)."""
+
+    arm: object                 # smcarm.Arm: the plant (the nominal arm with the payload)
+    controller: object          # smcarm controller, with the scenario's model
+    reference: object
+    friction: object
+    disturbance: object
+    noise: object | None
+    settings: Continuous | Sampled
+    t_final: float
+    x0: tuple[float, ...]       # q then dq, 2n numbers
+    sensors: object | None = None
+    motors: object | None = None
+    engine: object | None = None  # PlantOptions when MuJoCo integrates the plant
+
+    def batches_with(self, other: "RunInputs") -> bool:
+        """Whether ``other`` can share one compiled `simulate_batch` call with this run."""
+        return (self.engine is None and other.engine is None
+                and self.settings == other.settings and self.t_final == other.t_final
+                and self.sensors == other.sensors
+                and (self.motors is None) == (other.motors is None)
+                and type(self.controller) is type(other.controller)
+                and self.arm.n_joints == other.arm.n_joints)
+
+
+def inputs(job: Job) -> RunInputs:
+    """The simulator's inputs for one planned run (`plan`): the scenario's plant,
+    controller, reference, friction, disturbance, initial state and engine under the
+    job's settings. The scenario schema has checked the scenario's own setting; a
+    study's other setting (e.g. the convergence study's continuous solver) drops what
+    only the sampled-data loop has: the measurement noise, the measurement chain and
+    the motors."""
+    sc, settings = job.scenario, job.settings
+    sampled = isinstance(settings, Sampled)
+    return RunInputs(
+        arm=sc.plant, controller=sc.controllers[job.label], reference=sc.reference,
+        friction=sc.friction, disturbance=sc.disturbance,
+        noise=sc.noise if sampled else None, settings=settings, t_final=sc.t_final,
+        x0=tuple(sc.initial.state(sc.n_joints)),
+        sensors=sc.sensors if sampled and sc.sensors.active else None,
+        motors=sc.motors if sampled and not sc.engine.mujoco else None,
+        engine=sc.engine if sc.engine.mujoco else None)
+
+
+def simulate_inputs(runs: list[RunInputs]) -> list[Result]:
+    """Simulate each of ``runs``, in order: runs on smcarm's plant that can share a
+    compiled batch (`RunInputs.batches_with`) go through one `simulate_batch` call,
+    runs on MuJoCo's plant one by one."""
+    from smcarm.simulation.run import simulate_batch
+
+    results: list[Result | None] = [None] * len(runs)
+    with warnings.catch_warnings():
+        # a collapsing step is reported in each result's message (and the report)
+        warnings.simplefilter("ignore", SolverWarning)
+        pending = list(range(len(runs)))
+        while pending:
+            first = runs[pending[0]]
+            if first.engine is not None:
+                results[pending.pop(0)] = _simulate_mujoco(first)
+                continue
+            group = [i for i in pending if first.batches_with(runs[i])]
+            pending = [i for i in pending if i not in set(group)]
+            batch = [runs[i] for i in group]
+            motors = None if first.motors is None else [r.motors for r in batch]
+            out = simulate_batch(
+                [r.arm for r in batch], [r.controller for r in batch],
+                reference=[r.reference for r in batch], friction=[r.friction for r in batch],
+                disturbance=[r.disturbance for r in batch],
+                noise=[r.noise for r in batch] if first.noise is not None else None,
+                settings=first.settings, t_final=first.t_final, x0=[r.x0 for r in batch],
+                sensors=first.sensors, motors=motors)
+            for i, result in zip(group, out):
+                results[i] = result
+    return results
+
+
+def _simulate_mujoco(run: RunInputs) -> Result:
+    from smcarm.backends.mujoco_plant import simulate_mujoco
+    return simulate_mujoco(run.arm, run.controller, reference=run.reference,
+                           friction=run.friction, disturbance=run.disturbance, noise=run.noise,
+                           settings=run.settings, t_final=run.t_final, x0=run.x0,
+                           timestep=run.engine.timestep, integrator=run.engine.integrator,
+                           sensors=run.sensors)
+
+
 # -- running ---------------------------------------------------------------------------------
 
 def run_job(job: Job) -> Run:
-    with warnings.catch_warnings():
-        # the collapse is reported in the result's message and the report
-        warnings.simplefilter("ignore", SolverWarning)
-        sc, settings = job.scenario, job.settings
-        run = simulate
-        if sc.engine.mujoco:  # MuJoCo integrates the plant (smcarm.backends.mujoco_plant)
-            run = _mujoco(sc.engine)
-        result = run(sc.plant, sc.controllers[job.label], reference=sc.reference,
-                     friction=sc.friction, disturbance=sc.disturbance,
-                     noise=sc.noise if isinstance(settings, Sampled) else None,
-                     settings=settings, t_final=sc.t_final, x0=sc.initial.state(sc.n_joints),
-                     **_sensors(sc, settings))
-    return Run(sc, job.label, result, job.setting, key=job.key)
-
-
-def _sensors(scenario, settings) -> dict:
-    """The measurement chain's and the motors' arguments, where they apply (sampled
-    mode; motors on smcarm's plant only)."""
-    out = {}
-    if scenario.sensors.active and isinstance(settings, Sampled):
-        out["sensors"] = scenario.sensors
-    if scenario.motors is not None and isinstance(settings, Sampled) and not scenario.engine.mujoco:
-        out["motors"] = scenario.motors
-    return out
-
-
-def _mujoco(options):
-    from functools import partial
-
-    from smcarm.backends.mujoco_plant import simulate_mujoco
-    return partial(simulate_mujoco, timestep=options.timestep, integrator=options.integrator)
+    result, = simulate_inputs([inputs(job)])
+    return Run(job.scenario, job.label, result, job.setting, key=job.key)
 
 
 def run_one(scenario: Scenario, label: str, settings: Continuous | Sampled | None = None,

@@ -28,12 +28,12 @@ import copy
 import re
 import threading
 import time
-import warnings
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from smcarm.experiment import plan
 from smcarm.scenario.schema import Scenario, ScenarioError, from_dict
 
 _PATH = re.compile(r"^([A-Za-z0-9_\-]+(?:\.[A-Za-z0-9_\-]+)*)(?:\[(\d+)\])?$")
@@ -166,15 +166,16 @@ def run_chunk(chunk: Chunk) -> tuple[list[dict], dict]:
                 **{t.path: v for t, v in values.items()}}
         try:
             sc = build(chunk.raw, values, chunk.resolved, chunk.source)
+            job = plan(sc, chunk.label)
         except ScenarioError as exc:
             rows[number] = {**head, "status": "invalid", "message": str(exc)}
             continue
-        scenarios.append((number, head, sc))
+        scenarios.append((number, head, job))
     built = time.perf_counter()
     if scenarios:
-        results = simulate_scenarios([sc for _, _, sc in scenarios], chunk.label)
-        for (number, head, sc), result in zip(scenarios, results):
-            rows[number] = {**head, **result_columns(result, sc)}
+        results = simulate_jobs([job for _, _, job in scenarios])
+        for (number, head, job), result in zip(scenarios, results):
+            rows[number] = {**head, **result_columns(result, job.scenario)}
     done = time.perf_counter()
     log = {"label": chunk.label, "first": chunk.first, "count": len(chunk.samples),
            "host": socket.gethostname(), "pid": os.getpid(),
@@ -183,35 +184,19 @@ def run_chunk(chunk: Chunk) -> tuple[list[dict], dict]:
 
 
 def simulate_scenarios(scenarios: list[Scenario], label: str):
-    """``simulate_batch`` over the scenarios' plants and ``label``'s controllers.
-
-    All must share the first scenario's simulation setting and horizon."""
-    from smcarm.simulation.run import SolverWarning, simulate_batch
-
-    first = scenarios[0]
-    with _BATCH_LOCK, warnings.catch_warnings():
-        # a collapsing step is in each result's message, which becomes the row's message
-        warnings.simplefilter("ignore", SolverWarning)
-        return simulate_batch(
-            [s.plant for s in scenarios], [s.controllers[label] for s in scenarios],
-            reference=[s.reference for s in scenarios], friction=[s.friction for s in scenarios],
-            disturbance=[s.disturbance for s in scenarios],
-            noise=[s.noise for s in scenarios],
-            settings=first.settings, t_final=first.t_final, **_chain(scenarios))
+    """Run controller ``label`` of each scenario exactly as ``smcarm run`` would."""
+    return simulate_jobs([plan(sc, label) for sc in scenarios])
 
 
-def _chain(scenarios: list[Scenario]) -> dict:
-    """The measurement chain (the first scenario's: one per batch) and the motors (one
-    per scenario) of a batch, where the scenarios have them."""
-    from smcarm.experiment import _sensors
+def simulate_jobs(jobs):
+    """Simulate planned runs (`smcarm.experiment.plan`) through the one path every
+    command takes (`smcarm.experiment.inputs`: the scenario's initial state, plant engine
+    and output settings), batched where the runs allow."""
+    from smcarm.experiment import inputs, simulate_inputs
 
-    first = scenarios[0]
-    out = _sensors(first, first.settings)
-    if "motors" in out:
-        if any(s.motors is None for s in scenarios):
-            raise ValueError("the scenarios of one batch must all have motors or none")
-        out["motors"] = [s.motors for s in scenarios]
-    return out
+    runs = [inputs(job) for job in jobs]
+    with _BATCH_LOCK:
+        return simulate_inputs(runs)
 
 
 def result_columns(result, scenario: Scenario) -> dict:

@@ -1,0 +1,81 @@
+"""Every command computes the same run for the same scenario.
+
+For every shipped preset and every controller in it, a sweep sample that varies
+nothing, a tune trial at the preset's gains and ``smcarm compare`` give bit-identical
+metrics: the same initial state (the ``[initial]`` pose of ``ur5`` and ``panda``), the
+same plant engine (a ``[plant] engine = "mujoco"`` scenario), the same settings.
+
+A sweep used to start every sample from q = 0 and on smcarm's own plant whatever the
+scenario said (``sweep ur5 ... --controller ctc``: IAE of joint 2 0.1245 rad·s against
+``run``'s 0.01123); these tests compare the commands with each other, so any path that
+drops a field of the scenario fails them.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from study_helpers import SHORT, call
+
+import smcarm
+from smcarm.scenario.schema import preset_names
+from smcarm.study import runner
+from smcarm.study.montecarlo import sweep
+from smcarm.study.tuning import tune
+
+MUJOCO = ["plant.engine=\"mujoco\""]
+CASES = [(name, SHORT) for name in preset_names()] + [("physical", SHORT + MUJOCO)]
+IDS = preset_names() + ["physical-on-mujoco"]
+
+
+def _compare(name, overrides, tmp_path) -> dict:
+    """``smcarm compare`` of every controller: {(label, column): value}."""
+    out = tmp_path / "compare"
+    argv = ["compare", name, "--no-figures", "--out", out]
+    for o in overrides:
+        argv += ["--set", o]
+    rc, _, err = call(argv)
+    assert rc == 0, err
+    records = json.loads((out / "metrics.json").read_text())
+    return {(r["label"], f"{r['metric']}_{r['joint']}"
+             + ("" if r["grid"] == "dense" else f"@{r['grid']}")): r["value"] for r in records}
+
+
+def _same(a, b) -> bool:
+    """Equal to the bit, or both undefined (metrics.json writes NaN as null)."""
+    undefined = [x is None or (isinstance(x, float) and np.isnan(x)) for x in (a, b)]
+    return all(undefined) if any(undefined) else a == b
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, overrides", CASES, ids=IDS)
+def test_run_sweep_and_tune_compute_the_same_run(name, overrides, tmp_path, client):
+    sc = smcarm.load_scenario(name, overrides)
+    if name in ("ur5", "panda"):  # the case that went wrong: a pose away from q = 0
+        assert np.any(np.asarray(sc.initial.state(sc.n_joints)) != 0.0)
+    ran = _compare(name, overrides, tmp_path)
+    labels = list(sc.controllers)
+    assert {label for label, _ in ran} == set(labels)
+
+    # a sweep whose one sample sets a field to the value it has
+    payload = runner.leaves(sc.resolved())["mismatch.payload"]
+    table = sweep(sc, vary=[f"mismatch.payload=choice({payload!r})"], samples=1,
+                  scheduler=client, progress=False, report=False)
+    assert sorted(table["controller"]) == sorted(labels)
+    for _, row in table.iterrows():
+        assert row["status"] == "ok", row["message"]
+        mine = {col: value for (label, col), value in ran.items() if label == row["controller"]}
+        assert mine, row["controller"]
+        for col, value in mine.items():
+            assert _same(row[col], value), (row["controller"], col, row[col], value)
+
+    # a tune trial at the preset's gains: its objectives are the run's IAE per joint
+    n = sc.n_joints
+    objective = ",".join(f"IAE_{j + 1}" for j in range(n))
+    for label in labels:
+        trials = tune(sc, controller=label, trials=1, objective=objective, scheduler=client,
+                      progress=False)
+        expected = [ran[(label, f"IAE_{j + 1}")] for j in range(n)]
+        assert all(map(_same, trials.attrs["preset_values"], expected)), label
