@@ -136,3 +136,28 @@ def test_controller_model_mismatch_is_carried():
     b = DiscreteController(smcarm.SMC(), arm, rate=RATE, reference=smcarm.Sinusoid.thesis())
     q, dq = np.array([0.1, 0.2]), np.array([0.3, -0.1])
     assert not np.array_equal(a.step(0.01, q, dq), b.step(0.01, q, dq))
+
+
+@pytest.mark.parametrize("name, label", [("panda", "afstsmc"), ("ur5", "ctc"),
+                                         ("physical", "stsmc")])
+def test_built_from_a_scenario_as_its_run(name, label):
+    """`experiment.discrete_controller` takes the run's own inputs (`experiment.inputs`):
+    on a scenario's run it gives the simulator's torques to the bit."""
+    from smcarm import experiment
+
+    sc = load_scenario(name, ["simulation.preset=hardware-1k", "simulation.t_final=0.3",
+                              "noise.q_std=0", "noise.dq_std=0"])
+    run = sc.simulate(label)
+    assert run.ok
+    dc = experiment.discrete_controller(sc, label)
+    assert dc.rate == sc.settings.rate
+    np.testing.assert_array_equal(dc.step_many(run.t, run.q, run.dq), run.tau)
+
+
+def test_a_continuous_scenario_has_no_discrete_controller():
+    from smcarm import experiment
+    from smcarm.scenario.schema import ScenarioError
+
+    sc = load_scenario("thesis-corrected", ["simulation.mode=\"continuous\""])
+    with pytest.raises(ScenarioError, match="simulation.mode"):
+        experiment.discrete_controller(sc, "smc")

@@ -306,6 +306,26 @@ def simulate_inputs(runs: list[RunInputs]) -> list[Result]:
     return results
 
 
+def discrete_controller(scenario: Scenario, label: str, settings: Sampled | None = None):
+    """`smcarm.DiscreteController` running controller ``label`` of ``scenario`` as the
+    scenario's simulation runs it (`inputs`): the same controller and model, plant
+    arm, reference, rate and the measurement chain's velocity estimator. ``settings``
+    (sampled-data) overrides the scenario's."""
+    from smcarm.deploy import DiscreteController
+
+    settings = settings or scenario.settings
+    if not isinstance(settings, Sampled):
+        raise ScenarioError("simulation.mode: a DiscreteController runs at a fixed rate; the "
+                            "scenario's simulation is continuous: set simulation.mode = "
+                            "\"sampled\" or pass settings=smcarm.Sampled(rate=...)")
+    run = inputs(Job(scenario, label, settings, scenario.setting_name))
+    estimator = None
+    if run.sensors is not None:
+        estimator = run.sensors.estimator(scenario.n_joints, scenario.noise.q_std)
+    return DiscreteController(run.controller, run.arm, rate=settings.rate,
+                              reference=run.reference, estimator=estimator)
+
+
 def _simulate_mujoco(run: RunInputs) -> Result:
     from smcarm.backends.mujoco_plant import simulate_mujoco
     return simulate_mujoco(run.arm, run.controller, reference=run.reference,
