@@ -29,6 +29,10 @@ _EXPORTS = {
     "Sampled": "smcarm.simulation.settings", "DiscreteController": "smcarm.deploy",
     "Motors": "smcarm.simulation.drive", "Motor": "smcarm.model.motor",
     "load_scenario": ("smcarm.scenario.schema", "load"),
+    # controllers written outside the package (smcarm.control.api, smcarm.plugins)
+    "Controller": "smcarm.control.base",
+    "register_controller": ("smcarm.control.registry", "register"),
+    "load_plugin": "smcarm.plugins",
     # sweeps and tuning run on Dask and Optuna: imported on first use, not with smcarm
     "sweep": "smcarm.study", "tune": "smcarm.study",
 }

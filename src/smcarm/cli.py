@@ -110,6 +110,11 @@ def build_parser() -> argparse.ArgumentParser:
     from smcarm.cli_hardware import register; register(sub)  # noqa: E702  validate, estimate
     from smcarm.study.cli import register as register_study
     register_study(sub)  # sweep, tune: each sets its own handler
+    for sp in sub.choices.values():  # every command may use controllers of a plugin
+        sp.add_argument("--plugin", dest="plugins", action="append", default=[],
+                        metavar="MODULE",
+                        help="load controllers from a module name or a .py file (repeatable); "
+                             "a scenario can then name them in type = \"...\"")
     return p
 
 
@@ -119,6 +124,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.command is None:
             build_parser().print_help()
             return 2
+        if args.plugins:
+            from smcarm.plugins import load_plugin
+            for spec in args.plugins:
+                load_plugin(spec)
         if args.command in ("run", "compare", "reproduce") and not args.no_figures:
             from smcarm.report.writer import warm_up
             # the figure workers' server imports matplotlib while we simulate
@@ -257,23 +266,29 @@ def cmd_presets(args) -> int:
 
 def _scenario_for_run(args):
     """The scenario, with ``--controller NAME`` added from the registry if it lacks it."""
-    from smcarm.control.registry import CONTROLLERS
-    from smcarm.scenario import load
+    from smcarm.control.registry import known
+    from smcarm.scenario.schema import load_adding
 
-    sc = load(args.scenario, args.overrides)
     name = getattr(args, "controller", None)
+    sc, added = load_adding(args.scenario, args.overrides, [name] if name else [])
     if not name:
         return sc, list(sc.controllers), None
     if name in sc.controllers:
-        return sc, [name], None
-    if name in CONTROLLERS:
-        sc = load(args.scenario, [*args.overrides, f"controllers.{name}.type={name}"])
-        return sc, [name], (f"smcarm: note: scenario {sc.name} has no controller {name!r}; "
-                            f"added the registry's {name} with its default gains (smcarm show "
-                            f"{args.scenario} --set controllers.{name}.type={name} shows them)")
+        return sc, [name], added_note(sc, added, args.scenario)
+    controllers = known()
     raise UsageError(f"--controller must be one of {', '.join(sc.controllers)} (the scenario's "
-                     f"controllers) or {', '.join(c for c in CONTROLLERS if c not in sc.controllers)}"
+                     f"controllers) or {', '.join(c for c in controllers if c not in sc.controllers)}"
                      f" (added with default gains), got {name!r}")
+
+
+def added_note(sc, added, scenario) -> str | None:
+    """The note that ``--controller`` added registered controllers to the scenario."""
+    if not added:
+        return None
+    sets = " ".join(f"--set controllers.{c}.type={c}" for c in added)
+    return (f"smcarm: note: scenario {sc.name} has no controller {', '.join(map(repr, added))}; "
+            f"added the registry's {', '.join(added)} with its default gains (smcarm show "
+            f"{scenario} {sets} shows them)")
 
 
 def cmd_run(args, compare: bool = False) -> int:

@@ -77,6 +77,8 @@ class AFSMC(AdaptiveFuzzy, Controller):
     ``gamma`` (Γ per joint, > 0), initial weights ``theta0``. State: θ_1 … θ_n."""
 
     name: ClassVar[str] = "afsmc"
+    label: ClassVar[str] = "AF-SMC"
+    colour: ClassVar[str] = "C2"
     code: ClassVar[int] = CODE
     presets: ClassVar[dict] = {"table-5.4": dict(c=10.0, K=20.0)}
 

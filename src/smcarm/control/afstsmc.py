@@ -28,6 +28,8 @@ class AFSTSMC(AdaptiveFuzzy, Controller):
     ``theta0`` as `AFSMC`. State: z (n), then θ_1 … θ_n."""
 
     name: ClassVar[str] = "afstsmc"
+    label: ClassVar[str] = "AF-STSMC"
+    colour: ClassVar[str] = "C3"
     code: ClassVar[int] = CODE
     twisting_states = 1
     presets: ClassVar[dict] = {

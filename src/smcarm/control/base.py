@@ -8,13 +8,17 @@ float vector ``cp``, laid out by `layout`::
     cp[0]                 n, the number of joints
     cp[1]                 bit set of reproduced appendix-code quirks (`QUIRKS`)
     cp[2], cp[3], cp[4]   where the model, the torque limits and the gains start
+    cp[5]                 a plugin law's machine-code address (`smcarm.control.law`;
+                          0 for a built-in controller)
     cp[model:limits]      the controller's model of the arm (`smcarm.Arm.pack`), which
                           may differ from the plant's -- that is how parameter
                           mismatch is studied
     cp[limits:gains]      per-joint torque limits (inf: none)
     cp[gains:]            the controller's own gains (`Controller._gains`)
 
-Kernel contract (one module per controller, dispatched in `smcarm.control.dispatch`)::
+Kernel contract (one module per built-in controller, dispatched in
+`smcarm.control.dispatch`; a controller written outside the package sets ``law`` to
+its step, compiled by `smcarm.control.law`)::
 
     step(cp, t, q, dq, ref, z, dz, u, w)
 
@@ -38,8 +42,10 @@ from smcarm._jit import kernel
 from smcarm.model import arm_dynamics
 from smcarm.model.arm import Arm
 
-HEAD = 5
-N_AT, QUIRKS_AT, MODEL_AT, LIMITS_AT, GAINS_AT = range(HEAD)
+HEAD = 6
+N_AT, QUIRKS_AT, MODEL_AT, LIMITS_AT, GAINS_AT, LAW_AT = range(HEAD)
+#: The controller code of every plugin law: the dispatch calls ``cp[LAW_AT]``.
+PLUGIN_CODE = 1000
 
 #: Coding errors of the published S-functions that a controller can reproduce on the
 #: two-link arm (the thesis and its errata, docs/thesis.md, quirks 1-3 and 6).
@@ -94,9 +100,30 @@ class Controller:
         empty for correct code.
     """
 
+    #: the registry name, as a scenario's ``type = "..."`` writes it
     name: ClassVar[str]
+    #: the display name in tables, legends and reports (default: ``name`` upper-cased)
+    label: ClassVar[str] = ""
+    #: a matplotlib colour for its lines (default: one not taken by another controller)
+    colour: ClassVar[str | None] = None
+    #: the compiled dispatch's branch (built-ins); plugins get `PLUGIN_CODE`
     code: ClassVar[int]
+    #: a step written outside the package (`step(cp, t, q, dq, ref, z, dz, u, w)`, plain
+    #: Python in numba's subset); compiled by `smcarm.control.law` when the class is
+    #: made, then called by the compiled loop through its address
+    law: ClassVar[object] = None
     presets: ClassVar[dict[str, dict]] = {}
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if not cls.__dict__.get("label") and "name" in cls.__dict__:
+            cls.label = cls.name.upper()
+        law = cls.__dict__.get("law")
+        if law is not None:
+            from smcarm.control.law import compile_law
+            where = f"{cls.__module__}.{cls.__qualname__}.law"
+            cls.law = staticmethod(compile_law(getattr(law, "__func__", law), where))
+            cls.code = PLUGIN_CODE
 
     model: Arm | None = None
     torque_limit: float | tuple[float, ...] | None = v.per_joint_field(None)
@@ -158,4 +185,8 @@ class Controller:
         l0 = m0 + mp.size
         g0 = l0 + n
         bits = sum(QUIRKS[q] for q in self.quirks)
-        return np.array([n, bits, m0, l0, g0, *mp, *limits, *gains], dtype=float)
+        address = 0.0
+        if self.code == PLUGIN_CODE:
+            from smcarm.control.law import law_address
+            address = float(law_address(type(self).law))  # < 2**47: exact in a float
+        return np.array([n, bits, m0, l0, g0, address, *mp, *limits, *gains], dtype=float)

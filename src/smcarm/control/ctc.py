@@ -23,6 +23,8 @@ class CTC(Controller):
     damped error with natural frequency 10 rad/s."""
 
     name: ClassVar[str] = "ctc"
+    label: ClassVar[str] = "CTC"
+    colour: ClassVar[str] = "C5"
     code: ClassVar[int] = CODE
     presets: ClassVar[dict] = {"critical-10": dict(Kp=100.0, Kd=20.0)}
 

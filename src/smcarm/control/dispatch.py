@@ -10,9 +10,12 @@ status instead of running another controller.
 
 from __future__ import annotations
 
+import numpy as np
+
 from smcarm._jit import kernel
 from smcarm.control import afsmc, afstsmc, ctc, pid, smc, stsmc
-from smcarm.control.base import LIMITS_AT
+from smcarm.control.base import LAW_AT, LIMITS_AT, PLUGIN_CODE
+from smcarm.control.law import call_law
 
 
 @kernel
@@ -40,6 +43,8 @@ def controller_step(code, cp, t, q, dq, ref, z, dz, u, w):
         pid.step(cp, t, q, dq, ref, z, dz, u, w)
     elif code == ctc.CODE:
         ctc.step(cp, t, q, dq, ref, z, dz, u, w)
+    elif code == PLUGIN_CODE:  # a law compiled outside the package (smcarm.control.law)
+        call_law(np.int64(cp[LAW_AT]), cp, t, q, dq, ref, z, dz, u, w)
     else:
         return False
     lim = int(cp[LIMITS_AT])

@@ -23,6 +23,8 @@ class PID(Controller):
     >= 0, and ``gravity_compensation`` (add G(q) of the controller's model)."""
 
     name: ClassVar[str] = "pid"
+    label: ClassVar[str] = "PID"
+    colour: ClassVar[str] = "C4"
     code: ClassVar[int] = CODE
     presets: ClassVar[dict] = {
         "pd-gravity": dict(Kp=(900.0, 500.0), Kd=(120.0, 70.0), Ki=0.0, gravity_compensation=True),

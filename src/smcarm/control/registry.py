@@ -1,6 +1,14 @@
-"""Name → controller class: the one list the CLI, the scenario schema and the docs use."""
+"""Name → controller class: the one list the CLI, the scenario schema, the figures and
+the docs read.
+
+The built-in controllers are here from the start; controllers written outside the
+package join through `register` (`smcarm.plugins` calls it for ``--plugin`` modules and
+for the entry points of the group ``smcarm.controllers``, loaded on first use).
+"""
 
 from __future__ import annotations
+
+import re
 
 from smcarm.control.afsmc import AFSMC
 from smcarm.control.afstsmc import AFSTSMC
@@ -10,16 +18,94 @@ from smcarm.control.smc import SMC
 from smcarm.control.stsmc import STSMC
 
 CONTROLLERS = {cls.name: cls for cls in (SMC, STSMC, AFSMC, AFSTSMC, PID, CTC)}
+BUILT_IN = tuple(CONTROLLERS)
 
 #: The thesis's four controllers, in its order.
 THESIS_CONTROLLERS = ("smc", "stsmc", "afsmc", "afstsmc")
 
+#: A controller's registry name: what a scenario's ``type = "..."`` may say.
+NAME = re.compile(r"^[a-z][a-z0-9_\-]{0,47}$")
+
+#: Where each registered controller came from (a plugin's path or module, "built-in").
+SOURCES = {name: "built-in" for name in CONTROLLERS}
+
+
+class RegistryError(ValueError):
+    """A controller class that cannot be registered; the message is one line."""
+
+
+def register(cls, source: str = "the Python API") -> type:
+    """Add controller class ``cls`` under ``cls.name``; returns ``cls`` (so it can be a
+    class decorator). Registering the same class again is a no-op; another class under
+    a taken name is refused, naming both sources."""
+    from dataclasses import is_dataclass
+
+    from smcarm.control.base import Controller
+
+    where = f"{source}: {getattr(cls, '__qualname__', cls)!s}"
+    if not (isinstance(cls, type) and issubclass(cls, Controller)):
+        raise RegistryError(f"{where}: a controller must subclass smcarm.Controller")
+    name = cls.__dict__.get("name")
+    if not isinstance(name, str) or not NAME.match(name):
+        raise RegistryError(f"{where}.name: a controller's name is 1-48 characters of a-z, 0-9, "
+                            f"'-' and '_', starting with a letter; got {name!r}")
+    if not is_dataclass(cls) or not cls.__dataclass_params__.frozen:
+        raise RegistryError(f"{where}: decorate it with @dataclass(frozen=True, kw_only=True), "
+                            f"as smcarm.Controller is")
+    if cls.law is None and name not in BUILT_IN:
+        raise RegistryError(f"{where}.law: a controller written outside smcarm sets law to its "
+                            f"step(cp, t, q, dq, ref, z, dz, u, w)")
+    old = CONTROLLERS.get(name)
+    if old is not None and old is not cls:
+        if old.__qualname__ == cls.__qualname__ and _file(old) == _file(cls):
+            pass  # the same source imported again (a worker given the file as a module)
+        else:
+            raise RegistryError(f"{where}.name: {name!r} is already registered by "
+                                f"{SOURCES.get(name, '?')}; choose another name")
+    try:
+        cls()  # its defaults must make a valid controller
+    except (TypeError, ValueError) as exc:
+        raise RegistryError(f"{where}: its default gains are invalid: {exc}") from None
+    CONTROLLERS[name] = cls
+    SOURCES[name] = source
+    return cls
+
+
+def _file(cls) -> str | None:
+    import inspect
+    import os
+    try:
+        return os.path.realpath(inspect.getfile(cls))
+    except (TypeError, OSError):
+        return None
+
+
+def known() -> dict:
+    """Every registered controller, after loading the installed entry points (once)."""
+    from smcarm import plugins
+    plugins.load_entry_points()
+    return CONTROLLERS
+
 
 def get(name: str):
     """The controller class registered under ``name``."""
-    if name not in CONTROLLERS:
+    controllers = known()
+    if name not in controllers:
         import difflib
-        close = difflib.get_close_matches(name, CONTROLLERS, n=1)
+        close = difflib.get_close_matches(name, controllers, n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {name!r}{hint}")
-    return CONTROLLERS[name]
+        raise ValueError(f"controller must be one of {', '.join(controllers)}, got {name!r}{hint}"
+                         f"; a controller of your own joins with --plugin MODULE")
+    return controllers[name]
+
+
+def label(name: str) -> str:
+    """The display name of controller ``name`` (e.g. "AF-STSMC")."""
+    cls = CONTROLLERS.get(name)
+    return cls.label if cls is not None and cls.label else name.upper()
+
+
+def colour(name: str) -> str | None:
+    """The colour of controller ``name``'s lines, or None where it has none."""
+    cls = CONTROLLERS.get(name)
+    return None if cls is None else cls.colour

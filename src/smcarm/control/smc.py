@@ -23,6 +23,8 @@ class SMC(Controller):
     per joint; boundary layer ``phi`` (>= 0, 0 = sgn)."""
 
     name: ClassVar[str] = "smc"
+    label: ClassVar[str] = "SMC"
+    colour: ClassVar[str] = "C0"
     code: ClassVar[int] = CODE
     presets: ClassVar[dict] = {"table-5.4": dict(c=10.0, K=20.0)}
 

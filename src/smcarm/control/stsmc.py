@@ -30,6 +30,8 @@ class STSMC(Controller):
     ``k_int`` (N·m/s, >= 0). State: the integral term z (n)."""
 
     name: ClassVar[str] = "stsmc"
+    label: ClassVar[str] = "ST-SMC"
+    colour: ClassVar[str] = "C1"
     code: ClassVar[int] = CODE
     presets: ClassVar[dict] = {
         # Table 5.4, K1 = 20, K2 = 50, read as eq. 4.7 does (K1 the sqrt gain)

@@ -50,6 +50,7 @@ from smcarm.backends.plant import PlantOptions
 from smcarm.control.base import QUIRKS, Controller
 from smcarm.control.fuzzy import FuzzyBasis
 from smcarm.control.references import REFERENCES, Reference
+from smcarm.control import registry
 from smcarm.control.registry import CONTROLLERS
 from smcarm.model.arm import Arm
 from smcarm.model.disturbance import Disturbance
@@ -300,6 +301,20 @@ def preset_names() -> list[str]:
     return sorted(p.stem for p in PRESETS_DIR.glob("*.toml"))
 
 
+def load_adding(name_or_path: str, overrides: list[str] = (),
+                controllers=()) -> tuple[Scenario, list[str]]:
+    """`load`, with each name of ``controllers`` that is no label of the scenario but
+    a registered controller added under that label with its default gains (what
+    ``--controller NAME`` does on every command); returns the scenario and the names
+    added. A name that is neither is left for the command to refuse."""
+    sc = load(name_or_path, overrides)
+    known = registry.known()
+    added = [c for c in dict.fromkeys(controllers or ()) if c not in sc.controllers and c in known]
+    if added:
+        sc = load(name_or_path, [*overrides, *(f"controllers.{c}.type={c}" for c in added)])
+    return sc, added
+
+
 def locate(name_or_path: str) -> Path:
     """A shipped preset by name, or a path to a TOML file."""
     path = Path(name_or_path)
@@ -315,9 +330,14 @@ def locate(name_or_path: str) -> Path:
                         f"file, got {name_or_path!r}{hint}")
 
 
-def load(name_or_path: str, overrides: list[str] = ()) -> Scenario:
+def load(name_or_path: str, overrides: list[str] = (), *, plugins=()) -> Scenario:
     """Read, override (``KEY=VALUE`` strings, as ``--set``) and validate a scenario:
-    a shipped preset by name or a TOML file."""
+    a shipped preset by name or a TOML file. ``plugins``: modules or .py paths whose
+    controllers the scenario may name (`smcarm.plugins.load_plugin`), loaded first."""
+    if plugins:
+        from smcarm.plugins import load_plugin
+        for spec in plugins:
+            load_plugin(spec)
     path = locate(name_or_path)
     text = path.read_text()
     try:
@@ -667,13 +687,15 @@ class _Context:
         body = dict(body)
         has_type = "type" in body
         kind = body.pop("type", label)
-        if not isinstance(kind, str) or kind not in CONTROLLERS:
-            close = _suggest(kind, CONTROLLERS) if isinstance(kind, str) else []
+        controllers = registry.known()
+        if not isinstance(kind, str) or kind not in controllers:
+            close = _suggest(kind, controllers) if isinstance(kind, str) else []
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             raise self.error(f"{prefix}.type" if has_type else prefix,
-                             f"{prefix}: controller type must be one of {', '.join(CONTROLLERS)}, "
-                             f"got {kind!r}{hint}")
-        cls = CONTROLLERS[kind]
+                             f"{prefix}: controller type must be one of {', '.join(controllers)}, "
+                             f"got {kind!r}{hint}; a controller of your own joins with "
+                             f"--plugin MODULE")
+        cls = controllers[kind]
         preset = body.pop("preset", None)
         start = {}
         if preset is not None:

@@ -28,7 +28,7 @@ def register(sub) -> None:
                    help="vary a field (repeatable; replaces [sweep.vary]), e.g. "
                         "arm.masses[1]=uniform(1.2,1.8)")
     s.add_argument("--controller", action="append", default=[], metavar="LABEL",
-                   help="compare only these controllers (repeatable; default all)")
+                   help="compare only these controllers (repeatable; default all): labels of the scenario, or registered controllers (added with their default gains)")
     s.add_argument("--seed", type=_seed, metavar="S", help="seed of the samples")
     _cluster(s)
     s.add_argument("--chunk-size", type=_count, metavar="N",
@@ -44,7 +44,7 @@ def register(sub) -> None:
     t = sub.add_parser("tune", help="tune a controller's gains with Optuna on Dask")
     t.add_argument("scenario", metavar="SCENARIO")
     t.add_argument("--controller", required=True, metavar="LABEL",
-                   help="the scenario's controller to tune")
+                   help="the controller to tune: a label of the scenario, or any registered controller (added with its default gains)")
     t.add_argument("--trials", type=_count, metavar="N", help="trials (default [tune].trials or 50)")
     t.add_argument("--objective", metavar="EXPR",
                    help="a metric (its sum over the joints), a weighted sum such as "
@@ -95,10 +95,13 @@ def _whole(text: str, low: int) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from smcarm.scenario import load
+    from smcarm.cli import added_note
+    from smcarm.scenario.schema import load_adding
     from smcarm.study.montecarlo import sweep
 
-    sc = load(args.scenario, args.overrides)
+    sc, added = load_adding(args.scenario, args.overrides, args.controller or ())
+    if added:
+        print(added_note(sc, added, args.scenario), file=sys.stderr)
     out = args.out or Path("smcarm-out") / f"{sc.name}-sweep"
     try:
         table = sweep(sc, vary=args.vary, samples=args.samples, seed=args.seed,
@@ -119,10 +122,13 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_tune(args) -> int:
-    from smcarm.scenario import load
+    from smcarm.cli import added_note
+    from smcarm.scenario.schema import load_adding
     from smcarm.study.tuning import tune
 
-    sc = load(args.scenario, args.overrides)
+    sc, added = load_adding(args.scenario, args.overrides, [args.controller])
+    if added:
+        print(added_note(sc, added, args.scenario), file=sys.stderr)
     out = args.out or Path("smcarm-out") / f"{sc.name}-tune-{args.controller}"
     try:
         table = tune(sc, controller=args.controller, trials=args.trials,

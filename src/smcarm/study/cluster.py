@@ -140,7 +140,20 @@ def connect(workers: int | None = None, scheduler=None, tls_config=None):
         except (OSError, TimeoutError) as exc:
             raise ClusterError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
         with client:
+            ship_plugins(client)
             yield client
         return
     with local_cluster(workers) as cluster, Client(cluster) as client:
         yield client
+
+
+def ship_plugins(client) -> None:
+    """Send the plugin files loaded here (`smcarm.plugins.loaded`) to the workers of an
+    external cluster, which may not share this file system: Dask's ``upload_file``
+    makes each an importable module there, which a worker loads when the file's path
+    does not exist on it (`smcarm.plugins.load_all`)."""
+    from smcarm.plugins import loaded
+
+    for spec in loaded():
+        if spec.endswith(".py"):
+            client.upload_file(spec)

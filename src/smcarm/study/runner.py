@@ -28,7 +28,7 @@ import copy
 import re
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -137,7 +137,9 @@ class Chunk:
     """One task: samples ``[(sample number, {path: value})]`` for one controller label.
 
     ``raw``/``resolved``/``source``: the base scenario, as `apply` needs it;
-    ``targets``: the varied paths, parsed once in the client."""
+    ``targets``: the varied paths, parsed once in the client; ``plugins``: the plugins
+    the client had loaded (`smcarm.plugins.loaded`), which the worker loads before it
+    builds a scenario."""
 
     raw: dict
     resolved: dict
@@ -145,10 +147,16 @@ class Chunk:
     label: str
     targets: tuple[Target, ...]
     samples: tuple[tuple[int, tuple], ...]
+    plugins: tuple[str, ...] = field(default_factory=lambda: _plugins())
 
     @property
     def first(self) -> int:
         return self.samples[0][0]
+
+
+def _plugins() -> tuple[str, ...]:
+    from smcarm.plugins import loaded
+    return loaded()
 
 
 def run_chunk(chunk: Chunk) -> tuple[list[dict], dict]:
@@ -159,6 +167,9 @@ def run_chunk(chunk: Chunk) -> tuple[list[dict], dict]:
     import socket
 
     start = time.perf_counter()
+    if chunk.plugins:
+        from smcarm.plugins import load_all
+        load_all(chunk.plugins)
     rows, scenarios = {}, []
     for number, vals in chunk.samples:
         values = dict(zip(chunk.targets, vals))

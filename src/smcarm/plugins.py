@@ -1,0 +1,151 @@
+"""Controllers written outside the package: plugins.
+
+A plugin is a Python module -- a module name or a path to a ``.py`` file -- that
+defines controller classes (subclasses of `smcarm.Controller` with a ``law``; see the
+docs page "Writing a controller"). It enters through
+
+* ``--plugin MODULE`` on the command line (repeatable, every command);
+* ``plugins=[...]`` in Python: `smcarm.load_scenario`, or `load_plugin` itself, after
+  which `smcarm.simulate` and `smcarm.simulate_batch` take its controllers as any other;
+* an installed package's entry point in the group ``smcarm.controllers`` (a module or
+  a class), loaded the first time a controller name is looked up.
+
+A scenario file by itself never imports code: it can only name controllers that a
+plugin or an entry point registered. Every class of a plugin module that sets its own
+``name`` is registered; its law is compiled when the module is imported, so a law
+that does not compile is one error line naming the plugin and the class
+(`PluginError`) before anything runs.
+
+The plugins loaded in this process are remembered (`loaded`), so that a sweep's or a
+tune's workers load the same ones before they build a scenario (`load_all`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import sys
+from pathlib import Path
+
+#: The plugins loaded in this process, as `load_plugin` was given them (a path made
+#: absolute), in order.
+_LOADED: list[str] = []
+_ENTRY_POINTS: list[bool] = []
+GROUP = "smcarm.controllers"
+
+
+class PluginError(ValueError):
+    """A plugin that cannot be loaded; the message is one line."""
+
+
+def loaded() -> tuple[str, ...]:
+    return tuple(_LOADED)
+
+
+def _is_path(spec: str) -> bool:
+    return spec.endswith(".py") or "/" in spec or "\\" in spec
+
+
+def load_plugin(spec: str | Path) -> list[type]:
+    """Import plugin ``spec`` (a module name, or a path to a .py file) and register its
+    controllers; returns their classes. Loading the same plugin again returns them
+    without importing it twice."""
+    from smcarm.control import registry
+    from smcarm.control.law import LawError
+
+    text = str(spec)
+    if not text.strip():
+        raise PluginError("--plugin: give a module name or a path to a .py file")
+    try:
+        if _is_path(text):
+            path = Path(text).expanduser().resolve()
+            key = str(path)
+            module = _import_file(path, text)
+        else:
+            key = text
+            module = importlib.import_module(text)
+    except (PluginError, LawError, registry.RegistryError) as exc:
+        raise PluginError(f"--plugin {text}: {exc}") from None
+    except ModuleNotFoundError as exc:
+        if exc.name == text or text.startswith(f"{exc.name}."):
+            raise PluginError(f"--plugin {text}: no module of that name (give a module "
+                              f"importable here, or a path to a .py file)") from None
+        raise PluginError(f"--plugin {text}: importing it failed: {exc}") from None
+    except Exception as exc:  # the plugin's own code raised: one line, its words
+        raise PluginError(f"--plugin {text}: importing it raised {type(exc).__name__}: "
+                          f"{exc}") from None
+    classes = _controllers_of(module)
+    if not classes:
+        raise PluginError(f"--plugin {text}: defines no controller (a subclass of "
+                          f"smcarm.Controller with its own name and law)")
+    for cls in classes:
+        try:
+            registry.register(cls, source=f"plugin {text}")
+        except registry.RegistryError as exc:
+            raise PluginError(f"--plugin {exc}") from None
+    if key not in _LOADED:
+        _LOADED.append(key)
+    return classes
+
+
+def load_all(specs) -> None:
+    """Load each of ``specs`` (what `loaded` gave in another process)."""
+    for spec in specs:
+        if spec not in _LOADED:
+            load_plugin(spec if Path(spec).exists() or not _is_path(spec)
+                        else Path(spec).stem)  # a file shipped to a worker as a module
+
+
+def _import_file(path: Path, text: str):
+    if not path.is_file():
+        raise PluginError("no such file" if not path.exists() else "not a file")
+    if path.suffix != ".py":
+        raise PluginError("a plugin file is a Python module (.py)")
+    digest = hashlib.sha256(str(path).encode()).hexdigest()[:12]
+    name = f"smcarm_plugin_{path.stem.replace('-', '_')}_{digest}"
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[name]
+        raise
+    return module
+
+
+def _controllers_of(module) -> list[type]:
+    from smcarm.control.base import Controller
+
+    return [obj for obj in vars(module).values()
+            if isinstance(obj, type) and issubclass(obj, Controller)
+            and obj.__module__ == module.__name__ and "name" in obj.__dict__]
+
+
+def load_entry_points() -> None:
+    """Register the controllers of the installed entry points (group
+    ``smcarm.controllers``), once per process."""
+    if _ENTRY_POINTS:
+        return
+    _ENTRY_POINTS.append(True)
+    from importlib.metadata import entry_points
+
+    from smcarm.control import registry
+    from smcarm.control.base import Controller
+
+    for ep in entry_points(group=GROUP):
+        where = f"entry point {ep.name} ({ep.value})"
+        try:
+            obj = ep.load()
+        except Exception as exc:
+            raise PluginError(f"{where}: importing it raised {type(exc).__name__}: {exc}") from None
+        classes = ([obj] if isinstance(obj, type) and issubclass(obj, Controller)
+                   else _controllers_of(obj))
+        for cls in classes:
+            try:
+                registry.register(cls, source=where)
+            except registry.RegistryError as exc:
+                raise PluginError(str(exc)) from None
