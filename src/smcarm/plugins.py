@@ -81,9 +81,9 @@ def load_plugin(spec: str | Path) -> list[type]:
                           f"smcarm.Controller with its own name and law)")
     for cls in classes:
         try:
-            registry.register(cls, source=f"plugin {text}")
+            registry.register(cls, source=f"--plugin {text}")
         except registry.RegistryError as exc:
-            raise PluginError(f"--plugin {exc}") from None
+            raise PluginError(str(exc)) from None
     if key not in _LOADED:
         _LOADED.append(key)
     return classes

@@ -64,8 +64,9 @@ SET_NAMES = ("NB", "NS", "ZO", "PS", "PB")
 
 
 def controller_label(name: str) -> str:
-    """The thesis's name for a controller (``"afstsmc"`` → ``"AF-STSMC"``)."""
-    return CONTROLLER_LABELS.get(name, name.upper())
+    """A controller's display name, as its class gives it (``"afstsmc"`` → ``"AF-STSMC"``)."""
+    from smcarm.control.registry import label
+    return label(name)
 
 
 # -- helpers ---------------------------------------------------------------------------
