@@ -13,6 +13,7 @@ nav:
       - Scenarios: guide/scenarios.md
       - Simulation: guide/simulation.md
       - Controllers: guide/controllers.md
+      - Writing a controller: guide/writing-a-controller.md
       - Metrics: guide/metrics.md
       - Command line: guide/cli.md
   - Examples: examples.md

@@ -111,3 +111,30 @@ def test_example_runs(code, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # an example that writes files writes them here
     with contextlib.redirect_stdout(io.StringIO()):
         exec(compile(code, "docs/examples.md", "exec"), {"__name__": "__docs_example__"})
+
+
+def _blocks(page: Path, lang: str) -> list[str]:
+    return re.findall(rf"^```{lang}\n(.*?)^```", page.read_text(), flags=re.M | re.S)
+
+
+@pytest.mark.slow
+def test_writing_a_controller_runs_as_printed(tmp_path, monkeypatch):
+    """docs/guide/writing-a-controller.md, followed literally: its module is written to
+    my_laws.py, its script run beside it must print what the page says it prints, and
+    its first command runs."""
+    page = DOCS / "guide" / "writing-a-controller.md"
+    module, script = _blocks(page, "python")
+    assert module.startswith("# my_laws.py")
+    (tmp_path / "my_laws.py").write_text(module)
+    monkeypatch.chdir(tmp_path)
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(script, str(page), "exec"), {"__name__": "__docs_example__"})
+    printed = _blocks(page, "text")[0]
+    assert out.getvalue() == printed
+    command = _blocks(page, "bash")[0].splitlines()[0].split()
+    assert command[:2] == ["smcarm", "run"]
+    from smcarm import cli
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        assert cli.main(command[1:] + ["--no-figures"]) == 0
+    assert (tmp_path / "smcarm-out" / "physical" / "runs" / "isc.npz").is_file()
