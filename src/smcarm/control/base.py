@@ -119,11 +119,21 @@ class Controller:
         if not cls.__dict__.get("label") and "name" in cls.__dict__:
             cls.label = cls.name.upper()
         law = cls.__dict__.get("law")
-        if law is not None:
-            from smcarm.control.law import compile_law
-            where = f"{cls.__module__}.{cls.__qualname__}.law"
-            cls.law = staticmethod(compile_law(getattr(law, "__func__", law), where))
+        if law is not None:  # compiled on first use (`compiled_law`): importing costs nothing
+            cls.law = staticmethod(getattr(law, "__func__", law))
             cls.code = PLUGIN_CODE
+            cls._compiled = None
+
+    @classmethod
+    def compiled_law(cls):
+        """``law`` compiled to the kernel contract (`smcarm.control.law.compile_law`),
+        once per class; `smcarm.control.law.LawError` if it does not compile."""
+        if cls.law is None:
+            raise TypeError(f"{cls.__qualname__} has no law: it is a built-in branch of the dispatch")
+        if cls.__dict__.get("_compiled") is None:
+            from smcarm.control.law import compile_law
+            cls._compiled = compile_law(cls.law, f"{cls.__qualname__}.law")
+        return cls._compiled
 
     model: Arm | None = None
     torque_limit: float | tuple[float, ...] | None = v.per_joint_field(None)
@@ -188,5 +198,5 @@ class Controller:
         address = 0.0
         if self.code == PLUGIN_CODE:
             from smcarm.control.law import law_address
-            address = float(law_address(type(self).law))  # < 2**47: exact in a float
+            address = float(law_address(type(self).compiled_law()))  # < 2**47: exact
         return np.array([n, bits, m0, l0, g0, address, *mp, *limits, *gains], dtype=float)

@@ -66,6 +66,12 @@ def register(cls, source: str = "the Python API") -> type:
         cls()  # its defaults must make a valid controller
     except (TypeError, ValueError) as exc:
         raise RegistryError(f"{where}: its default gains are invalid: {exc}") from None
+    if cls.law is not None:
+        from smcarm.control.law import LawError
+        try:
+            cls.compiled_law()  # a law that does not compile stops here, before any run
+        except LawError as exc:
+            raise RegistryError(f"{source}: {exc}") from None
     CONTROLLERS[name] = cls
     SOURCES[name] = source
     return cls
