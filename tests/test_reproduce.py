@@ -77,7 +77,7 @@ def test_records(rep):
     recs = rep.records()
     assert recs
     assert all(set(RECORD_KEYS) <= set(r) for r in recs)
-    assert {r["label"] for r in recs} == {label for (_, label), run in rep.runs.items() if run.result.ok}
+    assert {r["label"] for r in recs} == {label for (_, label), run in rep.runs.items() if run.result.completed}
     for r in recs:
         run = rep.runs[(r["scenario"], r["label"])]
         assert r["controller"] == run.controller

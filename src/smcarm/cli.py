@@ -359,7 +359,7 @@ def _write_run_outputs(sc, runs, folder, paths, writer, progress, *, formats, an
     if animate or sc.outputs.animation:
         from smcarm.report.animation import animate as gif
         for run in runs:
-            if run.result.ok:
+            if run.result.completed:
                 gif(run.result, sc.plant, out / f"{run.label}.gif")
     doc = summary.build(sc, runs, written, out, command=command, elapsed=elapsed, notes=notes)
     atomic_text(out / "report.md", doc.markdown())

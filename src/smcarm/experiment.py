@@ -36,7 +36,11 @@ MAX_SAMPLES = 1_000_000_000
 
 @dataclass(frozen=True)
 class Run:
-    """One controller of one scenario under one simulation setting."""
+    """One controller of one scenario under one simulation setting.
+
+    ``result`` is judged against the scenario's ``metrics.tracking_bound`` after
+    ``metrics.transient`` (`Result.check_tracking`; a fresh, a reused and a replaced
+    result alike), so its status is that of this scenario."""
 
     scenario: Scenario
     label: str
@@ -47,14 +51,21 @@ class Run:
     #: the run's key (`smcarm.store.run_key`), stored with its files
     key: str | None = None
 
+    def __post_init__(self):
+        m = self.scenario.metrics
+        object.__setattr__(self, "result", self.result.check_tracking(
+            m.tracking_bound, transient=m.transient))
+
     @property
     def controller(self) -> str:
         return self.scenario.controllers[self.label].name
 
     def records(self) -> list[dict]:
         """metrics.json records: scenario, controller (registry name), label, joint,
-        metric, grid, value."""
-        if not self.result.ok:
+        metric, grid, value -- of a completed run (`Result.completed`: "ok" or
+        "lost-tracking", whose metrics say how far it was lost); [] for one that
+        ended early."""
+        if not self.result.completed:
             return []
         m = self.scenario.metrics
         out = []

@@ -70,7 +70,7 @@ class Reproduction:
 
     def converged(self, preset: str, label: str) -> bool | None:
         a, b = (self.convergence.get((preset, label, s)) for s in CONVERGED_PAIR)
-        if a is None or b is None or not (a.result.ok and b.result.ok):
+        if a is None or b is None or not (a.result.completed and b.result.completed):
             return None
         return all(_close(a.result.metric(m, j), b.result.metric(m, j), CONVERGED_RTOL)
                    for m in ("IAE", "ISE") for j in range(1, a.result.n_joints + 1))
@@ -245,7 +245,7 @@ def claims(rep: Reproduction, preset: str) -> list[Claim]:
     out = []
 
     def ok(*labels):
-        return all(runs[x].result.ok for x in labels if x in runs)
+        return all(runs[x].result.completed for x in labels if x in runs)
 
     if "afstsmc" in runs and len(four) == 4 and ok(*four):
         for j in (1, 2):
@@ -289,7 +289,7 @@ def claims(rep: Reproduction, preset: str) -> list[Claim]:
             out.append(Claim(preset, f"Table 5.{4 + j}'s AF-STSMC IAE {printed:g} is reproduced (within 10 %)",
                              abs(ours / printed - 1) <= 0.1, f"ours {ours:.4g} rad·s (0.05 s grid)"))
     for label, run in runs.items():
-        if not run.result.ok:
+        if not run.result.completed:
             out.append(Claim(preset, f"{label} completes the {run.scenario.t_final:g} s run", False,
                              run.result.message))
     return out
@@ -348,7 +348,7 @@ def nearest_matches(rep: Reproduction) -> list[dict]:
 
 def reading_distance(run: Run) -> float:
     """RMS log-ratio of our IAE (0.05 s grid) to the printed IAE, both links."""
-    if not run.result.ok:
+    if not run.result.completed:
         return math.inf
     c = run.controller
     logs = [math.log(run.result.metric("IAE", j, "0.05") / thesis.TABLES[j][c]["IAE"]) for j in (1, 2)]

@@ -104,6 +104,10 @@ def compare(label: str, ours, theirs) -> Agreement:
     n = ours.n_joints
     nan = np.full(n, math.nan)
     for name, r in (("smcarm", ours), ("MuJoCo", theirs)):
+        if r.status == "lost-tracking":  # two arms that fell alike do not validate a plant
+            return Agreement(label, ours.controller, nan, nan, {},
+                             f"the {name} run lost tracking, so agreement would say nothing "
+                             f"of the plants: {r.message}")
         if not r.ok:
             return Agreement(label, ours.controller, nan, nan, {}, f"the {name} run {r.status}: {r.message}")
     if ours.t.shape != theirs.t.shape or not np.allclose(ours.t, theirs.t, rtol=0, atol=1e-12):

@@ -46,6 +46,7 @@ from smcarm.model.friction import Friction, joint_friction
 from smcarm.simulation import kernel as k
 from smcarm.simulation import sensors as chain
 from smcarm.simulation.result import Result
+from smcarm.simulation.run import torque_limit
 from smcarm.simulation.sensors import Sensors
 from smcarm.simulation.settings import MeasurementNoise, Sampled
 
@@ -84,11 +85,12 @@ def simulate_mujoco(arm: Arm, controller: Controller, *, reference: Reference,
                     friction: Friction | None = None, disturbance: Disturbance | None = None,
                     noise: MeasurementNoise | None = None, settings: Sampled | None = None,
                     t_final: float = 10.0, x0=None, timestep: float = 1e-4,
-                    integrator: str = "RK4", sensors: Sensors | None = None) -> Result:
+                    integrator: str = "RK4", sensors: Sensors | None = None,
+                    tracking_bound=None, transient: float = 2.0) -> Result:
     """Run ``controller`` on ``arm`` integrated by MuJoCo (module docstring).
 
     Arguments as `smcarm.simulate` (sampled-data settings only; ``sensors`` the
-    measurement chain), plus MuJoCo's ``timestep`` (s; it must divide the controller
+    measurement chain; ``tracking_bound`` and ``transient`` the status check), plus MuJoCo's ``timestep`` (s; it must divide the controller
     period) and ``integrator``.
     Only the physical model is a rigid body: an arm with another ``model`` is
     refused (`smcarm.backends.mujoco.MujocoArm` would build the physical one)."""
@@ -205,11 +207,12 @@ def simulate_mujoco(arm: Arm, controller: Controller, *, reference: Reference,
                f"diverged at t = {t_status:.4g} s: joint {bad_joint} left |q| <= {settings.q_max:g} rad, "
                f"|dq| <= {settings.dq_max:g} rad/s or turned NaN (MuJoCo plant)")
     result = Result.from_rows(controller.name, rows, stats, controller.state_labels(n), described,
-                              message, list(k.STATS), n, arm.joint_names)
+                              message, list(k.STATS), n, arm.joint_names, arm.joint_types,
+                              torque_limit(controller, n))
     if sensing:
         idx = np.arange(0, done, settings.output_every)
         result = dataclasses.replace(result, q_measured=smq[idx], dq_measured=smdq[idx])
-    return result
+    return result.check_tracking(tracking_bound, transient=transient)
 
 
 def _rows(dc, ref_obj, arm, st, sq, sdq, sref, stau, sfhat, ss, sz, steps_t, steps_q, steps_dq,

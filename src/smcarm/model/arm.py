@@ -184,6 +184,13 @@ class Arm:
         return tuple(f"joint{j + 1}" for j in range(self.n_joints))
 
     @property
+    def joint_types(self) -> tuple[str, ...]:
+        """"revolute" or "prismatic", one per joint (planar arms: all revolute)."""
+        if self.chain is not None:
+            return tuple(self.chain.joint_types)
+        return ("revolute",) * self.n_joints
+
+    @property
     def is_planar(self) -> bool:
         """True for an arm moving in the vertical x-y plane (planar parameters, or the
         shipped planar models)."""

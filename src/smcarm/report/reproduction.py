@@ -93,7 +93,7 @@ def preset_figure_jobs(preset: str, scenario, runs: dict, out: Path, formats=("p
     results = {}
     for label in thesis.CONTROLLERS:
         run = runs.get(label)
-        if run is None or not run.result.ok:
+        if run is None or not run.result.completed:
             continue
         saved = out / "runs" / preset / f"{label}.npz"
         results[label] = str(saved) if saved.is_file() else run.result
@@ -129,7 +129,7 @@ def convergence_csv(rep: Reproduction) -> str:
     w.writerow(["scenario", "label", "setting", "status", "evaluations", "IAE1", "IAE2", "ISE1", "ISE2"])
     for (preset, label, setting), run in sorted(rep.convergence.items()):
         r = run.result
-        vals = ([r.metric(m, j) for m in ("IAE", "ISE") for j in (1, 2)] if r.ok else [""] * 4)
+        vals = ([r.metric(m, j) for m in ("IAE", "ISE") for j in (1, 2)] if r.completed else [""] * 4)
         w.writerow([preset, label, setting, r.status, r.stats["evaluations"], *vals])
     return buf.getvalue()
 
@@ -163,7 +163,7 @@ def _summary(doc, rep):
         items.append(f"{preset}: {sup} of {len(cl)} checked claims supported")
     for preset in rep.presets:
         run = rep.runs.get((preset, "afstsmc"))
-        if run is not None and run.result.ok:
+        if run is not None and run.result.completed:
             ratios = [run.result.metric("IAE", j, "0.05") / thesis.TABLES[j]["afstsmc"]["IAE"]
                       for j in (1, 2)]
             items.append(f"{preset}: AF-STSMC IAE is {ratios[0]:.3g}× / {ratios[1]:.3g}× the "
@@ -215,7 +215,7 @@ def _preset_section(doc, rep, preset, figs, root):
         rows = []
         for c in thesis.CONTROLLERS:
             run = rep.runs.get((preset, c))
-            ok = run is not None and run.result.ok
+            ok = run is not None and run.result.completed
             rows.append([LABELS[c], "thesis",
                          *(thesis.TABLES[j][c].get(m) for m in metrics)])
             rows.append(["", "ours 0.05 s",
@@ -234,7 +234,7 @@ def _preset_section(doc, rep, preset, figs, root):
     extra = [label for label in labels if label not in thesis.CONTROLLERS]
     for label in extra:
         run = rep.runs[(preset, label)]
-        if run.result.ok:
+        if run.result.completed:
             joints = range(1, run.result.n_joints + 1)
             doc.p(f"{label} (beside the thesis's gains): IAE " +
                   ", ".join(f"link {j} {run.result.metric('IAE', j):.4g} rad·s" for j in joints) +
@@ -266,7 +266,7 @@ def _convergence(doc, rep):
                 run = rep.convergence.get((preset, label, s))
                 if run is None:
                     row.append("–")
-                elif run.result.ok:
+                elif run.result.completed:
                     row.append(f"{fmt(run.result.metric('IAE', 1))} / {fmt(run.result.metric('IAE', 2))}")
                 else:
                     row.append(f"{run.result.status} at t = {run.result.stats['t_status']:.3g} s")
@@ -288,14 +288,14 @@ def _quirks(doc, rep):
           "the equivalent control cancels it; it matters where the model is mismatched.")
     base = rep.runs.get(("thesis-corrected", "afstsmc"))
     rows = []
-    if base is not None and base.result.ok:
+    if base is not None and base.result.completed:
         rows.append(["none (thesis-corrected)", base.result.status,
                      base.result.metric("IAE", 1), base.result.metric("IAE", 2),
                      float(np.max(np.abs(base.result.controller_state[:, 2:])))])
     for key, run in rep.quirk_runs.items():
         r = run.result
         what = QUIRK_TEXT.get(key, key)
-        if r.ok:
+        if r.completed:
             rows.append([what, r.status, r.metric("IAE", 1), r.metric("IAE", 2),
                          float(np.max(np.abs(r.controller_state[:, 2:])))])
         else:
@@ -316,8 +316,8 @@ def _readings(doc, rep):
     for key, run in rep.reading_runs.items():
         r = run.result
         c = run.controller
-        rows.append([key, r.metric("IAE", 1, "0.05") if r.ok else None, thesis.TABLES[1][c]["IAE"],
-                     r.metric("IAE", 2, "0.05") if r.ok else None, thesis.TABLES[2][c]["IAE"],
+        rows.append([key, r.metric("IAE", 1, "0.05") if r.completed else None, thesis.TABLES[1][c]["IAE"],
+                     r.metric("IAE", 2, "0.05") if r.completed else None, thesis.TABLES[2][c]["IAE"],
                      reading_distance(run)])
     doc.table(["gain set", "IAE link 1 ours", "thesis", "IAE link 2 ours", "thesis", "distance"],
               rows, "Gain readings against the printed IAE")

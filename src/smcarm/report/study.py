@@ -185,7 +185,7 @@ def sweep_report(sc, sp, table, stats, worst, worst_files, root) -> dict[str, Pa
     doc.h(1, "Failures")
     failed = table[table["status"] != "ok"]
     if failed.empty:
-        doc.p("Every run completed.")
+        doc.p("Every run completed and tracked its reference (status ok).")
     else:
         counts = failed.groupby(["controller", "status"]).size()
         doc.table(["controller", "status", "runs"],

@@ -27,7 +27,10 @@ COLUMNS = (
     ("chatter_frequency", "dense", "chatter f", "Hz"),
     ("chatter_amplitude", "dense", "chatter amplitude", "N·m"),
     ("energy", "dense", "energy", "J"),
+    ("saturation", "dense", "sat", "%"),
 )
+#: Metrics shown in percent (records hold fractions).
+PERCENT = ("saturation",)
 #: With motors, after `COLUMNS`.
 MOTOR_COLUMNS = (
     ("supply_energy", "dense", "supply energy", "J"),
@@ -35,7 +38,7 @@ MOTOR_COLUMNS = (
 )
 #: The columns of the table printed on stdout.
 TEXT_COLUMNS = ("IAE", "ISE", "max_error_after_transient", "TV", "chatter_frequency",
-                "chatter_amplitude")
+                "chatter_amplitude", "saturation")
 
 CAPTIONS = {
     "tracking": "Position q of each controller (reference q_d dashed black)",
@@ -80,7 +83,24 @@ def explain(scenario) -> list[str]:
         f"from a Hann-windowed FFT up to the output Nyquist frequency; a peak at the band's "
         f"lower edge with a small amplitude means no distinct chattering",
         energy,
+        f"sat: the share of the output samples after t = {m.transient:g} s at which the torque "
+        f"is at the controller's torque_limit (%; – without a limit)",
     ]
+
+
+def _cell(metric: str, value):
+    """A record's value as a table shows it (fractions in percent)."""
+    if value is not None and metric in PERCENT:
+        return 100.0 * value
+    return value
+
+
+def warnings(scenario, runs) -> list[str]:
+    """One line per run whose torque sits at its limit on more than
+    `smcarm.simulation.result.SATURATION_WARNING` of the samples after the transient."""
+    from smcarm.simulation.result import saturation_warnings
+    return [line for run in runs
+            for line in saturation_warnings(run.label, run.result, scenario.metrics.transient)]
 
 
 def _records(run) -> dict:
@@ -102,9 +122,10 @@ def results_text(scenario, runs) -> str:
     head.append("  IAE ∫|e| dt (rad·s), ISE ∫e² dt (rad²·s), max|e| after "
                 f"{m.transient:g} s (rad), TV = total variation of tau Σ|Δtau| (N·m),")
     head.append(f"  chatter: dominant torque frequency ≥ {CHATTER_MIN_HZ:g} Hz after "
-                f"{m.transient:g} s (Hz) and its amplitude (N·m)")
+                f"{m.transient:g} s (Hz) and its amplitude (N·m); sat: samples after "
+                f"{m.transient:g} s at the torque limit (%)")
     names = ["controller", "joint", "status", "IAE", "ISE", f"max|e|>{m.transient:g}s", "TV",
-             "chatter Hz", "chatter N·m"]
+             "chatter Hz", "chatter N·m", "sat %"]
     columns = TEXT_COLUMNS
     if scenario.motors is not None:
         head.append("  motors: energy ∫N kt i·dq dt at the joints (J), supply ∫V i dt (J), "
@@ -115,13 +136,15 @@ def results_text(scenario, runs) -> str:
     for run in runs:
         r = run.result
         status = r.status + (" (reused)" if run.reused else "")
-        if not r.ok:
+        if not r.completed:
             rows.append([run.label, "–", status, r.message])
             continue
         rec = _records(run)
         for j in range(1, n + 1):
             rows.append([run.label if j == 1 else "", str(j), status if j == 1 else "",
-                         *(fmt(rec.get((c, j, "dense"))) for c in columns)])
+                         *(fmt(_cell(c, rec.get((c, j, "dense")))) for c in columns)])
+        if not r.ok:  # lost tracking: the indices above, then why
+            rows.append(["", "", "", r.message])
     full = [row for row in rows if len(row) == len(names)]
     width = [max([len(names[i])] + [len(row[i]) for row in full]) for i in range(len(names))]
     lines = head + ["  ".join(h.rjust(w) if i >= 3 else h.ljust(w)
@@ -132,7 +155,7 @@ def results_text(scenario, runs) -> str:
         else:
             lines.append("  ".join(x.rjust(w) if i >= 3 else x.ljust(w)
                                    for i, (x, w) in enumerate(zip(row, width))))
-    return "\n".join(lines)
+    return "\n".join(lines + warnings(scenario, runs))
 
 
 def setting_text(st: dict) -> str:
@@ -152,7 +175,7 @@ def figure_jobs(scenario, runs, folder: Path, saved: dict[str, Path], formats=("
     the run's ``.npz`` (the workers load them); runs that failed are left out."""
     from smcarm.report.figures import QUANTITIES, joint_figure_quantities, membership_data
 
-    ok = [run for run in runs if run.result.ok]
+    ok = [run for run in runs if run.result.completed]  # lost tracking shows how
     if not ok:
         return []
     results = {run.label: saved.get(run.label, run.result) for run in ok}
@@ -221,9 +244,12 @@ def build(scenario, runs, figures: dict[Path, list[Path]], root: Path, *, comman
     doc.table(["label", "controller", "status", "solver", "steps", "evaluations", "message"],
               rows, "Each run's controller (registry name), status, solver and statistics")
 
-    ok = [run for run in runs if run.result.ok]
+    for line in warnings(scenario, runs):
+        doc.p(line[0].upper() + line[1:])
+    ok = [run for run in runs if run.result.completed]
     doc.h(1, "Results per joint")
-    doc.p("One table per joint, one row per controller. The columns:")
+    doc.p("One table per joint, one row per controller that completed (a run that lost "
+          "tracking too: its status and message are in the table above). The columns:")
     doc.bullets(explain(scenario))
     if not ok:
         doc.p("No run completed, so there are no indices to show.")
@@ -231,7 +257,8 @@ def build(scenario, runs, figures: dict[Path, list[Path]], root: Path, *, comman
     columns = COLUMNS + (MOTOR_COLUMNS if scenario.motors is not None else ())
     for j in range(1, n + 1):
         doc.h(2, f"Joint {j}")
-        table = [[run.label, *(records[run.label].get((m, j, g)) for m, g, _, _ in columns)]
+        table = [[run.label + ("" if run.result.ok else f" [{run.result.status}]"),
+                  *(_cell(m, records[run.label].get((m, j, g))) for m, g, _, _ in columns)]
                  for run in ok]
         doc.table(["controller", *(f"{h} ({u})" for _, _, h, u in columns)], table,
                   f"Joint {j}: indices over 0–{scenario.t_final:g} s (dense: along the solution)")

@@ -21,7 +21,7 @@ Sections::
     [initial]                   q, dq at t = 0 (per joint; default rest at zero)
     [reference]                 kind = "sinusoid" | "step" | ...; that class's fields
     [simulation]                preset (named setting), mode, t_final, that mode's fields
-    [metrics]                   grid, transient, threshold
+    [metrics]                   grid, transient, threshold, tracking_bound
     [outputs]                   figures, formats, animation
     [controllers.LABEL]         type (registry name, default LABEL), preset, gains
     [plant]                     smcarm.backends.plant.PlantOptions fields: engine
@@ -81,14 +81,31 @@ class ScenarioError(ValueError):
 
 @dataclass(frozen=True, kw_only=True)
 class MetricsOptions:
+    """``tracking_bound``: the bound on |e_j| after ``transient`` beyond which a
+    completed run is "lost-tracking" (one number or one per joint, rad or m, > 0;
+    ``inf``: no bound); None: 1 rad for a revolute joint, 0.5 m for a prismatic one
+    (`smcarm.simulation.result.DEFAULT_TRACKING_BOUND`)."""
+
     grid: float = 0.05
     transient: float = 2.0
     threshold: float = 0.01
+    tracking_bound: float | tuple[float, ...] | None = v.per_joint_field(None)
 
     def __post_init__(self):
         v.positive("grid", self.grid)
         v.nonnegative("transient", self.transient)
         v.positive("threshold", self.threshold)
+        if self.tracking_bound is not None:
+            object.__setattr__(self, "tracking_bound",
+                               v.per_joint("tracking_bound", self.tracking_bound, _bound))
+
+
+def _bound(name: str, value) -> float:
+    """A number > 0, infinity allowed (no bound)."""
+    x = v.finite(name, value) if not (isinstance(value, float) and math.isinf(value)) else value
+    if not x > 0:
+        raise ValueError(f"{name} must be a number > 0 (inf: no bound), got {value!r}")
+    return float(x)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -422,6 +439,7 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
         setting_name = f"{setting_name}+overrides"
 
     metrics = ctx.build(MetricsOptions, ctx.section(data, "metrics"), "metrics")
+    ctx.joint_lengths(metrics, "metrics", n)
     engine = ctx.build(PlantOptions, ctx.section(data, "plant"), "plant")
     if engine.mujoco and mode != "sampled":
         raise ctx.error("plant.engine", "plant.engine = \"mujoco\" runs the sampled-data loop: "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass, field
@@ -16,7 +17,17 @@ from smcarm.simulation.layout import MOTOR_SIGNALS, QUAD, SENSOR_SIGNALS, row_la
 #: Signals a run has only with a measurement chain or motors, (N, n) each.
 OPTIONAL_SIGNALS = (*SENSOR_SIGNALS, *MOTOR_SIGNALS)
 
+#: The solver's status codes (`smcarm.simulation.kernel`).
 STATUS = {0: "ok", 1: "diverged", 2: "step-budget", 3: "step-too-small", 4: "bad-controller"}
+#: Statuses of a run that reached its horizon: its metrics mean something. "ok" tracked
+#: the reference; "lost-tracking" (`Result.check_tracking`) did not.
+COMPLETED = ("ok", "lost-tracking")
+#: The tracking bound on |e_j| of a joint by its type when none is given (rad, m).
+DEFAULT_TRACKING_BOUND = {"revolute": 1.0, "prismatic": 0.5}
+#: A joint at its torque limit on more than this fraction of the samples after the
+#: transient is reported (`saturation_warnings`).
+SATURATION_WARNING = 0.05
+_UNIT = {"revolute": "rad", "prismatic": "m"}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -29,7 +40,13 @@ class Result:
     friction estimate, ``friction`` the plant's true friction, ``integrals`` the
     running index integrals carried by the solver, (N, len(QUAD) n), kind-major (kind
     k of joint j in column k n + j; with motors the work and effort integrands are
-    the motors' torque at the joints).
+    the motors' torque at the joints). ``joint_types`` ("revolute" / "prismatic", one
+    per joint; empty: all revolute) and ``torque_limit`` (the controller's saturation,
+    N·m or N per joint; None without one) are what the status and saturation checks
+    need to know of the arm and the controller.
+
+    ``status``: the solver's (`STATUS`), or "lost-tracking" for a completed run whose
+    tracking error left its bound after the transient (`check_tracking`).
     """
 
     controller: str
@@ -50,6 +67,8 @@ class Result:
     stats: dict
     settings: dict = field(default_factory=dict)
     joint_names: tuple[str, ...] = ()
+    joint_types: tuple[str, ...] = ()
+    torque_limit: tuple[float, ...] | None = None
     # with a measurement chain (smcarm.simulation.sensors): the q, dq the controller
     # used at each output time (quantised, estimated), (N, n); None without one
     q_measured: np.ndarray | None = None
@@ -65,7 +84,7 @@ class Result:
 
     @classmethod
     def from_rows(cls, controller, rows, stats_vec, labels, settings, message, stats_names,
-                  n_joints=2, joint_names=()):
+                  n_joints=2, joint_names=(), joint_types=(), torque_limit=None):
         count = int(stats_vec[stats_names.index("rows")])
         r = rows[:count]
         lay = row_layout(n_joints, len(labels))
@@ -79,11 +98,20 @@ class Result:
                    controller_state=r[:, lay["controller"]], state_labels=tuple(labels),
                    status=STATUS[stats["status"]], message=message, stats=stats,
                    settings=settings,
-                   joint_names=tuple(joint_names) or tuple(f"joint{j + 1}" for j in range(n_joints)))
+                   joint_names=tuple(joint_names) or tuple(f"joint{j + 1}" for j in range(n_joints)),
+                   joint_types=tuple(joint_types),
+                   torque_limit=None if torque_limit is None else tuple(map(float, torque_limit)))
 
     @property
     def ok(self) -> bool:
+        """The run completed and tracked its reference (status "ok")."""
         return self.status == "ok"
+
+    @property
+    def completed(self) -> bool:
+        """The run reached its horizon (status in `COMPLETED`: "ok" or
+        "lost-tracking"), so its metrics are meaningful, tracked or not."""
+        return self.status in COMPLETED
 
     @property
     def n_joints(self) -> int:
@@ -131,6 +159,81 @@ class Result:
     def _integral(self, name: str, j: int) -> float:
         return self.integrals[-1, QUAD.index(name) * self.n_joints + j]
 
+    # -- status and saturation checks ---------------------------------------------------
+
+    def tracking_bounds(self, bound=None) -> np.ndarray:
+        """The bound on |e_j| per joint, (n,): ``bound`` (one number or one per joint),
+        or `DEFAULT_TRACKING_BOUND` by joint type (1 rad revolute, 0.5 m prismatic)."""
+        n = self.n_joints
+        if bound is None:
+            types = self.joint_types or ("revolute",) * n
+            return np.array([DEFAULT_TRACKING_BOUND[x] for x in types])
+        out = np.broadcast_to(np.asarray(bound, dtype=float), (n,)) if np.ndim(bound) == 0 \
+            else np.asarray(bound, dtype=float)
+        if out.shape != (n,) or not np.all(out > 0):
+            raise ValueError(f"tracking_bound must be a number > 0 or {n} of them (one per "
+                             f"joint), got {bound!r}")
+        return out
+
+    def check_tracking(self, bound=None, *, transient: float = 2.0) -> "Result":
+        """This result, judged: status "lost-tracking" if some |e_j| exceeds its bound at
+        an output time t >= ``transient`` (the last sample at least, for a run no longer
+        than the transient), else "ok".
+
+        ``bound``: see `tracking_bounds`. Only a completed run is judged (a diverged one
+        stays diverged); judging again with another bound starts from the solver's
+        outcome, so ``check_tracking`` is idempotent. The message says when and on which
+        joint, by how much, and when |e| first left the bound (during the transient,
+        possibly). A result within its bounds is returned as it is (the same object)."""
+        if not self.completed or not self.t.size:
+            return self
+        bounds = self.tracking_bounds(bound)
+        t0 = min(transient, float(self.t[-1]))
+        k0 = int(np.searchsorted(self.t, t0, side="left"))
+        err = np.abs(self.q[k0:] - self.qd[k0:])
+        if np.all(err.max(axis=0) <= bounds):
+            if self.status == "ok":
+                return self
+            return replace_status(self, "ok", _solver_message(self.message))
+        over = err > bounds
+        if not over.any():  # NaN: not a completed run's numbers
+            return self
+        k = int(np.argmax(over.any(axis=1)))
+        ratio = np.where(over[k], err[k] / bounds, 0.0)
+        j = int(np.argmax(ratio))
+        types = self.joint_types or ("revolute",) * self.n_joints
+        unit = _UNIT[types[j]]
+        name = self.joint_names[j] if j < len(self.joint_names) else f"joint{j + 1}"
+        t_lost = float(self.t[k0 + k])
+        first = int(np.argmax(np.abs(self.q[:, j] - self.qd[:, j]) > bounds[j]))
+        peak = int(np.argmax(err[:, j]))
+        head = (f"lost tracking at t = {t_lost:.4g} s: |e| of joint {j + 1} ({name}) reached "
+                f"{err[k, j]:.3g} {unit} > {bounds[j]:g} {unit} (metrics.tracking_bound, checked "
+                f"for t >= {t0:g} s, metrics.transient)")
+        if float(self.t[first]) < t_lost:
+            head += f", first above it at t = {self.t[first]:.4g} s"
+        head += (f", largest {err[peak, j]:.3g} {unit} at t = {self.t[k0 + peak]:.4g} s: the "
+                 f"controller does not hold the reference (check its gains, torque_limit and "
+                 f"model)")
+        base = _solver_message(self.message)
+        return replace_status(self, "lost-tracking", head if base == "completed" else
+                              f"{head}; {base}")
+
+    def saturation(self, transient: float = 2.0) -> np.ndarray | None:
+        """Fraction of the output samples at t >= ``transient`` at which joint j's torque
+        is at the controller's limit (|tau_j| >= torque_limit_j, the saturation clips to
+        it exactly), (n,); None without a limit, NaN with no sample that late. With
+        sampled-data output every controller sample (``output_every`` = 1) these are
+        the controller's samples."""
+        if self.torque_limit is None:
+            return None
+        k0 = int(np.searchsorted(self.t, transient, side="left"))
+        if k0 >= self.t.size:
+            return np.full(self.n_joints, np.nan)
+        limit = np.broadcast_to(np.asarray(self.torque_limit, dtype=float), (self.n_joints,))
+        at = np.abs(self.tau[k0:]) >= limit * (1.0 - 1e-12)
+        return at.mean(axis=0)
+
     # -- metrics ------------------------------------------------------------------------
 
     def metrics(self, *, grid: float = mx.THESIS_GRID, transient: float = 2.0,
@@ -139,7 +242,9 @@ class Result:
 
         grid "dense": indices integrated by the solver along the solution, TV over
         all output samples; grid "0.05": trapezoid/TV on the thesis's 0.05 s grid,
-        left out when the output times do not contain that grid.
+        left out when the output times do not contain that grid. With a torque limit,
+        "saturation" (dense): the fraction of samples after ``transient`` at the limit
+        (`saturation`).
         """
         key = (grid, transient, threshold)
         if key not in self._metrics:
@@ -154,6 +259,7 @@ class Result:
             idx = None
         e = self.e
         gname = f"{grid:g}"
+        sat = self.saturation(transient)
         for j in range(self.n_joints):
             def add(metric, g, value):
                 out.append({"controller": self.controller, "joint": j + 1, "metric": metric,
@@ -177,6 +283,8 @@ class Result:
             freq, amp = mx.torque_spectrum(self.t, self.tau[:, j], transient)
             add("chatter_frequency", "dense", freq)
             add("chatter_amplitude", "dense", amp)
+            if sat is not None:
+                add("saturation", "dense", sat[j])
         return out
 
     def metric(self, metric: str, joint: int, grid: str = "dense", **kw) -> float:
@@ -231,8 +339,10 @@ class Result:
         path = Path(path).with_suffix(".npz")
         meta = {"controller": self.controller, "status": self.status, "message": self.message,
                 "stats": self.stats, "settings": self.settings,
-                "state_labels": list(self.state_labels), "n_joints": self.n_joints, "key": key}
-        records = self.metrics() if self.ok else []
+                "state_labels": list(self.state_labels), "n_joints": self.n_joints, "key": key,
+                "joint_names": list(self.joint_names), "joint_types": list(self.joint_types),
+                "torque_limit": None if self.torque_limit is None else list(self.torque_limit)}
+        records = self.metrics() if self.completed else []
         text = json.dumps(finite_json({**meta, "metrics": records}), indent=1, allow_nan=False)
         atomic_write(path, lambda f: np.savez(
             f, meta=json.dumps(finite_json(meta), allow_nan=False), **self.columns()))
@@ -262,13 +372,17 @@ class Result:
                     settings[k_] = math.inf
             optional = {name: joints(name) for name in OPTIONAL_SIGNALS
                         if f"{name}1" in data.files}
+            limit = meta.get("torque_limit")
             return cls(controller=meta["controller"], t=t, q=joints("q"), dq=joints("dq"),
                        qd=joints("qd"), dqd=joints("dqd"), tau=joints("tau"),
                        fhat=joints("fhat"), friction=joints("friction"), s=joints("s"),
                        integrals=np.column_stack([data[k_] for k_ in data.files
                                                   if k_.startswith("int_")]),
                        controller_state=state, state_labels=labels, status=meta["status"],
-                       message=meta["message"], stats=stats, settings=settings, **optional)
+                       message=meta["message"], stats=stats, settings=settings,
+                       joint_names=tuple(meta.get("joint_names", ())),
+                       joint_types=tuple(meta.get("joint_types", ())),
+                       torque_limit=None if limit is None else tuple(limit), **optional)
 
     def export(self, stem, formats=("csv",)) -> list[Path]:
         """Write the trajectories (`columns`) as ``<stem>.csv`` (one header row, one row
@@ -297,6 +411,38 @@ class Result:
                 raise ValueError(f"formats must hold 'csv', 'mat' or 'npz', got {fmt!r}")
             out.append(path)
         return out
+
+
+def replace_status(result: Result, status: str, message: str) -> Result:
+    """``result`` with another status and message, its signals and cached metrics kept
+    (the metrics do not depend on the status)."""
+    out = dataclasses.replace(result, status=status, message=message)
+    out._metrics.update(result._metrics)
+    return out
+
+
+def _solver_message(message: str) -> str:
+    """The solver's message of a completed run ("completed", or "completed, but ..."),
+    from its message after `Result.check_tracking` (which puts its own in front of it,
+    "lost tracking ...; ", and writes no ";" of its own)."""
+    if message.startswith("lost tracking"):
+        return message.split("; ", 1)[1] if "; " in message else "completed"
+    return message
+
+
+def saturation_warnings(label: str, result: Result, transient: float = 2.0) -> list[str]:
+    """One line for a run with a joint at its torque limit on more than
+    `SATURATION_WARNING` of the samples after the transient; [] otherwise."""
+    sat = result.saturation(transient) if result.completed else None
+    if sat is None:
+        return []
+    hot = [j for j in range(result.n_joints) if sat[j] > SATURATION_WARNING]
+    if not hot:
+        return []
+    joints = ", ".join(f"joint {j + 1} {100 * sat[j]:.0f} %" for j in hot)
+    return [f"warning: {label}: torque at its limit (torque_limit) on more than "
+            f"{100 * SATURATION_WARNING:g} % of the samples after t = {transient:g} s ({joints}): "
+            f"the controller asks for more than the actuator gives"]
 
 
 def saved_key(path) -> str | None:

@@ -52,23 +52,28 @@ def simulate(arm: Arm, controller: Controller, *, reference: Reference | None = 
              friction: Friction | None = None, disturbance: Disturbance | None = None,
              noise: MeasurementNoise | None = None,
              settings: Continuous | Sampled | None = None, t_final: float = 10.0,
-             x0=None, sensors: Sensors | None = None, motors: Motors | None = None) -> Result:
+             x0=None, sensors: Sensors | None = None, motors: Motors | None = None,
+             tracking_bound=None, transient: float = 2.0) -> Result:
     """Simulate one closed loop from ``x0`` (q then dq, 2n entries; default rest at 0).
 
     Defaults: the thesis reference, no friction, no disturbance, no measurement
-    noise, no motors, sampled-data at 1 kHz.
+    noise, no motors, sampled-data at 1 kHz. A completed run whose |e_j| exceeds
+    ``tracking_bound`` (one number or one per joint; default 1 rad for a revolute
+    joint, 0.5 m for a prismatic one; ``math.inf``: no bound) at some t >=
+    ``transient`` has status "lost-tracking" (`Result.check_tracking`).
     """
     return simulate_batch([arm], [controller], reference=reference, friction=friction,
                           disturbance=disturbance, noise=noise, settings=settings,
                           t_final=t_final, x0=None if x0 is None else [x0], sensors=sensors,
-                          motors=motors)[0]
+                          motors=motors, tracking_bound=tracking_bound, transient=transient)[0]
 
 
 def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] | Controller, *,
                    reference=None, friction=None, disturbance=None, noise=None,
                    settings: Continuous | Sampled | None = None, t_final: float = 10.0,
                    x0=None, sensors: Sensors | None = None,
-                   motors: Motors | None = None) -> list[Result]:
+                   motors: Motors | None = None, tracking_bound=None,
+                   transient: float = 2.0) -> list[Result]:
     """Run a batch in one compiled call; each argument is one value or a sequence of
     length B (one per run). All arms must have one joint count, all controllers one
     class and state size. ``sensors`` (one for the whole batch; sampled-data mode):
@@ -77,7 +82,7 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
     `smcarm.simulation.drive.Motors`; the plant arms get the rotors' reflected
     inertia. A controller without a model of its own knows the plant exactly, rotors
     included; one with a model knows what it is given (`Motors.with_rotors` adds
-    them)."""
+    them). ``tracking_bound`` (one for the batch) and ``transient``: as `simulate`."""
     settings = Sampled() if settings is None else settings
     if not isinstance(settings, (Continuous, Sampled)):
         raise ValueError("settings must be smcarm.Continuous or smcarm.Sampled, "
@@ -188,13 +193,21 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
         if stats[b, k.S_COLLAPSED] > 0:
             warnings.warn(message, SolverWarning, stacklevel=2)
         result = Result.from_rows(first.name, rows[b], stats[b], first.state_labels(n),
-                                  described, message, list(k.STATS), n, arms[b].joint_names)
+                                  described, message, list(k.STATS), n, arms[b].joint_names,
+                                  arms[b].joint_types, torque_limit(controllers[b], n))
         if extras:
             count = result.t.size
             result = dataclasses.replace(result, **{name: rows[b, :count, at]
                                                     for name, at in extras.items()})
-        results.append(result)
+        results.append(result.check_tracking(tracking_bound, transient=transient))
     return results
+
+
+def torque_limit(controller: Controller, n: int) -> tuple[float, ...] | None:
+    """The controller's saturation as n numbers, or None without one."""
+    if controller.torque_limit is None:
+        return None
+    return v.broadcast("torque_limit", controller.torque_limit, n)
 
 
 def _message(st, settings, n, labels) -> str:

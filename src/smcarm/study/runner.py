@@ -14,12 +14,13 @@ Nothing here assumes a number of joints: per-joint lists take their length from 
 scenario, and metric columns their joint numbers from the records (1..n).
 
 Row columns: ``sample``, ``controller`` (the scenario's label), every varied path,
-``status`` (ok / diverged / step-budget / step-too-small, or invalid for a sample the
-schema rejects), ``message``, then one column per metric record: ``{metric}_{joint}``
-for the dense records (integrated by the solver), ``{metric}_{joint}@{grid}`` for the
+``status`` (ok / lost-tracking / diverged / step-budget / step-too-small, or invalid for
+a sample the schema rejects; anything but ok is a failure), ``message``, then one column
+per metric record: ``{metric}_{joint}`` for the dense records (integrated by the solver;
+``saturation_{joint}`` with a torque limit), ``{metric}_{joint}@{grid}`` for the
 records on the scenario's metrics grid (e.g. ``IAE_1@0.05``), and ``max_torque_{joint}``
 (max |tau|, N·m). Metric columns of a run that did not complete are missing (NaN in
-the gathered table).
+the gathered table); a lost-tracking run has them.
 """
 
 from __future__ import annotations
@@ -215,11 +216,14 @@ def _chain(scenarios: list[Scenario]) -> dict:
 
 
 def result_columns(result, scenario: Scenario) -> dict:
-    """status, message and the metric columns of one result (see the module docstring)."""
-    out = {"status": result.status, "message": result.message}
-    if not result.ok:
-        return out
+    """status, message and the metric columns of one result (see the module docstring);
+    the result is first judged against the scenario's ``metrics.tracking_bound``
+    (`Result.check_tracking`), and a lost run keeps its metric columns."""
     m = scenario.metrics
+    result = result.check_tracking(m.tracking_bound, transient=m.transient)
+    out = {"status": result.status, "message": result.message}
+    if not result.completed:
+        return out
     for r in result.metrics(grid=m.grid, transient=m.transient, threshold=m.threshold):
         suffix = "" if r["grid"] == "dense" else f"@{r['grid']}"
         out[f"{r['metric']}_{r['joint']}{suffix}"] = r["value"]

@@ -1,8 +1,9 @@
 """What a sweep's table says: statistics per controller and metric, failures, worst samples.
 
 Every metric is a cost (smaller is better), so the *worst* value is the largest one.
-The statistics are over the runs that completed; ``failure_rate`` is the fraction that
-did not (diverged, step budget, invalid). The worst samples are written back as
+The statistics are over the runs with status ok; ``failure_rate`` is the fraction of
+the others (lost tracking, diverged, step budget, invalid): a run that completed but
+lost tracking is a failure, and its indices are left out of the statistics. The worst samples are written back as
 runnable scenarios: the resolved scenario with the sample's values and only that
 controller, which ``smcarm run`` reproduces exactly.
 """

@@ -20,8 +20,9 @@ Objectives (`Objective`): a metric name alone is its sum over the joints on the 
 grid (``IAE``); a column names one joint (``IAE_1``) and ``@`` a grid (``IAE@0.05``);
 ``+``, ``-``, ``*``, ``/`` with numbers make weighted sums. All are minimised. With
 ``robust = N`` a trial's score is the 90th percentile over N samples of the scenario's
-sweep (the same N for every trial). Constraints: every run completes, and
-max |tau_j| <= max_torque_j; infeasible trials are told to the sampler as such
+sweep (the same N for every trial). Constraints: every run completes and tracks its
+reference (status "ok": a "lost-tracking" run is a failed run, whatever its indices),
+and max |tau_j| <= max_torque_j; infeasible trials are told to the sampler as such
 (`optuna.trial.Trial.set_constraint`), so that it ranks them below every feasible one.
 
 The study lives in ``DIR/study.db`` (SQLite); ``resume`` continues it.
@@ -44,6 +45,7 @@ import numpy as np
 
 from smcarm._io import atomic_text
 from smcarm.scenario.schema import Scenario, load, to_toml
+from smcarm.simulation.result import COMPLETED
 from smcarm.study import runner, spec as specs
 from smcarm.study.spec import Parameter, SpecError
 
@@ -309,8 +311,9 @@ class Evaluation:
 def evaluate(ev: Evaluation) -> dict:
     """Scores and constraints of one trial (a worker runs this).
 
-    ``values``: each objective (p90 over the samples when robust); ``constraints``:
-    [runs that failed, max over runs and joints of |tau| / max_torque − 1], feasible when
+    ``values``: each objective (p90 over the samples when robust), over the runs with
+    status "ok"; ``constraints``: [runs that failed (lost tracking included), max over
+    runs and joints of |tau| / max_torque − 1], feasible when
     every entry is <= 0."""
     rows, log = runner.run_chunk(ev.chunk)
     ok = [r for r in rows if r["status"] == "ok"]
@@ -555,8 +558,8 @@ def check_objectives(sc: Scenario, ts: TuneSpec) -> None:
     """Each objective's metrics exist: checked on the nominal run in this process (the
     metric names are the records a run produces)."""
     result = runner.simulate_scenarios([sc], ts.label)[0]
-    if result.ok:
-        row = runner.result_columns(result, sc)
+    row = runner.result_columns(result, sc)
+    if row["status"] in COMPLETED:  # a lost nominal run still has every column
         for obj in ts.objectives:
             obj.check_columns(row)
 
