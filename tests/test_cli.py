@@ -371,6 +371,45 @@ def test_diverging_run_exits_1_naming_time_and_joint(tmp_path, override):
     assert json.loads((out / "metrics.json").read_text()) == []  # no metrics of a failed run
 
 
+def test_falling_arm_is_lost_tracking_exits_1_and_keeps_its_metrics(tmp_path):
+    """The physical arm with a 5 N·m torque limit falls: status lost-tracking (it used to
+    be ok), the time and joint on stderr, its indices in the table and metrics.json, the
+    share of samples at the limit in the sat % column and a warning about it."""
+    out = tmp_path / "out"
+    rc, stdout, err = call(["run", "physical", "--controller", "afstsmc", "--set",
+                            "controllers.afstsmc.torque_limit=5", "--out", out, "--quiet",
+                            "--no-figures"])
+    assert rc == 1, err
+    (line,) = [x for x in err.splitlines() if x.startswith("smcarm: afstsmc:")]
+    assert re.search(r"lost tracking at t = [0-9.]+ s: \|e\| of joint 1 \(joint1\) reached "
+                     r"[0-9.]+ rad > 1 rad \(metrics.tracking_bound", line), line
+    head = next(x for x in stdout.splitlines() if x.startswith("controller"))
+    assert head.split()[-2:] == ["sat", "%"]
+    row = next(x for x in stdout.splitlines() if x.startswith("afstsmc"))
+    assert row.split()[2] == "lost-tracking" and float(row.split()[-1]) > 90
+    assert re.search(r"^warning: afstsmc: torque at its limit .* on more than 5 % of the "
+                     r"samples", stdout, re.M)
+    records = json.loads((out / "metrics.json").read_text())
+    sat = {r["joint"]: r["value"] for r in records if r["metric"] == "saturation"}
+    assert set(sat) == {1, 2} and sat[1] > 0.9
+    assert any(r["metric"] == "IAE" for r in records)
+    report = (out / "report.md").read_text()
+    assert "lost-tracking" in report and "Warning: afstsmc: torque at its limit" in report
+    assert "sat (%)" in report
+
+
+def test_runs_without_a_limit_show_no_saturation(tmp_path):
+    out = tmp_path / "out"
+    rc, stdout, err = call(["run", PRESET, "--controller", "smc", *SHORT, "--out", out,
+                            "--quiet", "--no-figures"])
+    assert rc == 0, err
+    row = next(x for x in stdout.splitlines() if x.startswith("smc "))
+    assert row.split()[2] == "ok" and row.split()[-1] == "–"
+    assert "warning:" not in stdout
+    records = json.loads((out / "metrics.json").read_text())
+    assert records and not any(r["metric"] == "saturation" for r in records)
+
+
 # -- exit 2: bad input -------------------------------------------------------------------
 
 BAD_SETS = [
@@ -381,7 +420,8 @@ BAD_SETS = [
     "controllers.zzz.K=[1,2]", 'controllers.smc.quirks=["nope"]', "reference.kind=sine",
     "simulation.bogus=1", "name=", "name=a b", 'outputs.formats=["gif"]',
     "controllers.afstsmc.basis=txt", "arm.mass=[1,2]", "name.x=1",
-    "simulation.t_final=1.00003",
+    "simulation.t_final=1.00003", "metrics.tracking_bound=0", "metrics.tracking_bound=-1",
+    "metrics.tracking_bound=[1,0]", "metrics.tracking_bound=[1,1,1]",
     pytest.param("controllers.smc.type=[1]"),
 ]
 

@@ -136,6 +136,23 @@ def test_validate_says_when_they_differ():
     assert "IAE of joint 1 differs by" in err
 
 
+def test_validate_refuses_to_call_two_falling_arms_agreeing():
+    """With a 5 N·m torque limit the arm falls on both plants, and falls alike; that the
+    two lost runs agree says nothing of the plants, so validate says they differ."""
+    rc, out, err = _validate("physical", "--controller", "afstsmc", "--set", "simulation.t_final=3",
+                             "--set", "controllers.afstsmc.torque_limit=5")
+    assert rc == 1
+    assert "differ: afstsmc" in out
+    assert "the smcarm run lost tracking" in err and "lost tracking at t = " in err
+    from smcarm.scenario import load
+    from smcarm.validate import compare
+    sc = load("physical", ["simulation.t_final=3", "controllers.afstsmc.torque_limit=5"])
+    lost = sc.simulate("afstsmc")
+    assert lost.status == "lost-tracking"
+    verdict = compare("afstsmc", lost, lost)  # the very same run: still not an agreement
+    assert not verdict.ok and "lost tracking" in verdict.reason
+
+
 @pytest.mark.parametrize("args,match", [
     (("thesis-code",), "arm.model is 'thesis-code'"),
     (("physical", "--set", "plant.integrator=RK5"), "plant.integrator must be one of"),

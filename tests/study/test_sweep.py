@@ -124,6 +124,31 @@ def test_diverging_sample_is_a_row_and_a_failure(client, tmp_path):
     assert "## Failures" in report and "diverged" in report
 
 
+def test_lost_tracking_is_a_failure_that_keeps_its_metrics(client, tmp_path):
+    """A sample whose arm falls (the physical arm under a 5 N·m torque limit) is a
+    lost-tracking row: a failure in the summary and the report, its indices still in the
+    table, and the share of samples at the limit a column."""
+    out = tmp_path / "lost"
+    table = smcarm.sweep("physical", vary=["controllers.afstsmc.torque_limit=choice(5, 1000)"],
+                         samples=8, seed=1, controllers=["afstsmc"], scheduler=client,
+                         overrides=SHORT + ["controllers.afstsmc.torque_limit=[1000, 1000]"],
+                         out=out, progress=False)
+    weak = table["controllers.afstsmc.torque_limit"] == 5
+    assert weak.any() and (~weak).any()
+    assert (table.loc[weak, "status"] == "lost-tracking").all()
+    assert (table.loc[~weak, "status"] == "ok").all()
+    assert table.loc[weak, "message"].str.startswith("lost tracking at t = ").all()
+    assert table["IAE_1"].notna().all()  # the lost runs' indices are kept
+    assert (table.loc[weak, "IAE_1"] > 10 * table.loc[~weak, "IAE_1"].max()).all()
+    assert (table.loc[weak, "saturation_1"] > 0.5).all()
+    assert (table.loc[~weak, "saturation_1"] == 0).all() and "saturation_2" in table
+    summary = pd.read_csv(out / "summary.csv")
+    rate = summary[summary["metric"] == "IAE_1"]["failure_rate"].to_numpy()
+    assert np.allclose(rate, weak.mean())
+    report = (out / "report.md").read_text()
+    assert "## Failures" in report and "lost-tracking" in report
+
+
 def test_report_files(client, tmp_path, capsys):
     out = tmp_path / "rep"
     table = smcarm.sweep("thesis-corrected", vary=VARY, samples=12, seed=7,

@@ -138,6 +138,23 @@ def test_evaluation_checks_runs_and_torque_limits():
         sc, ts, {n: tuning._preset(sc, p) for n, p in ts.space.items()}))["values"][0]
 
 
+def test_lost_tracking_is_a_failed_run_not_a_score():
+    """A trial whose run loses tracking violates the failed-runs constraint, and its
+    (small, but meaningless) indices give no objective value."""
+    from smcarm.scenario import load
+    for bound, failed in ((1.0, 0), (1e-6, 1)):
+        sc = load("thesis-corrected", SHORT + [f"metrics.tracking_bound={bound}"])
+        ts = tuning.resolve(sc, controller="smc")
+        preset = {name: tuning._preset(sc, p) for name, p in ts.space.items()}
+        result = tuning.evaluate(tuning._evaluation(sc, ts, preset))
+        assert result["failed"] == failed and (result["constraints"][0] > 0) is bool(failed)
+        if failed:
+            assert result["values"] == [tuning.PENALTY]
+            assert "lost-tracking: lost tracking at t = " in result["messages"][0]
+        else:
+            assert result["values"][0] < 1.0
+
+
 BAD = [
     (["--controller", "afstmc"], "did you mean 'afstsmc'"),
     (["--controller", "afstsmc", "--objective", "IAX"], "unknown metric 'IAX'"),
