@@ -14,11 +14,18 @@ the two-link sampled rows against their plain-Python loop, and the cold compile.
     >= 200x.
 (d) cold compile: a fresh interpreter with an empty kernel cache running one
     two-link and one Panda simulation. Target: <= 60 s.
+(e) the status and saturation checks (`Result.check_tracking`, `Result.saturation`) on
+    the ``physical`` preset's AF-STSMC run (10 kHz, 10 s, with a torque limit so that
+    the saturation share is computed): the whole path a CLI run takes
+    (`experiment.run_one` and its metric records) with the checks and, in the same
+    process and alternating, with them replaced by no-ops; and the checks alone on the
+    finished result. Target: the checks cost <= 2 % of the run.
 
 Per-call rigid-body timings (a) are `bench_rigid_body.py`'s.
 
     python benchmarks/bench_n_joint.py            # everything, about 2 minutes
     python benchmarks/bench_n_joint.py --no-cold  # without the cold compile
+    python benchmarks/bench_n_joint.py --only checks   # (e) alone, about 20 s
 
 A script, not a test: nothing here fails on a missed target.
 """
@@ -26,6 +33,7 @@ A script, not a test: nothing here fails on a missed target.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import subprocess
 import sys
@@ -150,6 +158,52 @@ def two_link_rows(repeat):
     return rows
 
 
+# -- (e) the status and saturation checks ---------------------------------------------
+
+def checks_overhead(repeat):
+    """(best with checks, best without, median of the checks alone, the status)."""
+    from smcarm import experiment, load_scenario
+    from smcarm.simulation.result import Result
+
+    sc = load_scenario("physical", ["controllers.afstsmc.torque_limit=1000"])
+    m = sc.metrics
+
+    def whole():
+        run = experiment.run_one(sc, "afstsmc")
+        run.records()
+        return run
+
+    run = whole()  # warm
+    real = Result.check_tracking, Result.saturation
+    with_checks, without = [], []
+    def checks(on):
+        if on:
+            Result.check_tracking, Result.saturation = real
+        else:
+            Result.check_tracking = lambda self, *a, **k: self
+            Result.saturation = lambda self, *a, **k: None
+
+    try:
+        # alternating, in the order ABBA: the load on the machine and whatever the run
+        # before leaves behind hit both alike
+        for i in range(repeat):
+            for on in ((True, False) if i % 2 == 0 else (False, True)):
+                checks(on)
+                (with_checks if on else without).append(best_of(whole, 1)[0])
+    finally:
+        Result.check_tracking, Result.saturation = real
+    r = run.result
+    alone = []
+    for _ in range(200):
+        fresh = dataclasses.replace(r)  # no cached peak error: the first judgement's cost
+        t0 = time.perf_counter()
+        fresh.check_tracking(m.tracking_bound, transient=m.transient)
+        fresh.check_tracking(m.tracking_bound, transient=m.transient)  # as Run judges again
+        fresh.saturation(m.transient)
+        alone.append(time.perf_counter() - t0)
+    return min(with_checks), min(without), float(np.median(alone)), r.status, r.t.size
+
+
 # -- (d) the cold compile --------------------------------------------------------------
 
 COLD = """
@@ -180,7 +234,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=7, help="timed repeats of each of our runs")
     ap.add_argument("--no-cold", action="store_true", help="skip the cold compile")
+    ap.add_argument("--only", choices=("checks",), help="run only (e), the status checks")
     args = ap.parse_args(argv)
+    if args.only == "checks":
+        return print_checks(args.repeat)
 
     scenario, label = panda_case()
     ours_panda(scenario, label)  # warm
@@ -208,6 +265,19 @@ def main(argv=None):
         print(f"    whole process {total:.1f} s: import + first two-link sampled run {first:.1f} s, "
               f"first Panda run {panda:.1f} s, first continuous run {continuous:.1f} s   "
               f"[<= 60 s: {'met' if total <= 60 else 'NOT met'}]")
+    return print_checks(args.repeat)
+
+
+def print_checks(repeat):
+    t_with, t_without, alone, status, rows = checks_overhead(max(repeat, 7))
+    extra = t_with / t_without - 1.0
+    share = alone / t_without
+    print("(e) status + saturation checks, physical AF-STSMC, sampled 10 kHz, 10 s "
+          f"({rows} output rows, status {status})")
+    print(f"    run + records: with checks {t_with * 1e3:7.1f} ms   without {t_without * 1e3:7.1f} "
+          f"ms   ratio {t_with / t_without:.4f} ({100 * extra:+.2f} %)")
+    print(f"    the checks alone on the result: {alone * 1e6:.0f} µs = {100 * share:.3f} % of the "
+          f"run   [<= 2 %: {'met' if share <= 0.02 else 'NOT met'}]")
     return 0
 
 

@@ -79,7 +79,8 @@ class Result:
     current: np.ndarray | None = None
     supply_energy: np.ndarray | None = None
     copper_loss: np.ndarray | None = None
-    # metrics() by its arguments; not an init field, so dataclasses.replace starts afresh
+    # metrics() by its arguments, check_tracking's peak errors; not an init field, so
+    # dataclasses.replace starts afresh
     _metrics: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @classmethod
@@ -190,11 +191,16 @@ class Result:
         bounds = self.tracking_bounds(bound)
         t0 = min(transient, float(self.t[-1]))
         k0 = int(np.searchsorted(self.t, t0, side="left"))
-        err = np.abs(self.q[k0:] - self.qd[k0:])
-        if np.all(err.max(axis=0) <= bounds):
+        # the largest |e_j| after t0, kept with the metrics: judging again is free
+        key = ("max |e| from", t0)
+        peak = self._metrics.get(key)
+        if peak is None:
+            peak = self._metrics[key] = np.abs(self.q[k0:] - self.qd[k0:]).max(axis=0)
+        if np.all(peak <= bounds):
             if self.status == "ok":
                 return self
             return replace_status(self, "ok", _solver_message(self.message))
+        err = np.abs(self.q[k0:] - self.qd[k0:])
         over = err > bounds
         if not over.any():  # NaN: not a completed run's numbers
             return self
