@@ -53,6 +53,35 @@ def test_failed_run_shows_its_message(scenario, runs):
     assert "diverged" in line and line.endswith("diverged at t = 0.3 s: joint 2")
 
 
+def test_lost_run_keeps_its_indices_and_saturation_shows_in_percent(scenario, runs, tmp_path):
+    """A lost-tracking run: its rows of indices, its message below them, its share of
+    samples at the torque limit as sat %, one warning line; the same in the report."""
+    r = runs[0].result
+    k0 = np.searchsorted(r.t, scenario.metrics.transient)
+    tau = r.tau.copy()
+    half = (r.t.size - k0) // 2
+    tau[k0:, 0] = 0.0
+    tau[k0:k0 + half, 0] = 9.0  # half the late samples at the limit
+    q = r.q.copy()
+    q[-1, 1] = r.qd[-1, 1] + 1.5
+    lost = dataclasses.replace(runs[0], result=dataclasses.replace(
+        r, tau=tau, q=q, torque_limit=(9.0, 1e6)))
+    assert lost.result.status == "lost-tracking"  # judged as the Run is made
+    text = summary.results_text(scenario, [lost, *runs[1:]])
+    lines = text.splitlines()
+    i = next(i for i, x in enumerate(lines) if x.startswith("smc "))
+    first, second, why = lines[i].split(), lines[i + 1].split(), lines[i + 2].strip()
+    assert first[2] == "lost-tracking" and first[3] == fmt(lost.result.metric("IAE", 1))
+    sat = lost.result.saturation(scenario.metrics.transient)
+    assert first[-1] == fmt(100 * sat[0]) and second[-1] == "0"
+    assert why.startswith("lost tracking at t = 1 s: |e| of joint 2 (joint2) reached 1.5 rad")
+    assert lines[-1].startswith("warning: smc: torque at its limit") and "(joint 1 50 %)" in lines[-1]
+    other = next(x for x in lines if x.startswith("stsmc "))
+    assert other.split()[-1] == "–"
+    md = summary.build(scenario, [lost, *runs[1:]], {}, tmp_path, command="compare").markdown()
+    assert "| smc [lost-tracking] |" in md and "Warning: smc: torque at its limit" in md
+
+
 def test_report_has_one_table_per_joint_with_controllers_as_rows(scenario, runs, tmp_path):
     doc = summary.build(scenario, runs, {}, tmp_path, command="compare")
     md = doc.markdown()
@@ -70,6 +99,9 @@ def test_report_has_one_table_per_joint_with_controllers_as_rows(scenario, runs,
             recs = {(r["metric"], r["joint"], r["grid"]): r["value"] for r in run.records()}
             assert recs[("IAE", j, "dense")] == run.result.metric("IAE", j)
             for (m, g, _, _), cell in zip(summary.COLUMNS, row[1:]):
+                if m == "saturation":  # no torque limit: no record, an empty cell
+                    assert (m, j, g) not in recs and cell is None
+                    continue
                 want = recs[(m, j, g)]
                 assert cell == want or (np.isnan(cell) and np.isnan(want)), (m, j)
     # the thesis's errata are pointed at in the project's own docs
@@ -110,7 +142,8 @@ def test_any_number_of_joints(tmp_path):
     recs = [{"scenario": "seven", "controller": "smc", "label": "smc", "setting": "s",
              "joint": j, "metric": m, "grid": "dense", "value": float(j)}
             for j in range(1, n + 1) for m, _, _, _ in summary.COLUMNS]
-    result = SimpleNamespace(ok=True, status="ok", message="completed", n_joints=n,
+    result = SimpleNamespace(ok=True, completed=True, status="ok", message="completed", n_joints=n,
+                             saturation=lambda transient: np.full(n, 0.5),
                              settings={"mode": "sampled", "rate": 1000.0, "substeps": 1,
                                        "method": "rk4", "output_every": 1},
                              stats={"steps": 10, "evaluations": 40})
@@ -122,6 +155,8 @@ def test_any_number_of_joints(tmp_path):
                          controllers={"smc": object()})
     text = summary.results_text(sc, [run])
     assert "joints 1–7" in text
+    assert "(joint 1 50 %, joint 2 50 %, joint 3 50 %, joint 4 50 %, joint 5 50 %, joint 6 50 %, " \
+        "joint 7 50 %)" in text.splitlines()[-1]
     rows = [x.split() for x in text.splitlines() if re.match(r"^(smc)?\s+\d\s", x)]
     assert [r[1] if r[0] == "smc" else r[0] for r in rows] == [str(j) for j in range(1, n + 1)]
     doc = summary.build(sc, [run], {}, tmp_path, command="compare")
