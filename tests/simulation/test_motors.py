@@ -33,8 +33,10 @@ def _single_joint(inertia):
 
 def _step_run(arm, motors, t_final=0.5, rate=10_000.0):
     ref = Step(final=[100.0], time=0.0)
+    # the step only saturates the drive: an open-loop experiment, no tracking to judge
     return smcarm.simulate(arm, _pushing_pid(), reference=ref, motors=motors,
-                           settings=smcarm.Sampled(rate=rate, substeps=1), t_final=t_final)
+                           settings=smcarm.Sampled(rate=rate, substeps=1), t_final=t_final,
+                           tracking_bound=math.inf)
 
 
 def test_step_response_equals_the_motor_transfer_function():
@@ -128,7 +130,8 @@ def test_current_loop_tracks_with_its_bandwidth():
     ctrl = PID(Kp=1.0, Kd=0.0, Ki=0.0, gravity_compensation=False)
     ref = Step(final=[2.0], time=0.0)
     r = smcarm.simulate(arm, ctrl, reference=ref, motors=motors,
-                        settings=smcarm.Sampled(rate=1000.0, substeps=50), t_final=0.05)
+                        settings=smcarm.Sampled(rate=1000.0, substeps=50), t_final=0.05,
+                        tracking_bound=math.inf)  # the joint is locked on purpose
     assert r.ok, r.message
     demand = r.tau[:, 0] / 1.25
     wc = 2 * math.pi * bw

@@ -123,8 +123,11 @@ def test_targets_and_apply_for_three_joints():
 
 def test_result_columns_take_joints_from_the_records():
     class Fake:  # a three-joint result, as the n-joint core will produce
-        ok, status, message = True, "ok", "completed"
+        ok, completed, status, message = True, True, "ok", "completed"
         tau = np.arange(12.0).reshape(4, 3)
+
+        def check_tracking(self, bound=None, **kw):
+            return self
 
         def metrics(self, **kw):
             return [{"metric": "IAE", "joint": j, "grid": g, "value": float(j)}
