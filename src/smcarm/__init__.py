@@ -33,6 +33,7 @@ _EXPORTS = {
     "Controller": "smcarm.control.base",
     "register_controller": ("smcarm.control.registry", "register"),
     "load_plugin": "smcarm.plugins",
+    "suggest_gains": "smcarm.control.suggest",
     # sweeps and tuning run on Dask and Optuna: imported on first use, not with smcarm
     "sweep": "smcarm.study", "tune": "smcarm.study",
 }

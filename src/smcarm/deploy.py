@@ -163,7 +163,8 @@ class DiscreteController:
         nc = controller.state_size(n)
         self.n_joints, self._nc, self._ws = n, nc, work_size(n)
         self._code = int(controller.code)
-        self._cp = controller.pack(arm)
+        self._run = controller.in_torque_units(arm)  # what the loop runs: torque-unit gains
+        self._cp = self._run.pack(arm)
         self._rp = reference.pack(arm) if reference is not None else np.empty(0)
         self.reference = reference
         self.estimator = est.resolve(estimator, n)
@@ -203,7 +204,7 @@ class DiscreteController:
         n = self.n_joints
         q0 = None if q0 is None else v.vector("q0", q0, n)
         self._buf[:] = 0.0
-        self._z[:] = self.controller.initial_state(n)
+        self._z[:] = self._run.initial_state(n)
         if self.reference is None and q0 is not None:
             self._ref[0:n] = q0
         if self.estimator is not None:

@@ -30,7 +30,7 @@ class AdaptiveFuzzy:
         if not isinstance(self.basis, FuzzyBasis):
             raise ValueError(f"basis must be an smcarm FuzzyBasis, got {type(self.basis).__name__}")
         object.__setattr__(self, "gamma", v.per_joint("gamma", self.gamma, v.positive))
-        object.__setattr__(self, "theta0", v.finite("theta0", self.theta0))
+        object.__setattr__(self, "theta0", v.per_joint("theta0", self.theta0))
 
     def state_size(self, n=2):
         return (self.twisting_states + self.basis.size) * n
@@ -42,11 +42,12 @@ class AdaptiveFuzzy:
 
     def initial_state(self, n=2):
         x = np.zeros(self.state_size(n))
-        x[self.twisting_states * n:] = self.theta0
+        # each joint's weights start at its theta0
+        x[self.twisting_states * n:] = np.repeat(self._joint("theta0", n), self.basis.size)
         return x
 
     def _fuzzy(self, n):
-        return pack_fuzzy(self.basis, self._joint("gamma", n), self.theta0)
+        return pack_fuzzy(self.basis, self._joint("gamma", n), self._joint("theta0", n)[0])
 
 
 @kernel
@@ -80,6 +81,7 @@ class AFSMC(AdaptiveFuzzy, Controller):
     label: ClassVar[str] = "AF-SMC"
     colour: ClassVar[str] = "C2"
     code: ClassVar[int] = CODE
+    inertia_gains: ClassVar[dict] = {'K': 1, 'gamma': -1, 'theta0': 1}
     presets: ClassVar[dict] = {"table-5.4": dict(c=10.0, K=20.0)}
 
     c: float | tuple[float, ...] = v.per_joint_field(10.0)
@@ -87,7 +89,7 @@ class AFSMC(AdaptiveFuzzy, Controller):
     phi: float = 0.0
     basis: FuzzyBasis = field(default_factory=FuzzyBasis.text)
     gamma: float | tuple[float, ...] = v.per_joint_field(1e-4)
-    theta0: float = 0.1
+    theta0: float | tuple[float, ...] = v.per_joint_field(0.1)
 
     def __post_init__(self):
         super().__post_init__()
@@ -95,6 +97,14 @@ class AFSMC(AdaptiveFuzzy, Controller):
         object.__setattr__(self, "K", v.per_joint("K", self.K, v.nonnegative))
         object.__setattr__(self, "phi", v.nonnegative("phi", self.phi))
         self._check_fuzzy()
+
+    @classmethod
+    def suggested_gains(cls, *, bandwidth=10.0, disturbance=None):
+        """c = ω; K = 2 L, φ = 0.05 L/ω as `SMC`; Γ = 1/ω² (the weights adapt on the
+        loop's time scale); θ(0) = 0."""
+        omega, bound = cls._rule_inputs(bandwidth, disturbance)
+        return dict(c=omega, K=2.0 * bound, phi=0.05 * bound / omega, gamma=1.0 / omega ** 2,
+                    theta0=0.0)
 
     def _gains(self, n):
         return [*self._joint("c", n), *self._joint("K", n), self.phi, *self._fuzzy(n)]

@@ -32,6 +32,7 @@ class AFSTSMC(AdaptiveFuzzy, Controller):
     colour: ClassVar[str] = "C3"
     code: ClassVar[int] = CODE
     twisting_states = 1
+    inertia_gains: ClassVar[dict] = {'k_sqrt': 1, 'k_int': 1, 'gamma': -1, 'theta0': 1}
     presets: ClassVar[dict] = {
         # Table 5.3 read as eq. 4.7 does: k1 = 0.5 the sqrt gain, k2 = 2 the integral gain
         "table-5.3": dict(c=10.0, k_sqrt=0.5, k_int=2.0),
@@ -46,13 +47,20 @@ class AFSTSMC(AdaptiveFuzzy, Controller):
     k_int: float | tuple[float, ...] = v.per_joint_field(2.0)
     basis: FuzzyBasis = field(default_factory=FuzzyBasis.text)
     gamma: float | tuple[float, ...] = v.per_joint_field(1e-4)
-    theta0: float = 0.1
+    theta0: float | tuple[float, ...] = v.per_joint_field(0.1)
 
     def __post_init__(self):
         super().__post_init__()
         object.__setattr__(self, "c", v.per_joint("c", self.c, v.positive))
         twisting_gains(self)
         self._check_fuzzy()
+
+    @classmethod
+    def suggested_gains(cls, *, bandwidth=10.0, disturbance=None):
+        """c = ω; k_sqrt = 1.5 √L, k_int = 1.1 L (Moreno); Γ = 1/ω²; θ(0) = 0."""
+        omega, bound = cls._rule_inputs(bandwidth, disturbance)
+        return dict(c=omega, k_sqrt=1.5 * bound ** 0.5, k_int=1.1 * bound,
+                    gamma=1.0 / omega ** 2, theta0=0.0)
 
     def _gains(self, n):
         return [*self._joint("c", n), *self._joint("k_sqrt", n), *self._joint("k_int", n),

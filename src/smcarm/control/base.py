@@ -44,6 +44,7 @@ from smcarm.model.arm import Arm
 
 HEAD = 6
 N_AT, QUIRKS_AT, MODEL_AT, LIMITS_AT, GAINS_AT, LAW_AT = range(HEAD)
+UNITS = ("torque", "acceleration")
 #: The controller code of every plugin law: the dispatch calls ``cp[LAW_AT]``.
 PLUGIN_CODE = 1000
 
@@ -135,13 +136,31 @@ class Controller:
             cls._compiled = compile_law(cls.law, f"{cls.__qualname__}.law")
         return cls._compiled
 
+    #: gains whose unit is a torque in ``units = "torque"``: field → +1 (multiplied by
+    #: the joint's model inertia in ``units = "acceleration"``) or −1 (divided by it)
+    inertia_gains: ClassVar[dict[str, int]] = {}
+
     model: Arm | None = None
     torque_limit: float | tuple[float, ...] | None = v.per_joint_field(None)
     quirks: tuple[str, ...] = field(default=())
+    #: "torque": the gains as the thesis gives them (N·m, ...); "acceleration": the
+    #: gains of `inertia_gains` per unit of the joint's inertia (rad/s², ...), mapped to
+    #: torque by the diagonal of the controller's model inertia M̂(pose) -- the same
+    #: numbers then mean the same on any arm (`in_torque_units`)
+    units: str = "torque"
+    #: the pose (rad or m, n) whose M̂ maps acceleration-unit gains; None: q = 0 (a
+    #: scenario gives its [initial] pose)
+    pose: float | tuple[float, ...] | None = v.per_joint_field(None)
 
     def __post_init__(self):
         if self.model is not None and not isinstance(self.model, Arm):
             raise ValueError(f"model must be an smcarm.Arm or None, got {type(self.model).__name__}")
+        v.choice("units", self.units, UNITS)
+        if self.units == "acceleration" and not self.inertia_gains:
+            raise ValueError(f"units: the {self.name} controller has no torque-unit gains to map; "
+                             f"leave units = \"torque\"")
+        if self.pose is not None:
+            object.__setattr__(self, "pose", v.per_joint("pose", self.pose))
         if self.torque_limit is not None:
             object.__setattr__(self, "torque_limit",
                                v.per_joint("torque_limit", self.torque_limit, v.positive))
@@ -158,6 +177,44 @@ class Controller:
 
     def with_model(self, model: Arm) -> "Controller":
         return replace(self, model=model)
+
+    @classmethod
+    def suggested_gains(cls, *, bandwidth: float = 10.0, disturbance: float | None = None) -> dict:
+        """Gains in acceleration units for a closed-loop ``bandwidth`` ω (rad/s) against a
+        disturbance bound L (rad/s², default 0.1 ω²): the class's rule (`gains = "auto"`,
+        `smcarm.suggest_gains`). A class without a rule raises ValueError."""
+        raise ValueError(f"the {cls.name} controller has no rule for gains = \"auto\"; give its "
+                         f"gains")
+
+    @staticmethod
+    def _rule_inputs(bandwidth, disturbance) -> tuple[float, float]:
+        omega = v.positive("bandwidth", bandwidth)
+        bound = 0.1 * omega ** 2 if disturbance is None else v.positive("disturbance",
+                                                                          disturbance)
+        return omega, bound
+
+    def inertia_scale(self, plant: Arm) -> np.ndarray:
+        """m_j = M̂_jj(pose), the diagonal of the controller's model inertia (its own model,
+        else ``plant``) at `pose`: what maps an acceleration-unit gain to torque."""
+        model = self.model if self.model is not None else plant
+        n = model.n_joints
+        q = np.zeros(n) if self.pose is None else np.asarray(v.broadcast("pose", self.pose, n))
+        return np.diag(model.mass_matrix(q)).copy()
+
+    def in_torque_units(self, plant: Arm) -> "Controller":
+        """This controller with its gains in torque units (itself if they are): each gain
+        of `inertia_gains` multiplied (or, for an adaptation rate's inverse, divided) by
+        `inertia_scale`, per joint. What the simulator, `DiscreteController` and the
+        MuJoCo plant run."""
+        if self.units == "torque":
+            return self
+        m = self.inertia_scale(plant)
+        n = m.size
+        scaled = {}
+        for name, power in self.inertia_gains.items():
+            value = np.asarray(v.broadcast(name, getattr(self, name), n), dtype=float)
+            scaled[name] = tuple((value * m if power > 0 else value / m).tolist())
+        return replace(self, units="torque", pose=None, **scaled)
 
     def state_size(self, n: int = 2) -> int:
         """Entries of the internal state for an n-joint arm."""

@@ -26,6 +26,7 @@ class SMC(Controller):
     label: ClassVar[str] = "SMC"
     colour: ClassVar[str] = "C0"
     code: ClassVar[int] = CODE
+    inertia_gains: ClassVar[dict] = {'K': 1}
     presets: ClassVar[dict] = {"table-5.4": dict(c=10.0, K=20.0)}
 
     c: float | tuple[float, ...] = v.per_joint_field(10.0)
@@ -37,6 +38,13 @@ class SMC(Controller):
         object.__setattr__(self, "c", v.per_joint("c", self.c, v.positive))
         object.__setattr__(self, "K", v.per_joint("K", self.K, v.nonnegative))
         object.__setattr__(self, "phi", v.nonnegative("phi", self.phi))
+
+    @classmethod
+    def suggested_gains(cls, *, bandwidth=10.0, disturbance=None):
+        """c = ω; K = 2 L (rad/s²), twice the disturbance bound; a boundary layer
+        φ = 0.05 L/ω (rad/s) against chattering (the error it leaves is below φ/c)."""
+        omega, bound = cls._rule_inputs(bandwidth, disturbance)
+        return dict(c=omega, K=2.0 * bound, phi=0.05 * bound / omega)
 
     def _gains(self, n):
         return [*self._joint("c", n), *self._joint("K", n), self.phi]

@@ -33,6 +33,7 @@ class STSMC(Controller):
     label: ClassVar[str] = "ST-SMC"
     colour: ClassVar[str] = "C1"
     code: ClassVar[int] = CODE
+    inertia_gains: ClassVar[dict] = {'k_sqrt': 1, 'k_int': 1}
     presets: ClassVar[dict] = {
         # Table 5.4, K1 = 20, K2 = 50, read as eq. 4.7 does (K1 the sqrt gain)
         "table-5.4": dict(c=10.0, k_sqrt=20.0, k_int=50.0),
@@ -54,6 +55,12 @@ class STSMC(Controller):
 
     def state_labels(self, n=2):
         return [f"z{j + 1}" for j in range(n)]
+
+    @classmethod
+    def suggested_gains(cls, *, bandwidth=10.0, disturbance=None):
+        """c = ω; Moreno's rule on the bound L: k_sqrt = 1.5 √L, k_int = 1.1 L."""
+        omega, bound = cls._rule_inputs(bandwidth, disturbance)
+        return dict(c=omega, k_sqrt=1.5 * bound ** 0.5, k_int=1.1 * bound)
 
     def _gains(self, n):
         return [*self._joint("c", n), *self._joint("k_sqrt", n), *self._joint("k_int", n)]

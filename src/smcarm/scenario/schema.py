@@ -508,7 +508,8 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
     if not ctrl_raw:
         raise ctx.error("controllers", "the scenario needs at least one [controllers.NAME] table "
                         f"(NAME one of {', '.join(CONTROLLERS)})")
-    controllers = {label: ctx.controller(label, body, model) for label, body in ctrl_raw.items()}
+    controllers = {label: ctx.controller(label, body, model, initial.q)
+                   for label, body in ctrl_raw.items()}
     for label, c in controllers.items():
         ctx.joint_lengths(c, f"controllers.{label}", n)
         try:
@@ -698,7 +699,7 @@ class _Context:
             return float(value)
         return value
 
-    def controller(self, label: str, body, model: Arm) -> Controller:
+    def controller(self, label: str, body, model: Arm, pose=None) -> Controller:
         prefix = f"controllers.{label}"
         if not isinstance(body, dict):
             raise self.error(prefix, f"{prefix} must be a table, got {body!r}")
@@ -719,9 +720,38 @@ class _Context:
         if preset is not None:
             start = dict(cls.presets.get(self.choice(preset, tuple(cls.presets), f"{prefix}.preset")))
         allowed = {f.name for f in dataclasses.fields(cls) if f.init} - {"model"}
-        self.unknown({k: 1 for k in body if k not in allowed}, allowed | {"type", "preset"}, prefix)
+        self.unknown({k: 1 for k in body if k not in allowed},
+                     allowed | {"type", "preset", "gains", "bandwidth"}, prefix)
+        if "gains" in body or "bandwidth" in body:
+            start = self._auto_gains(cls, body, prefix, preset)
+            body = {k: x for k, x in body.items() if k not in ("gains", "bandwidth")}
         built = self.build(cls, {**start, **body}, prefix, raw=body)
+        if built.units == "acceleration" and built.pose is None and pose is not None:
+            built = dataclasses.replace(built, pose=pose)  # mapped at the initial pose
         return dataclasses.replace(built, model=model)
+
+    def _auto_gains(self, cls, body, prefix, preset) -> dict:
+        """``gains = "auto"`` (and ``bandwidth``, rad/s): the gains the class's rule picks
+        for the arm (`smcarm.control.base.Controller.suggested_gains`), in acceleration
+        units; refused beside a preset or explicit gains."""
+        if body.get("gains") != "auto":
+            where = f"{prefix}.gains" if "gains" in body else f"{prefix}.bandwidth"
+            raise self.error(where, f"{where}: bandwidth goes with gains = \"auto\" (the only "
+                             f"value of gains), got gains = {body.get('gains')!r}")
+        bandwidth = body.get("bandwidth", 10.0)
+        try:
+            picked = cls.suggested_gains(bandwidth=bandwidth)
+        except ValueError as exc:
+            raise self.error(f"{prefix}.gains", f"{prefix}.gains: {exc}") from None
+        if preset is not None:
+            raise self.error(f"{prefix}.preset", f"{prefix}.preset: gains = \"auto\" picks every "
+                             f"gain; remove preset = {preset!r} (or gains = \"auto\")")
+        given = sorted(set(body) & (set(picked) | {"units"}))
+        if given:
+            raise self.error(f"{prefix}.{given[0]}", f"{prefix}.{given[0]}: gains = \"auto\" picks "
+                             f"{', '.join(sorted(picked))} in acceleration units; remove "
+                             f"{', '.join(given)} (or gains = \"auto\")")
+        return {**picked, "units": "acceleration"}
 
 
 def _divides(step: float, period: float) -> bool:

@@ -129,12 +129,14 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
             raise ValueError("controllers of one batch must share one class and state size")
     nc = first.state_size(n)
     layout = k.state_layout(n, nc)
+    plants = arms if motors is None else [m.with_rotors(a) for m, a in zip(motors, arms)]
+    # acceleration-unit gains mapped to torque by each controller's model inertia
+    controllers = [c.in_torque_units(p) for c, p in zip(controllers, plants)]
     X0 = np.zeros((size, k.state_size(n, nc, motors is not None)))
     for b in range(size):
         if x0s[b] is not None:
             X0[b, :2 * n] = v.vector("x0", x0s[b], 2 * n)
         X0[b, layout["controller"]] = controllers[b].initial_state(n)
-    plants = arms if motors is None else [m.with_rotors(a) for m, a in zip(motors, arms)]
     pp = np.array([a.pack() for a in plants])
     fp = np.array([f.pack(n) for f in frics])
     dp = np.array([d.pack(n) for d in dists])
