@@ -120,7 +120,7 @@ def test_bad_calls_name_the_argument(call, match):
     (dict(rate=0.0), r"rate must be a finite number > 0"),
     (dict(rate=RATE, reference="sin"), r"reference must be an smcarm reference"),
     (dict(rate=RATE, estimator="kalman"), r"estimator must be None"),
-    (dict(rate=RATE, estimator="ekf"), r"measurement_std is needed"),
+    (dict(rate=RATE, estimator="ekf"), r"measurement_std is needed.*EKF\(encoder_counts=4096\)"),
 ])
 def test_bad_construction_names_the_field(kwargs, match):
     with pytest.raises(ValueError, match=match):
@@ -136,3 +136,22 @@ def test_controller_model_mismatch_is_carried():
     b = DiscreteController(smcarm.SMC(), arm, rate=RATE, reference=smcarm.Sinusoid.thesis())
     q, dq = np.array([0.1, 0.2]), np.array([0.3, -0.1])
     assert not np.array_equal(a.step(0.01, q, dq), b.step(0.01, q, dq))
+
+
+def test_the_calls_the_errors_suggest_work():
+    """The missing-dq error and the bare "ekf" error name the same calls, and they run."""
+    from smcarm.simulation.estimators import EKF
+
+    arm, ref = Arm.thesis(), smcarm.Sinusoid.thesis()
+    plain = DiscreteController(smcarm.SMC(), arm, rate=RATE, reference=ref)
+    with pytest.raises(ValueError) as no_dq:
+        plain.step(0.0, np.zeros(2))
+    with pytest.raises(ValueError) as bare:
+        DiscreteController(smcarm.SMC(), arm, rate=RATE, estimator="ekf")
+    for message in (str(no_dq.value), str(bare.value)):
+        assert "EKF(encoder_counts=4096)" in message and "estimator='difference'" in message
+        assert "smcarm.simulation.estimators" in message
+    for estimator in ("difference", EKF(encoder_counts=4096), EKF(measurement_std=1e-3)):
+        dc = DiscreteController(smcarm.SMC(), arm, rate=RATE, reference=ref, estimator=estimator)
+        dc.reset(q0=np.zeros(2))
+        assert np.all(np.isfinite(dc.step(0.0, np.zeros(2))))

@@ -18,6 +18,7 @@ ALLOCATING = {"run_continuous", "run_sampled", "batch_continuous", "batch_sample
 
 
 def _dispatchers():
+    _jit.materialize()  # kernels are numba dispatchers from their first use on
     for name, module in list(sys.modules.items()):
         if name.startswith("smcarm"):
             for attr, obj in vars(module).items():
@@ -35,3 +36,33 @@ def test_kernels_are_compiled_without_reference_counting():
     assert not offenders, f"compiled with reference counting: {offenders}"
     for name, d in found.items():
         assert type(d._cache).__name__ != "NullCache", f"{name} is not cached on disk"
+
+
+def twice(x):
+    return 2.0 * x
+
+
+_PLAIN = twice
+twice = _DEFERRED = _jit.Deferred(twice, {})  # as `kernel` leaves it before numba is in use
+
+
+def test_a_deferred_kernel_is_typed_by_numba_as_its_dispatcher():
+    """A placeholder still held somewhere (a global, an argument) when compiled code refers
+    to it is typed as its dispatcher (``_numba_type_``), so no call site depends on when
+    numba was imported."""
+    from numba import njit
+
+    @njit
+    def through_global(x):
+        return _DEFERRED(x) + 1.0
+
+    @njit
+    def through_argument(f, x):
+        return f(x)
+
+    assert through_global(3.0) == 7.0
+    assert through_argument(_DEFERRED, 4.0) == 8.0
+    assert _DEFERRED(1.5) == 3.0 and _DEFERRED.py_func is _PLAIN
+    assert isinstance(_DEFERRED.dispatcher, CPUDispatcher)
+    import pickle
+    assert pickle.loads(pickle.dumps(_DEFERRED)) is _DEFERRED

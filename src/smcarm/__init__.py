@@ -33,6 +33,12 @@ _EXPORTS = {
     "sweep": "smcarm.study", "tune": "smcarm.study",
 }
 
+#: Subpackages and modules reachable as attributes (``smcarm.scenario.SETTINGS``,
+#: ``smcarm.metrics.chatter``), imported on first use like the names above.
+_SUBMODULES = ("backends", "control", "deploy", "estimation", "experiment", "explain",
+               "metrics", "model", "report", "reproduce", "scenario", "simulation", "store",
+               "study", "thesis", "validate")
+
 __all__ = sorted(_EXPORTS)
 __version__ = "0.1.0"
 
@@ -40,6 +46,9 @@ __version__ = "0.1.0"
 def __getattr__(name):
     where = _EXPORTS.get(name)
     if where is None:
+        if name in _SUBMODULES:
+            import importlib
+            return importlib.import_module(f"smcarm.{name}")  # binds smcarm.<name>
         raise AttributeError(f"module 'smcarm' has no attribute {name!r}")
     module, attribute = where if isinstance(where, tuple) else (where, name)
     import importlib
@@ -49,4 +58,4 @@ def __getattr__(name):
 
 
 def __dir__():
-    return sorted(set(globals()) | set(__all__))
+    return sorted(set(globals()) | set(__all__) | set(_SUBMODULES))

@@ -109,12 +109,25 @@ def vector(name: str, value, size: int) -> np.ndarray:
     return arr
 
 
+def number(x) -> str:
+    """``x`` as a message shows it: the shortest text that reads back as the same float
+    (``repr``), without a trailing ``.0`` -- never rounded, so 10.00005 is not shown as
+    ``10`` (what ``:g`` prints)."""
+    try:
+        f = float(x)
+    except (TypeError, ValueError):
+        return repr(x)
+    if f.is_integer() and abs(f) < 1e16:
+        return str(int(f))
+    return repr(f)
+
+
 def _range(low, high, low_open, high_open) -> str:
     parts = []
     if low is not None:
-        parts.append(f"{'>' if low_open else '>='} {low:g}")
+        parts.append(f"{'>' if low_open else '>='} {number(low)}")
     if high is not None:
-        parts.append(f"{'<' if high_open else '<='} {high:g}")
+        parts.append(f"{'<' if high_open else '<='} {number(high)}")
     return (" " + " and ".join(parts)) if parts else ""
 
 

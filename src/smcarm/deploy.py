@@ -16,8 +16,9 @@ preallocated at construction: nothing is allocated per call, in Python or in
 compiled code. The returned torque is a read-only view of the controller's
 buffer, overwritten by the next call (copy it to keep it).
 
-Velocity estimation: with ``estimator="difference"`` or ``"ekf"`` (or an
-`smcarm.simulation.estimators.Difference` / `EKF` object) `step` takes the joint
+Velocity estimation: with ``estimator="difference"`` (or an
+`smcarm.simulation.estimators.Difference` / `EKF` object, e.g.
+``EKF(encoder_counts=4096)``: the filter needs its measurement noise) `step` takes the joint
 angles only and estimates the velocities itself, with the kernels the simulator's
 measurement chain uses (`smcarm.simulation.estimators`).
 """
@@ -36,6 +37,11 @@ from smcarm.control.dispatch import controller_step
 from smcarm.control.references import Reference, reference
 from smcarm.model.arm import Arm
 from smcarm.simulation import estimators as est
+
+#: The error for a missing dq: the calls that work, in full (the EKF needs its noise).
+NO_DQ = ("dq is needed: this controller has no estimator; give dq, or estimate it from q "
+         "with estimator='difference' or estimator=EKF(encoder_counts=4096) (or "
+         "EKF(measurement_std=...) in rad), EKF from smcarm.simulation.estimators")
 
 #: What the buffer of a DiscreteController holds, in order (sizes for n joints,
 #: nc controller states): reference (3n), controller output u (3n: tau, F̂, s),
@@ -136,13 +142,13 @@ class DiscreteController:
         Evaluated at the ``t`` of each `step`. None: the caller streams the
         reference with `set_reference` (a set point, or a trajectory generator's
         q_d, dq_d, ddq_d each sample); after `reset` it holds the reset pose.
-    estimator : None, "difference", "ekf", or an estimator object
+    estimator : None, "difference", or an estimator object
         None: `step` takes measured q and dq. Otherwise `step` takes q only and the
         velocities come from a filtered finite difference
         (`smcarm.simulation.estimators.Difference`, default: unfiltered) or an
         extended Kalman filter on the controller's model
-        (`smcarm.simulation.estimators.EKF`; needs its measurement noise, e.g.
-        ``EKF(encoder_counts=4096)``).
+        (`smcarm.simulation.estimators.EKF`; it needs its measurement noise, e.g.
+        ``EKF(encoder_counts=4096)``, so ``"ekf"`` alone is refused with that call).
 
     All joint vectors have shape (n,), n = ``arm.n_joints``, dtype float64.
     """
@@ -235,8 +241,7 @@ class DiscreteController:
                                  f"({type(self.estimator).__name__})")
             dq = self._zeros
         elif dq is None:
-            raise ValueError("dq is needed: this controller has no estimator (give "
-                             "estimator='difference' or 'ekf' to estimate it)")
+            raise ValueError(NO_DQ)
         elif dq.__class__ is not np.ndarray or dq.dtype != np.float64 or dq.shape != self._shape:
             dq = _vec(dq, self._shape, "dq")
         status = deploy_step(self._code, self._cp, self._rp, self._ep, self._buf, float(t), q, dq,
@@ -261,7 +266,7 @@ class DiscreteController:
                                  f"({type(self.estimator).__name__})")
             dq = q
         elif dq is None:
-            raise ValueError("dq is needed: this controller has no estimator")
+            raise ValueError(NO_DQ)
         else:
             dq = _samples(dq, (t.size, n), "dq")
         out = np.empty((t.size, n))

@@ -1,5 +1,6 @@
 """Performance indices (thesis 5.4–5.7, docs/thesis.md#indices), per joint, on sampled signals, and the
-chattering spectrum of the torque (`torque_spectrum`).
+chattering spectrum of the torque (`torque_spectrum`, and `chatter`: whether it has a
+chattering peak).
 
 The thesis evaluates its indices on a 0.05 s grid; here a grid index is the
 trapezoidal rule on that grid. The "dense" indices come from integrals carried along
@@ -72,26 +73,20 @@ def grid_indices(t, dt: float) -> np.ndarray:
 CHATTER_MIN_HZ = 10.0
 
 
-def torque_spectrum(t, u, t0: float = 0.0, f_min: float = CHATTER_MIN_HZ) -> tuple[float, float]:
-    """The chattering spectrum's peak: (frequency in Hz, amplitude in the unit of ``u``).
+#: A chatter peak must reach this fraction of the torque's RMS (after the transient):
+#: below it, the band holds only the leakage of the tracking torque and rounding.
+CHATTER_MIN_RATIO = 1e-3
 
-    The amplitude spectrum of ``u`` over t >= ``t0`` (after the transient), its mean
-    and linear trend removed, Hann-windowed: A_k = c_k |Σ w_n u_n e^{-2πikn/N}| / Σ w_n
-    with c_k = 2 (c = 1 at 0 Hz and the Nyquist frequency), so that a sinusoid of
-    amplitude a on a frequency bin reads a. The peak is taken over frequencies
-    >= ``f_min``, up to the Nyquist frequency of the output spacing: a controller that
-    switches faster than the output is sampled shows up aliased below it. Frequency
-    resolution 1 / (t_end - t0). Returns (nan, nan) with fewer than 8 samples after
-    ``t0`` or no frequency >= ``f_min``; (nan, 0.0) for a signal without any content
-    there. Samples that are not equally spaced are first interpolated onto an even
-    grid of the same count.
-    """
+
+def _spectrum(t, u, t0: float):
+    """(freq, amplitude spectrum, u after t0) as `torque_spectrum` documents; None with
+    fewer than 8 samples after ``t0`` or a non-finite sample."""
     t, u = np.asarray(t, float), np.asarray(u, float)
     sel = t >= t0
     t, u = t[sel], u[sel]
     n = t.size
     if n < 8 or not np.all(np.isfinite(u)):
-        return float("nan"), float("nan")
+        return None
     span = t[-1] - t[0]
     dt = span / (n - 1)
     if not np.allclose(np.diff(t), dt, rtol=1e-6, atol=0.0):
@@ -104,6 +99,31 @@ def torque_spectrum(t, u, t0: float = 0.0, f_min: float = CHATTER_MIN_HZ) -> tup
     spectrum[1:] *= 2.0
     if n % 2 == 0:
         spectrum[-1] /= 2.0  # the Nyquist bin is not split between +f and -f
+    return freq, spectrum, u
+
+
+def torque_spectrum(t, u, t0: float = 0.0, f_min: float = CHATTER_MIN_HZ) -> tuple[float, float]:
+    """The band's largest spectral value: (frequency in Hz, amplitude in the unit of ``u``).
+
+    The amplitude spectrum of ``u`` over t >= ``t0`` (after the transient), its mean
+    and linear trend removed, Hann-windowed: A_k = c_k |Σ w_n u_n e^{-2πikn/N}| / Σ w_n
+    with c_k = 2 (c = 1 at 0 Hz and the Nyquist frequency), so that a sinusoid of
+    amplitude a on a frequency bin reads a. The peak is taken over frequencies
+    >= ``f_min``, up to the Nyquist frequency of the output spacing: a controller that
+    switches faster than the output is sampled shows up aliased below it. Frequency
+    resolution 1 / (t_end - t0). Returns (nan, nan) with fewer than 8 samples after
+    ``t0`` or no frequency >= ``f_min``; (nan, 0.0) for a signal without any content
+    there. Samples that are not equally spaced are first interpolated onto an even
+    grid of the same count.
+
+    This is the ``chatter_frequency`` / ``chatter_amplitude`` metric record. For a smooth
+    torque it is the band's lower edge (the tail of the tracking torque's spectrum):
+    `chatter` decides whether there is a chattering peak at all.
+    """
+    got = _spectrum(t, u, t0)
+    if got is None:
+        return float("nan"), float("nan")
+    freq, spectrum, u = got
     band = freq >= f_min
     if not band.any():
         return float("nan"), float("nan")
@@ -112,3 +132,40 @@ def torque_spectrum(t, u, t0: float = 0.0, f_min: float = CHATTER_MIN_HZ) -> tup
     if amplitude <= 1e-12 * max(1.0, float(np.max(np.abs(u)))):
         return float("nan"), 0.0
     return float(freq[k]), amplitude
+
+
+def chatter(t, u, t0: float = 0.0, f_min: float = CHATTER_MIN_HZ,
+            min_ratio: float = CHATTER_MIN_RATIO) -> tuple[float, float]:
+    """The chattering peak of ``u`` (frequency in Hz, amplitude), or (nan, nan) for none.
+
+    The spectrum is `torque_spectrum`'s. A bin k of the band (f >= ``f_min``) is a
+    chattering peak when
+
+    * it is a local maximum inside the band: A_k > A_{k-1} and A_k >= A_{k+1}, where
+      k-1 is in the band too (the band's lowest bin never is a peak: there a smooth
+      torque's spectrum is merely still falling), and the Nyquist bin needs no bin
+      above (switching every output sample is a tone there);
+    * A_k >= ``min_ratio`` × RMS of ``u`` over t >= ``t0`` (`CHATTER_MIN_RATIO`,
+      0.1 %: leakage and rounding stay below it).
+
+    Of those, the largest. A smooth controller's torque has none: its records'
+    ``chatter_frequency`` is the band's lower edge, this returns (nan, nan).
+    """
+    got = _spectrum(t, u, t0)
+    if got is None:
+        return float("nan"), float("nan")
+    freq, spectrum, u = got
+    first = int(np.searchsorted(freq, f_min))  # the band's lowest bin
+    if first + 1 >= freq.size:
+        return float("nan"), float("nan")
+    a = spectrum[first + 1:]
+    below = spectrum[first:-1]
+    above = np.append(spectrum[first + 2:], -np.inf)
+    peaks = np.flatnonzero((a > below) & (a >= above))
+    if peaks.size == 0:
+        return float("nan"), float("nan")
+    k = peaks[np.argmax(a[peaks])]
+    rms = float(np.sqrt(np.mean(np.square(u))))
+    if not a[k] >= min_ratio * rms or a[k] <= 0.0:
+        return float("nan"), float("nan")
+    return float(freq[first + 1 + k]), float(a[k])

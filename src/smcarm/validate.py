@@ -23,12 +23,13 @@ import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from smcarm.backends.plant import PlantOptions
-from smcarm.scenario.schema import Scenario
-from smcarm.simulation.settings import Sampled
+if TYPE_CHECKING:  # `smcarm validate --help` reads the tolerances below, nothing more
+    from smcarm.backends.plant import PlantOptions
+    from smcarm.scenario.schema import Scenario
 
 #: Indices checked, each a solver-carried "dense" integral (`smcarm.simulation.kernel.QUAD`).
 CHECKED = ("IAE", "ITAE", "ISE", "ITSE", "energy", "effort")
@@ -56,6 +57,8 @@ class Agreement:
 
 def check_scenario(scenario: Scenario) -> None:
     """Refuse, with one line, what cannot be validated (before any run)."""
+    from smcarm.simulation.settings import Sampled
+
     if scenario.plant.model != "physical":
         raise ValueError(f"validate compares against MuJoCo's rigid-body dynamics, which is the "
                          f"physically correct model; this scenario's arm.model is "
@@ -70,10 +73,11 @@ def check_scenario(scenario: Scenario) -> None:
                          "electrical dynamics, which MuJoCo's plant does not have: remove "
                          "the [motors] table to validate the arm")
 
+    from smcarm._validate import number
     from smcarm.scenario.schema import _divides
     if not _divides(scenario.engine.timestep, scenario.settings.period):
         raise ValueError(f"plant.timestep must divide the controller period (1/rate = "
-                         f"{scenario.settings.period:g} s), got {scenario.engine.timestep:g}")
+                         f"{number(scenario.settings.period)} s), got {number(scenario.engine.timestep)}")
     try:
         import mujoco  # noqa: F401
     except ImportError:

@@ -16,6 +16,7 @@ from numba.core.registry import CPUDispatcher
 
 from _rigid_body import Ours, chain_named, rel, states
 
+from smcarm import _jit
 from smcarm.model import rbda
 
 ARMS = ("planar3", "ur5", "panda", "mixed")
@@ -189,6 +190,7 @@ def test_work_size_is_one_formula_from_python_and_kernels():
 def test_kernels_compile_without_reference_counting():
     """With numba's runtime off a kernel cannot allocate: an array creation inside one
     would fail to compile. Every kernel here must be compiled that way."""
+    _jit.materialize()  # kernels are numba dispatchers from their first use on
     found = {name: d for name, d in vars(rbda).items() if isinstance(d, CPUDispatcher)}
     assert {"forward_dynamics", "inverse_dynamics", "slotine_li", "gravity", "mass_matrix",
             "coriolis_matrix", "tip_pose", "jacobian", "kinetic_energy", "potential_energy",

@@ -406,7 +406,7 @@ def test_friction_figure_only_for_controllers_that_estimate_it():
         q for q in F.QUANTITIES if q != "friction_estimate"]
     assert "friction_estimate" in F.joint_figure_quantities([plain, estimating])
     ax = F.plot_joints({"a": estimating, "b": plain}, "friction_estimate")[0]
-    assert [line.get_label() for line in labelled_lines(ax)] == ["a"]
+    assert [line.get_label() for line in labelled_lines(ax)] == ["AF-STSMC (a)"]
 
 
 def test_result_plot_delegates_and_accepts_axes():
@@ -432,3 +432,61 @@ def test_two_labels_of_one_controller_get_two_colours():
     colours = [line.get_color() for line in lines]
     assert len(set(colours)) == 3
     assert colours[0] == F.CONTROLLER_COLOURS["afstsmc"] and colours[2] == F.CONTROLLER_COLOURS["smc"]
+
+
+# -- display labels and joint names ---------------------------------------------------------
+
+@pytest.mark.parametrize("label, controller, shown", [
+    ("ctc", "ctc", "CTC"), ("afstsmc", "afstsmc", "AF-STSMC"), ("pd", "pid", "PID (pd)"),
+    ("afstsmc-retuned", "afstsmc", "AF-STSMC-retuned"), ("smc_fast", "smc", "SMC_fast"),
+    ("baseline", "smc", "SMC (baseline)"), ("smcx", "smc", "SMC (smcx)"),
+    ("mine", "mine", "MINE"), ("stsmc", None, "ST-SMC"), ("other", None, "other")])
+def test_display_label_is_one_rule_for_every_label(label, controller, shown):
+    assert F.display_label(label, controller) == shown
+
+
+def test_legend_names_every_controller_the_same_way():
+    """The panda preset's labels: registry names (ctc) and a label of its own (pd, a PID)."""
+    results = {"ctc": fake_result(2, "ctc"), "pd": fake_result(2, "pid"),
+               "afstsmc-retuned": fake_result(2)}
+    fig = F.joint_figure(results, "error")
+    (legend,) = fig.legends
+    assert [t.get_text() for t in legend.get_texts()] == ["CTC", "PID (pd)", "AF-STSMC-retuned"]
+
+
+def test_panels_are_titled_with_the_arm_joint_names():
+    names = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint")
+    r = dataclasses.replace(fake_result(3), joint_names=names)
+    fig = F.joint_figure({"afstsmc": r}, "tracking")
+    assert [ax.get_title(loc="left") for ax in fig.axes] == list(names)
+    assert [ax.get_ylabel() for ax in fig.axes] == [f"q{F.subscript(j)} (rad)" for j in (1, 2, 3)]
+    # the titles take room of their own: no panel title overlaps the panel above it
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    for upper, lower in zip(fig.axes, fig.axes[1:]):  # the title is in the panel's tight box
+        assert lower.get_tightbbox(renderer).y1 < upper.get_window_extent(renderer).y0
+    # names given win; generic names (a planar arm's joint1, joint2, ...) draw no titles
+    axes = F.plot_joints(r, "error", names=["a", "b", "c"])
+    assert [ax.get_title(loc="left") for ax in axes] == ["a", "b", "c"]
+    planar = dataclasses.replace(fake_result(2), joint_names=("joint1", "joint2"))
+    assert [ax.get_title(loc="left") for ax in F.joint_figure(planar).axes] == ["", ""]
+    with pytest.raises(ValueError, match="one name per joint"):
+        F.plot_joints(r, "error", names=["a", "b"])
+
+
+def test_a_figure_job_carries_the_scenario_joint_names(tmp_path):
+    """A run reused from an older file has no names; the job takes the scenario's."""
+    from smcarm.report.summary import figure_jobs
+    from smcarm.scenario import load
+
+    sc = load("panda")
+
+    class Run:
+        label, result = "ctc", fake_result(7, "ctc")
+
+    (job, *_) = figure_jobs(sc, [Run()], tmp_path, {})
+    assert job.kwargs["names"] == list(sc.plant.joint_names)
+    assert F.joint_figure({"ctc": Run.result}, **job.kwargs).axes[0].get_title(loc="left") \
+        == sc.plant.joint_names[0]

@@ -563,3 +563,26 @@ def test_bad_set_value_names_the_option_not_a_file_line():
     msg = str(exc.value)
     assert msg.startswith("physical.toml (--set arm.masses): arm.masses[0] must be"), msg
     assert not re.match(r"^physical\.toml:\d+", msg)
+
+
+# -- numbers in messages are shown as given, not rounded -------------------------------------
+
+def test_a_rejected_value_is_printed_with_all_its_digits():
+    """``:g`` printed 10.00005 as 10, which is a whole number of periods."""
+    with pytest.raises(ScenarioError, match=r"--set simulation\.t_final.*\(1/rate = 0\.0001 s\), "
+                       r"got 10\.00005$"):
+        load("thesis-corrected", ["simulation.t_final=10.00005"])
+    with pytest.raises(ScenarioError, match=r"got 1\.0000123$"):  # :g showed 1.00001
+        load("thesis-corrected", ["simulation.t_final=1.0000123"])
+
+
+@pytest.mark.parametrize("x, text", [(10.00005, "10.00005"), (10.0, "10"), (1e-4, "0.0001"),
+                                     (1 / 3, "0.3333333333333333"), (2.5e-7, "2.5e-07"),
+                                     (1e20, "1e+20"), (-3, "-3"), (math.inf, "inf"),
+                                     ("ten", "'ten'")])
+def test_number_is_the_shortest_exact_text(x, text):
+    from smcarm._validate import number
+
+    assert number(x) == text
+    if isinstance(x, float) and math.isfinite(x):
+        assert float(number(x)) == x

@@ -374,8 +374,8 @@ def test_save_then_load_gives_the_same_result(afstsmc_run, tmp_path):
     for name in ("t", "q", "dq", "qd", "dqd", "tau", "fhat", "friction", "s", "integrals",
                  "controller_state"):
         np.testing.assert_array_equal(getattr(back, name), getattr(r, name))
-    assert (back.controller, back.status, back.message, back.state_labels) == \
-        (r.controller, r.status, r.message, r.state_labels)
+    assert (back.controller, back.status, back.message, back.state_labels, back.joint_names) == \
+        (r.controller, r.status, r.message, r.state_labels, r.joint_names)
     a, b = back.metrics(), r.metrics()
     assert [{k: x for k, x in m.items() if k != "value"} for m in a] == \
         [{k: x for k, x in m.items() if k != "value"} for m in b]
@@ -407,8 +407,23 @@ def test_export_csv_and_mat(afstsmc_run, tmp_path):
     for k, name in enumerate(cols):
         np.testing.assert_array_equal(table[:, k], cols[name])  # %.17g: exact
     data = loadmat(mat)
-    for name, values in cols.items():
-        np.testing.assert_array_equal(data[name].ravel(), values)
+    n, size = r.n_joints, r.t.size
+    assert data["t"].shape == (size, 1)
+    np.testing.assert_array_equal(data["t"].ravel(), r.t)
+    for name in ("q", "dq", "qd", "dqd", "e", "s", "tau", "fhat", "friction"):  # N×n matrices
+        assert data[name].shape == (size, n), name
+        np.testing.assert_array_equal(data[name], getattr(r, name))
+    np.testing.assert_array_equal(data["int_IAE"][-1], r.integral("IAE"))
+    assert [str(x[0]) for x in data["joint_names"].ravel()] == list(r.joint_names) \
+        == ["joint1", "joint2"]
+    assert data["controller_state"].shape == (size, len(r.state_labels))
+    assert [str(x[0]) for x in data["state_labels"].ravel()] == list(r.state_labels)
+    assert str(data["controller"][0]) == r.controller
+    assert not {"q1", "q2", "dq1", "tau1", "tau2"} & set(data)  # one matrix, not a column each
     with pytest.raises(ValueError, match="formats must hold"):
         r.export(tmp_path / "run", ("xlsx",))
+    named = dataclasses.replace(r, joint_names=("shoulder", "elbow"))
+    (other,) = named.export(tmp_path / "named", ("mat",))
+    assert [str(x[0]) for x in loadmat(other)["joint_names"].ravel()] == ["shoulder", "elbow"]
+    other.unlink()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv", "run.mat"]

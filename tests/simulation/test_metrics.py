@@ -325,3 +325,60 @@ def test_result_metrics_carry_the_spectrum_beside_tv():
         assert r.metric("chatter_frequency", j) == freq
         assert r.metric("chatter_amplitude", j) == amp
         assert 10.0 <= freq <= 500.0 and amp > 0
+
+
+# -- the chattering peak (docs/guide/metrics.md#chatter) ------------------------------------
+
+SMOOTH = 40 * np.sin(2 * np.pi * 1.0 * T_TAU) + 5 * np.sin(2 * np.pi * 3.0 * T_TAU) + 2.0
+
+
+def test_a_smooth_torque_has_no_chattering_peak():
+    """The band's raw peak of a smooth torque is its lower edge; `chatter` finds none."""
+    freq, amp = mx.torque_spectrum(T_TAU, SMOOTH, t0=2.0)
+    assert freq == pytest.approx(mx.CHATTER_MIN_HZ, abs=1 / 8.0) and amp > 0  # the edge
+    assert all(math.isnan(x) for x in mx.chatter(T_TAU, SMOOTH, t0=2.0))
+    ramp = SMOOTH + 3.0 * T_TAU ** 2                                        # and a drift
+    assert all(math.isnan(x) for x in mx.chatter(T_TAU, ramp, t0=2.0))
+
+
+@pytest.mark.parametrize("f, a", [(137.0, 0.5), (42.0, 3.0), (250.0, 0.05)])
+def test_a_sinusoid_in_the_band_is_the_chattering_peak(f, a):
+    u = SMOOTH + a * np.sin(2 * np.pi * f * T_TAU + 0.3)
+    freq, amp = mx.chatter(T_TAU, u, t0=2.0)
+    assert freq == pytest.approx(f, abs=1e-9)
+    assert amp == pytest.approx(a, rel=0.01, abs=2e-4)
+    assert (freq, amp) == mx.torque_spectrum(T_TAU, u, t0=2.0)  # the band's largest bin too
+
+
+def test_a_tone_below_the_stated_amplitude_is_no_peak():
+    rms = float(np.sqrt(np.mean(np.square(SMOOTH[T_TAU >= 2.0]))))
+    for ratio, found in ((0.5 * mx.CHATTER_MIN_RATIO, False), (2 * mx.CHATTER_MIN_RATIO, True)):
+        u = SMOOTH + ratio * rms * np.sin(2 * np.pi * 137.0 * T_TAU)
+        assert math.isnan(mx.chatter(T_TAU, u, t0=2.0)[0]) is not found, ratio
+
+
+def test_switching_every_sample_is_a_peak_at_the_nyquist_frequency():
+    u = SMOOTH + np.where(np.arange(T_TAU.size) % 2 == 0, 1.0, -1.0)
+    freq, amp = mx.chatter(T_TAU, u, t0=2.0)
+    assert abs(freq - FS / 2) <= 1 / 8.0 and amp == pytest.approx(1.0, rel=1e-3)
+
+
+def test_a_peak_at_the_band_edge_is_not_chattering_but_one_above_it_is():
+    """A tone on the band's lowest bin is indistinguishable from a smooth torque's falling
+    tail there: never a peak. One bin higher it is."""
+    edge = mx.CHATTER_MIN_HZ
+    assert math.isnan(mx.chatter(T_TAU, SMOOTH + np.sin(2 * np.pi * edge * T_TAU), 2.0)[0])
+    above = edge + 1 / 8.0
+    freq, _ = mx.chatter(T_TAU, SMOOTH + np.sin(2 * np.pi * above * T_TAU), 2.0)
+    assert freq == pytest.approx(above)
+
+
+def test_result_chatter_is_per_joint():
+    arm = smcarm.Arm.thesis()
+    r = smcarm.simulate(arm, smcarm.SMC.preset("table-5.4"), friction=smcarm.Friction.thesis(),
+                        settings=smcarm.Sampled(rate=1000.0), t_final=4.0)
+    freq, amp = r.chatter(2.0)
+    assert freq.shape == amp.shape == (2,)
+    for j in range(2):
+        assert (freq[j], amp[j]) == mx.chatter(r.t, r.tau[:, j], 2.0)
+        assert 10.0 < freq[j] <= 500.0 and amp[j] > 0  # SMC's sgn(s) chatters

@@ -37,6 +37,7 @@ import numpy as np
 from numba import njit
 
 from smcarm._jit import OPTIONS
+from smcarm._validate import number
 from smcarm.control.base import Controller
 from smcarm.control.references import Reference, reference
 from smcarm.deploy import DiscreteController
@@ -109,11 +110,11 @@ def simulate_mujoco(arm: Arm, controller: Controller, *, reference: Reference,
     sub = int(round(period / timestep))
     if sub < 1 or not math.isclose(sub * timestep, period, rel_tol=1e-9):
         raise ValueError(f"plant.timestep must divide the controller period "
-                         f"({period:g} s), got {timestep:g}")
+                         f"({number(period)} s), got {number(timestep)}")
     samples = int(round(t_final * settings.rate))
     if not math.isclose(samples / settings.rate, t_final, rel_tol=1e-9):
         raise ValueError(f"t_final must be a whole number of controller periods "
-                         f"(1/rate = {period:g} s), got {t_final:g}")
+                         f"(1/rate = {number(period)} s), got {number(t_final)}")
     if samples % settings.output_every:
         raise ValueError(f"output_every must divide the number of samples ({samples}), "
                          f"got {settings.output_every}")

@@ -27,12 +27,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from smcarm import _validate as v
 from smcarm._jit import kernel
+
+if TYPE_CHECKING:  # python-control (and scipy.signal under it) is imported by the methods
+    import control
 
 #: Layout of the packed parameter vector ``mp``.
 MOTOR_FIELDS = ("inertia", "resistance", "inductance", "damping", "torque_constant",
@@ -171,6 +174,8 @@ class Motor:
 
         Motor-shaft quantities; the voltage limit is not part of the linear model.
         """
+        import control
+
         ja, ra, la, b = self.inertia, self.resistance, self.inductance, self.damping
         kt, kv = self.torque_constant, self.back_emf_constant
         a = [[-ra / la, -kv / la], [kt / ja, -b / ja]]
@@ -184,6 +189,8 @@ class Motor:
 
         With Table 3.3 this is 1.25 / (0.0038 s² + 0.1827 s + 1.5856) (3.81).
         """
+        import control
+
         den = np.polyadd(np.polymul([self.inductance, self.resistance],
                                     [self.inertia, self.damping]),
                          [self.torque_constant * self.back_emf_constant])
@@ -191,6 +198,8 @@ class Motor:
 
     def first_order_transfer_function(self) -> control.TransferFunction:
         """w/Va with La neglected: kt / (Ra J s + Ra B + kt kv)."""
+        import control
+
         ra = self.resistance
         den = [ra * self.inertia, ra * self.damping + self.torque_constant * self.back_emf_constant]
         return control.tf([self.torque_constant], den, inputs="Va", outputs="w",
@@ -198,6 +207,8 @@ class Motor:
 
     def step_response(self, t=None) -> control.TimeResponseData:
         """Speed response to a 1 V step of Va (`transfer_function`); ``t`` as python-control's ``timepts``."""
+        import control
+
         return control.step_response(self.transfer_function(), timepts=t)
 
 

@@ -68,6 +68,46 @@ def controller_label(name: str) -> str:
     return CONTROLLER_LABELS.get(name, name.upper())
 
 
+def display_label(label: str, controller: str | None = None) -> str:
+    """How a legend names a scenario's controller ``label`` (of registry type
+    ``controller``), one rule for every label: the law's display name
+    (`controller_label`) first, the label's own words after it.
+
+    * the type's registry name (``"ctc"``): the display name (``"CTC"``);
+    * the type's name and a suffix (``"afstsmc-retuned"``): the display name and the
+      suffix as written (``"AF-STSMC-retuned"``);
+    * any other label (``"pd"`` of type pid): the display name and the label in
+      parentheses (``"PID (pd)"``); as written when the type is not known.
+    """
+    if controller is None:
+        return controller_label(label) if label in CONTROLLER_LABELS else label
+    if label == controller:
+        return controller_label(controller)
+    if label.startswith(controller) and label[len(controller)] in "-_ .":
+        return controller_label(controller) + label[len(controller):]
+    return f"{controller_label(controller)} ({label})"
+
+
+def joint_names(results) -> tuple[str, ...] | None:
+    """The joint names the panels are titled with: the first result's (an arm built from a
+    URDF or a shipped model names its joints), None for generic ones (``joint1`` …)."""
+    if hasattr(results, "controller"):
+        first = results
+    elif isinstance(results, Mapping):
+        first = next(iter(results.values()), None)
+    else:
+        first = next(iter(results), None)
+    return specific_names(getattr(first, "joint_names", ()))
+
+
+def specific_names(names) -> tuple[str, ...] | None:
+    """``names`` as a tuple, or None when empty or generic (``joint1``, ``joint2``, …)."""
+    names = tuple(str(x) for x in (names or ()))
+    if not names or names == tuple(f"joint{j + 1}" for j in range(len(names))):
+        return None
+    return names
+
+
 # -- helpers ---------------------------------------------------------------------------
 
 def new_figure(figsize=FIGSIZE, dpi: int = DPI, layout=None) -> "Figure":
@@ -431,14 +471,17 @@ def joint_grid(n_joints: int) -> tuple[int, int]:
     return math.ceil(n_joints / cols), cols
 
 
-def joint_axes(n_joints: int, *, fig=None, title: str | None = None, legend: bool = False):
+def joint_axes(n_joints: int, *, fig=None, title: str | None = None, legend: bool = False,
+               names: bool = False):
     """A figure with one panel per joint on a shared time axis; returns (fig, axes),
     ``axes`` an array of ``n_joints`` axes (unused grid cells are removed). ``title``
-    and ``legend`` leave room above the panels for a title and a one-row legend."""
+    and ``legend`` leave room above the panels for a title and a one-row legend;
+    ``names`` above each panel for its joint's name."""
     rows, cols = joint_grid(n_joints)
     width = 7.0 if cols == 1 else 11.0
-    top = 0.15 + (0.3 if title else 0.0) + (0.3 if legend else 0.0)
-    height = top + 0.55 + 1.75 * rows
+    named = 0.2 if names else 0.0
+    top = 0.15 + (0.3 if title else 0.0) + (0.3 if legend else 0.0) + named
+    height = top + 0.55 + (1.75 + named) * rows
     fig = fig or new_figure((width, height))
     grid = fig.subplots(rows, cols, sharex=True, squeeze=False)
     axes = grid.ravel()
@@ -451,20 +494,23 @@ def joint_axes(n_joints: int, *, fig=None, title: str | None = None, legend: boo
         if col:
             col[-1].set_xlabel("time t (s)")
             col[-1].xaxis.set_tick_params(labelbottom=True)
-    _margins(fig, left=0.8, right=0.2, top=top, bottom=0.55, hspace=0.12, wspace=0.22 * cols)
+    _margins(fig, left=0.8, right=0.2, top=top, bottom=0.55, hspace=0.12 + named / 1.75,
+             wspace=0.22 * cols)
     if title:
         fig.suptitle(title, y=1 - 0.08 / height, va="top", fontsize="medium")
     return fig, axes[:n_joints]
 
 
 def plot_joints(results, quantity: str = "tracking", *, axes=None, reduce: bool = True,
-                labels: Mapping[str, str] | None = None):
+                labels: Mapping[str, str] | None = None, names=None):
     """Draw ``quantity`` (a key of `QUANTITIES`) of every result, one panel per joint.
 
     ``results``: one `Result`, a sequence, or a label → `Result` mapping (the labels
-    name the lines; by default the controllers' names). ``axes``: one axes per joint
+    name the lines, as `display_label` writes them). ``axes``: one axes per joint
     to draw into; None makes a figure (`joint_axes`). Returns the array of axes.
-    Every panel's y label names the joint's signal and its unit."""
+    Every panel's y label names the joint's signal and its unit; its title the
+    joint's name, ``names`` (n strings) or the arm's (`joint_names`: a URDF's or a
+    shipped model's; planar arms have none)."""
     spec = _quantity(quantity)
     if hasattr(results, "controller"):
         named = {results.controller: results}
@@ -476,8 +522,11 @@ def plot_joints(results, quantity: str = "tracking", *, axes=None, reduce: bool 
         raise ValueError("results must hold at least one Result")
     items = list(named.items())
     n = items[0][1].n_joints
+    names = joint_names(items[0][1]) if names is None else specific_names(names)
+    if names is not None and len(names) != n:
+        raise ValueError(f"names must hold one name per joint ({n}), got {len(names)}")
     if axes is None:
-        _, axes = joint_axes(n)
+        _, axes = joint_axes(n, names=names is not None)
     axes = np.atleast_1d(np.asarray(axes, dtype=object)).ravel()
     if axes.size < n:
         raise ValueError(f"axes must hold one axes per joint ({n}), got {axes.size}")
@@ -495,8 +544,7 @@ def plot_joints(results, quantity: str = "tracking", *, axes=None, reduce: bool 
             if spec.only_if is not None and not np.any(getattr(r, spec.only_if)):
                 continue
             colour = colours[label]
-            name = labels.get(label, label if label != r.controller
-                              else controller_label(r.controller))
+            name = labels.get(label, display_label(label, r.controller))
             if not r.ok:
                 name += f" [{r.status}]"
             if spec.actual is not None:
@@ -505,6 +553,8 @@ def plot_joints(results, quantity: str = "tracking", *, axes=None, reduce: bool 
             _plot(ax, r.t, getattr(r, spec.signal)[:, j], reduce, color=colour,
                   linewidth=width, label=name)
         ax.set_ylabel(f"{spec.symbol}{subscript(j + 1)} ({spec.unit})")
+        if names is not None:
+            ax.set_title(names[j], loc="left", fontsize="small", pad=2)
         if first.t.size > 1:
             ax.set_xlim(first.t[0], first.t[-1])
     return axes[:n]
@@ -527,17 +577,20 @@ def line_colours(items) -> dict[str, str]:
 
 
 def joint_figure(results, quantity: str = "tracking", *, reduce: bool = True,
-                 labels: Mapping[str, str] | None = None, title: str | None = None) -> "Figure":
-    """One figure: ``quantity`` of every result, one panel per joint (`plot_joints`),
-    a title and one legend for all panels above them."""
+                 labels: Mapping[str, str] | None = None, title: str | None = None,
+                 names=None) -> "Figure":
+    """One figure: ``quantity`` of every result, one panel per joint (`plot_joints`;
+    each titled with its joint's name where the arm has names, or ``names``), a title
+    and one legend for all panels above them."""
     spec = _quantity(quantity)
     named = results if isinstance(results, Mapping) else None
     first = (next(iter(named.values())) if named else
              (results if hasattr(results, "controller") else list(results)[0]))
     n = first.n_joints
     title = title or (f"{spec.title}, joints 1–{n}" if n > 1 else spec.title)
-    fig, axes = joint_axes(n, title=title, legend=True)
-    plot_joints(results, quantity, axes=axes, reduce=reduce, labels=labels)
+    names = joint_names(first) if names is None else specific_names(names)
+    fig, axes = joint_axes(n, title=title, legend=True, names=names is not None)
+    plot_joints(results, quantity, axes=axes, reduce=reduce, labels=labels, names=names)
     handles, names = axes[0].get_legend_handles_labels()
     if spec.actual is not None:
         from matplotlib.lines import Line2D

@@ -193,6 +193,15 @@ def _settings_text(sc, run) -> str:
     return f"continuous DP5: rtol {st['rtol']:g}, atol {st['atol']:g}, step budget {st['max_steps']}"
 
 
+def _dense(result, metric: str, joint: int, transient: float):
+    """A dense index as the tables show it: the chatter columns hold the chattering peak
+    (`smcarm.Result.chatter`, NaN for none), the records the band's largest value."""
+    if metric in ("chatter_frequency", "chatter_amplitude"):
+        freq, amp = result.chatter(transient)
+        return float((freq if metric == "chatter_frequency" else amp)[joint - 1])
+    return result.metric(metric, joint, "dense")
+
+
 def _preset_section(doc, rep, preset, figs, root):
     sc = rep.scenarios[preset]
     doc.h(1, f"Preset {preset}")
@@ -222,15 +231,16 @@ def _preset_section(doc, rep, preset, figs, root):
                          *((run.result.metric(m, j, "0.05") if ok and m in on_grid else None)
                            for m in metrics)])
             rows.append(["", "ours dense",
-                         *((run.result.metric(m, j, "dense") if ok else None) for m in metrics)])
+                         *((_dense(run.result, m, j, sc.metrics.transient) if ok else None)
+                           for m in metrics)])
         doc.table(["controller", "values"] + heads, rows,
                   f"Table 5.{4 + j} (link {j}), {preset}: the thesis's printed value (thesis) "
                   f"beside ours on its 0.05 s grid (ours 0.05 s) and on the solver's dense "
                   f"output (ours dense). IAE, ITAE (rad·s, "
                   f"rad·s²), ISE, ITSE (rad²·s, rad²·s²); TV = total variation of tau (N·m); "
-                  f"chatter = the torque's dominant frequency at or above {CHATTER_MIN_HZ:g} Hz "
-                  f"after {sc.metrics.transient:g} s and its "
-                  f"amplitude; energy = ∫tau·dq dt (J)")
+                  f"chatter = the torque's chattering peak at or above {CHATTER_MIN_HZ:g} Hz "
+                  f"after {sc.metrics.transient:g} s and its amplitude (– for none, "
+                  f"docs/guide/metrics.md#chatter); energy = ∫tau·dq dt (J)")
     extra = [label for label in labels if label not in thesis.CONTROLLERS]
     for label in extra:
         run = rep.runs[(preset, label)]

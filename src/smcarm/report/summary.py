@@ -60,7 +60,7 @@ def n_joints(runs) -> int:
 def explain(scenario) -> list[str]:
     """What the columns mean, with their units (printed above the results table)."""
     m = scenario.metrics
-    from smcarm.metrics import CHATTER_MIN_HZ
+    from smcarm.metrics import CHATTER_MIN_HZ, CHATTER_MIN_RATIO
     motors = scenario.motors is not None
     torque = "torque tau demanded of the motors' drive" if motors else "applied torque tau"
     energy = ("energy: ∫N kt i·dq dt, the mechanical work of the motors' torque at the joints "
@@ -75,16 +75,27 @@ def explain(scenario) -> list[str]:
         "RMS e over the output samples (rad)",
         f"TV: total variation of the {torque}, Σ|tau(k+1) − tau(k)| over the output "
         "samples (N·m): the chattering measure",
-        f"chatter f, amplitude: the dominant frequency of tau at or above "
+        f"chatter f, amplitude: the chattering peak of tau at or above "
         f"{CHATTER_MIN_HZ:g} Hz after t = {m.transient:g} s (Hz) and its amplitude (N·m), "
-        f"from a Hann-windowed FFT up to the output Nyquist frequency; a peak at the band's "
-        f"lower edge with a small amplitude means no distinct chattering",
+        f"from a Hann-windowed FFT up to the output Nyquist frequency: a local maximum "
+        f"inside the band (not its lower edge) of at least {100 * CHATTER_MIN_RATIO:g} % "
+        f"of the torque's RMS; – for none (a smooth torque). metrics.json keeps the band's "
+        f"largest value (chatter_frequency, chatter_amplitude)",
         energy,
     ]
 
 
 def _records(run) -> dict:
-    return {(r["metric"], r["joint"], r["grid"]): r["value"] for r in run.records()}
+    """The run's records by (metric, joint, grid) as the tables show them: the chatter
+    columns hold the chattering peak (`smcarm.Result.chatter`, NaN: none), where the
+    records keep the band's largest value."""
+    out = {(r["metric"], r["joint"], r["grid"]): r["value"] for r in run.records()}
+    if ("chatter_frequency", 1, "dense") in out:
+        freq, amp = run.result.chatter(run.scenario.metrics.transient)
+        for j in range(freq.size):
+            out[("chatter_frequency", j + 1, "dense")] = float(freq[j])
+            out[("chatter_amplitude", j + 1, "dense")] = float(amp[j])
+    return out
 
 
 # -- stdout -------------------------------------------------------------------------------
@@ -101,8 +112,8 @@ def results_text(scenario, runs) -> str:
     from smcarm.metrics import CHATTER_MIN_HZ
     head.append("  IAE ∫|e| dt (rad·s), ISE ∫e² dt (rad²·s), max|e| after "
                 f"{m.transient:g} s (rad), TV = total variation of tau Σ|Δtau| (N·m),")
-    head.append(f"  chatter: dominant torque frequency ≥ {CHATTER_MIN_HZ:g} Hz after "
-                f"{m.transient:g} s (Hz) and its amplitude (N·m)")
+    head.append(f"  chatter: the torque's chattering peak ≥ {CHATTER_MIN_HZ:g} Hz after "
+                f"{m.transient:g} s (Hz) and its amplitude (N·m); – for none")
     names = ["controller", "joint", "status", "IAE", "ISE", f"max|e|>{m.transient:g}s", "TV",
              "chatter Hz", "chatter N·m"]
     columns = TEXT_COLUMNS
@@ -150,18 +161,21 @@ def figure_jobs(scenario, runs, folder: Path, saved: dict[str, Path], formats=("
     """The figures of a run or comparison: one per quantity (every controller in it, one
     panel per joint) and the fuzzy sets of the fuzzy controllers. ``saved``: label →
     the run's ``.npz`` (the workers load them); runs that failed are left out."""
-    from smcarm.report.figures import QUANTITIES, joint_figure_quantities, membership_data
+    from smcarm.report.figures import (QUANTITIES, joint_figure_quantities, membership_data,
+                                       specific_names)
 
     ok = [run for run in runs if run.result.ok]
     if not ok:
         return []
     results = {run.label: saved.get(run.label, run.result) for run in ok}
     n = n_joints(ok)
+    names = specific_names(scenario.plant.joint_names)  # a run reused from disk may lack them
+    named = {"names": list(names)} if names else {}
     jobs = []
     for q in joint_figure_quantities([run.result for run in ok]):
         spec = QUANTITIES[q]
         jobs.append(FigureJob(folder / spec.file, "joint_figure", results,
-                              {"quantity": q, "title": _title(spec.title, n, scenario)},
+                              {"quantity": q, "title": _title(spec.title, n, scenario), **named},
                               tuple(formats), cost=len(ok) * n))
     bases = {}
     for run in ok:

@@ -463,7 +463,7 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
             raise ctx.error(f"motors.{first}", f"motors.{exc}") from None
     if engine.mujoco and not _divides(engine.timestep, settings.period):
         raise ctx.error("plant.timestep", f"plant.timestep must divide the controller period "
-                        f"(1/rate = {settings.period:g} s), got {engine.timestep:g}")
+                        f"(1/rate = {v.number(settings.period)} s), got {v.number(engine.timestep)}")
     outputs = ctx.build(Outputs, ctx.section(data, "outputs"), "outputs")
 
     ctrl_raw = ctx.section(data, "controllers")
@@ -488,7 +488,7 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
     if isinstance(settings, Sampled) and not math.isclose(round(t_final * settings.rate),
                                                           t_final * settings.rate, rel_tol=1e-9):
         raise ctx.error("simulation.t_final", f"simulation.t_final must be a whole number of controller periods "
-                        f"(1/rate = {1 / settings.rate:g} s), got {t_final:g}")
+                        f"(1/rate = {v.number(1 / settings.rate)} s), got {v.number(t_final)}")
     if isinstance(settings, Sampled) and round(t_final * settings.rate) % settings.output_every:
         raise ctx.error("simulation.output_every", f"simulation.output_every must divide the number "
                         f"of samples ({round(t_final * settings.rate)}), got {settings.output_every}")

@@ -129,8 +129,8 @@ class Motors:
         ticks = int(round(ratio))
         if ticks < 1 or not math.isclose(ratio, ticks, rel_tol=1e-9) or substeps % ticks:
             raise ValueError(f"current_rate must be a whole multiple of the controller rate "
-                             f"({rate:g} Hz) that divides rate × substeps ({rate * substeps:g} Hz), "
-                             f"got {self.current_rate:g}")
+                             f"({v.number(rate)} Hz) that divides rate × substeps "
+                             f"({v.number(rate * substeps)} Hz), got {v.number(self.current_rate)}")
         return ticks
 
     def bandwidth(self, rate: float, substeps: int) -> float:

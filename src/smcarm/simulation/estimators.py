@@ -177,8 +177,11 @@ def resolve(estimator, n: int):
         return estimator
     if estimator == "difference":
         return Difference()
-    if estimator == "ekf":
-        return EKF()  # raises: the EKF needs its measurement noise
+    if estimator == "ekf":  # no default noise: the EKF's gains follow from it
+        raise ValueError("estimator='ekf' needs the measurement noise (measurement_std is "
+                         "needed): give estimator=EKF(encoder_counts=4096) (σ = Δ/√12, "
+                         "Δ = 2π/counts) or estimator=EKF(measurement_std=...) in rad, EKF "
+                         "from smcarm.simulation.estimators; or estimator='difference'")
     raise ValueError(f"estimator must be None, 'difference', 'ekf', Difference(...) or EKF(...), "
                      f"got {estimator!r}")
 

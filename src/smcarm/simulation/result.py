@@ -179,6 +179,15 @@ class Result:
             add("chatter_amplitude", "dense", amp)
         return out
 
+    def chatter(self, transient: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
+        """Per joint, the torque's chattering peak after ``transient`` s
+        (`smcarm.metrics.chatter`): frequencies (Hz) and amplitudes, (n,) each; NaN for a
+        joint whose torque has none (a smooth controller). The ``chatter_frequency``
+        record is the band's raw peak (`smcarm.metrics.torque_spectrum`)."""
+        got = [mx.chatter(self.t, self.tau[:, j], transient) for j in range(self.n_joints)]
+        return (np.array([f for f, _ in got], dtype=float),
+                np.array([a for _, a in got], dtype=float))
+
     def metric(self, metric: str, joint: int, grid: str = "dense", **kw) -> float:
         """One value of `metrics`; e.g. ``metric("IAE", 1, "0.05")``."""
         records = self.metrics(**kw)
@@ -231,7 +240,8 @@ class Result:
         path = Path(path).with_suffix(".npz")
         meta = {"controller": self.controller, "status": self.status, "message": self.message,
                 "stats": self.stats, "settings": self.settings,
-                "state_labels": list(self.state_labels), "n_joints": self.n_joints, "key": key}
+                "state_labels": list(self.state_labels), "n_joints": self.n_joints,
+                "joint_names": list(self.joint_names), "key": key}
         records = self.metrics() if self.ok else []
         text = json.dumps(finite_json({**meta, "metrics": records}), indent=1, allow_nan=False)
         atomic_write(path, lambda f: np.savez(
@@ -268,12 +278,37 @@ class Result:
                        integrals=np.column_stack([data[k_] for k_ in data.files
                                                   if k_.startswith("int_")]),
                        controller_state=state, state_labels=labels, status=meta["status"],
-                       message=meta["message"], stats=stats, settings=settings, **optional)
+                       message=meta["message"], stats=stats, settings=settings,
+                       joint_names=tuple(meta.get("joint_names") or ()), **optional)
+
+    def matrices(self) -> dict:
+        """The trajectories as MATLAB variables (`export`'s ``.mat``): ``t`` (N×1); ``q``,
+        ``dq``, ``qd``, ``dqd``, ``e``, ``s``, ``tau``, ``fhat``, ``friction`` and the
+        optional signals this run has (N×n, column j joint j); ``int_<index>`` for each
+        solver-carried integral (N×n); ``controller_state`` (N×k) with
+        ``state_labels`` (1×k cell); ``joint_names`` (1×n cell) and ``controller``."""
+        n = self.n_joints
+        names = self.joint_names or tuple(f"joint{j + 1}" for j in range(n))
+        out = {"t": self.t.reshape(-1, 1)}
+        for name in ("q", "dq", "qd", "dqd", "e", "s", "tau", "fhat", "friction"):
+            out[name] = np.asarray(getattr(self, name)).reshape(-1, n)
+        for name in OPTIONAL_SIGNALS:
+            value = getattr(self, name)
+            if value is not None:
+                out[name] = np.asarray(value).reshape(-1, n)
+        for k, name in enumerate(QUAD):
+            out[f"int_{name}"] = self.integrals[:, k * n:(k + 1) * n]
+        out["controller_state"] = self.controller_state.reshape(self.t.size, -1)
+        out["state_labels"] = _cell(self.state_labels)
+        out["joint_names"] = _cell(names)
+        out["controller"] = self.controller
+        return out
 
     def export(self, stem, formats=("csv",)) -> list[Path]:
-        """Write the trajectories (`columns`) as ``<stem>.csv`` (one header row, one row
-        per output time) and/or ``<stem>.mat`` (MATLAB, one variable per column, via
-        scipy.io.savemat), atomically; returns the paths."""
+        """Write the trajectories as ``<stem>.csv`` (`columns`: one header row, one
+        column per joint signal, one row per output time) and/or ``<stem>.mat``
+        (MATLAB, `matrices`: ``q`` N×n and so on, via scipy.io.savemat), atomically;
+        returns the paths."""
         stem = Path(stem)
         cols = self.columns()
         out = []
@@ -288,15 +323,23 @@ class Result:
                 atomic_write(path, write)
             elif fmt == "mat":
                 from scipy.io import savemat
-                atomic_write(path, lambda f: savemat(
-                    f, {k: np.asarray(v) for k, v in cols.items()}, do_compression=False,
-                    oned_as="column"))
+                mats = self.matrices()
+                atomic_write(path, lambda f: savemat(f, mats, do_compression=False,
+                                                     oned_as="column"))
             elif fmt == "npz":
                 path = self.save(stem)[0]
             else:
                 raise ValueError(f"formats must hold 'csv', 'mat' or 'npz', got {fmt!r}")
             out.append(path)
         return out
+
+
+def _cell(names) -> np.ndarray:
+    """Strings as a 1×k MATLAB cell array (scipy.io.savemat writes object arrays so)."""
+    cell = np.empty((1, len(names)), dtype=object)
+    for k, name in enumerate(names):
+        cell[0, k] = str(name)
+    return cell
 
 
 def saved_key(path) -> str | None:

@@ -161,7 +161,7 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
         samples = int(round(t_final * settings.rate))
         if not math.isclose(samples / settings.rate, t_final, rel_tol=1e-9):
             raise ValueError(f"t_final must be a whole number of controller periods "
-                             f"(1/rate = {settings.period:g} s), got {t_final:g}")
+                             f"(1/rate = {v.number(settings.period)} s), got {v.number(t_final)}")
         if samples % settings.output_every:
             raise ValueError(f"output_every must divide the number of samples ({samples}), "
                              f"got {settings.output_every}")

@@ -137,8 +137,8 @@ class Sensors:
     def check(self, period: float) -> None:
         """What needs the controller period: the jitter bound."""
         if not self.jitter < 0.5 * period:
-            raise ValueError(f"jitter must be below half the controller period ({0.5 * period:g} s), "
-                             f"got {self.jitter:g}")
+            raise ValueError(f"jitter must be below half the controller period ({v.number(0.5 * period)} s), "
+                             f"got {v.number(self.jitter)}")
 
     def pack(self, n: int, period: float, q_std: float = 0.0) -> np.ndarray:
         """The entries after `MeasurementNoise.pack` (empty when nothing is on)."""
