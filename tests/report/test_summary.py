@@ -69,6 +69,10 @@ def test_report_has_one_table_per_joint_with_controllers_as_rows(scenario, runs,
         for row, run in zip(t.rows, runs):
             recs = {(r["metric"], r["joint"], r["grid"]): r["value"] for r in run.records()}
             assert recs[("IAE", j, "dense")] == run.result.metric("IAE", j)
+            # the chatter columns: the chattering peak (docs/guide/metrics.md#chatter)
+            freq, amp = run.result.chatter(scenario.metrics.transient)
+            recs[("chatter_frequency", j, "dense")] = freq[j - 1]
+            recs[("chatter_amplitude", j, "dense")] = amp[j - 1]
             for (m, g, _, _), cell in zip(summary.COLUMNS, row[1:]):
                 want = recs[(m, j, g)]
                 assert cell == want or (np.isnan(cell) and np.isnan(want)), (m, j)
@@ -128,3 +132,20 @@ def test_any_number_of_joints(tmp_path):
     captions = [b[1].caption for b in doc.blocks if b[0] == "table"]
     assert [c.split(":")[0] for c in captions if c.startswith("Joint")] == \
         [f"Joint {j}" for j in range(1, n + 1)]
+
+
+def test_chatter_columns_show_a_dash_for_a_smooth_torque(scenario, runs):
+    """A smooth torque's band peak (the records' chatter_frequency) is the band's lower
+    edge; the tables show no chattering peak for it."""
+    run = runs[0]
+    t = run.result.t
+    smooth = np.column_stack([40 * np.sin(2 * np.pi * t), 5 * np.cos(2 * np.pi * t)])
+    calm = dataclasses.replace(run, result=dataclasses.replace(run.result, tau=smooth))
+    recs = {(r["metric"], r["joint"], r["grid"]): r["value"] for r in calm.records()}
+    assert recs[("chatter_frequency", 1, "dense")] < 12.0  # the band's lowest bin
+    shown = summary._records(calm)
+    assert np.isnan(shown[("chatter_frequency", 1, "dense")])
+    assert np.isnan(shown[("chatter_amplitude", 2, "dense")])
+    text = summary.results_text(scenario, [calm])
+    row = next(x.split() for x in text.splitlines() if x.startswith(run.label + " "))
+    assert row[-2:] == ["–", "–"]

@@ -85,13 +85,15 @@ def explain(scenario) -> list[str]:
     ]
 
 
-def _records(run) -> dict:
+def _records(run, transient: float | None = None) -> dict:
     """The run's records by (metric, joint, grid) as the tables show them: the chatter
-    columns hold the chattering peak (`smcarm.Result.chatter`, NaN: none), where the
-    records keep the band's largest value."""
+    columns hold the chattering peak after ``transient`` s (`smcarm.Result.chatter`,
+    NaN: none; default the run's scenario's), where the records keep the band's
+    largest value."""
     out = {(r["metric"], r["joint"], r["grid"]): r["value"] for r in run.records()}
-    if ("chatter_frequency", 1, "dense") in out:
-        freq, amp = run.result.chatter(run.scenario.metrics.transient)
+    chatter = getattr(run.result, "chatter", None)
+    if ("chatter_frequency", 1, "dense") in out and chatter is not None:
+        freq, amp = chatter(run.scenario.metrics.transient if transient is None else transient)
         for j in range(freq.size):
             out[("chatter_frequency", j + 1, "dense")] = float(freq[j])
             out[("chatter_amplitude", j + 1, "dense")] = float(amp[j])
@@ -129,7 +131,7 @@ def results_text(scenario, runs) -> str:
         if not r.ok:
             rows.append([run.label, "–", status, r.message])
             continue
-        rec = _records(run)
+        rec = _records(run, m.transient)
         for j in range(1, n + 1):
             rows.append([run.label if j == 1 else "", str(j), status if j == 1 else "",
                          *(fmt(rec.get((c, j, "dense"))) for c in columns)])
@@ -241,7 +243,7 @@ def build(scenario, runs, figures: dict[Path, list[Path]], root: Path, *, comman
     doc.bullets(explain(scenario))
     if not ok:
         doc.p("No run completed, so there are no indices to show.")
-    records = {run.label: _records(run) for run in ok}
+    records = {run.label: _records(run, scenario.metrics.transient) for run in ok}
     columns = COLUMNS + (MOTOR_COLUMNS if scenario.motors is not None else ())
     for j in range(1, n + 1):
         doc.h(2, f"Joint {j}")
