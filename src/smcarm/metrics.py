@@ -77,6 +77,10 @@ CHATTER_MIN_HZ = 10.0
 #: below it, the band holds only the leakage of the tracking torque and rounding.
 CHATTER_MIN_RATIO = 1e-3
 
+#: A chatter peak is the largest value of the spectrum over this span below it (the
+#: frequency ratio: half an octave).
+CHATTER_SPAN = 2.0 ** 0.5
+
 
 def _spectrum(t, u, t0: float):
     """(freq, amplitude spectrum, u after t0) as `torque_spectrum` documents; None with
@@ -138,34 +142,57 @@ def chatter(t, u, t0: float = 0.0, f_min: float = CHATTER_MIN_HZ,
             min_ratio: float = CHATTER_MIN_RATIO) -> tuple[float, float]:
     """The chattering peak of ``u`` (frequency in Hz, amplitude), or (nan, nan) for none.
 
-    The spectrum is `torque_spectrum`'s. A bin k of the band (f >= ``f_min``) is a
-    chattering peak when
+    The spectrum A is `torque_spectrum`'s. A bin k at frequency f_k is a chattering
+    peak when
 
-    * it is a local maximum inside the band: A_k > A_{k-1} and A_k >= A_{k+1}, where
-      k-1 is in the band too (the band's lowest bin never is a peak: there a smooth
-      torque's spectrum is merely still falling), and the Nyquist bin needs no bin
-      above (switching every output sample is a tone there);
-    * A_k >= ``min_ratio`` × RMS of ``u`` over t >= ``t0`` (`CHATTER_MIN_RATIO`,
-      0.1 %: leakage and rounding stay below it).
+    * A_k is the largest value of A over [f_k / √2, f_k] (`CHATTER_SPAN`: the half
+      octave below it) and A_k >= A_{k+1}, with that half octave inside the band
+      (f_k >= √2 ``f_min``, 14.1 Hz by default). A smooth torque's spectrum falls
+      through the band -- the tail of the tracking torque, its harmonics a comb that
+      decays with frequency -- so no bin dominates the half octave below it, and the
+      band's lower edge, where that tail is largest, is never a peak. The Nyquist bin
+      needs no bin above (switching every output sample is a tone there);
+    * A_k >= ``min_ratio`` × the RMS of ``u`` over t >= ``t0`` (`CHATTER_MIN_RATIO`,
+      0.1 %).
 
-    Of those, the largest. A smooth controller's torque has none: its records'
-    ``chatter_frequency`` is the band's lower edge, this returns (nan, nan).
+    Of those, the largest. (nan, nan) when no bin qualifies -- a smooth controller --
+    or with fewer than 8 samples after ``t0``; the records' ``chatter_frequency`` is
+    then the band's lower edge (`torque_spectrum`).
     """
     got = _spectrum(t, u, t0)
     if got is None:
         return float("nan"), float("nan")
     freq, spectrum, u = got
-    first = int(np.searchsorted(freq, f_min))  # the band's lowest bin
-    if first + 1 >= freq.size:
+    ks = np.flatnonzero(freq >= f_min * CHATTER_SPAN)
+    if ks.size == 0:
         return float("nan"), float("nan")
-    a = spectrum[first + 1:]
-    below = spectrum[first:-1]
-    above = np.append(spectrum[first + 2:], -np.inf)
-    peaks = np.flatnonzero((a > below) & (a >= above))
+    lo = np.searchsorted(freq, freq[ks] / CHATTER_SPAN)
+    below = _range_max(spectrum, lo, ks)  # max of spectrum[lo:k + 1]
+    above = np.append(spectrum[1:], -np.inf)[ks]
+    a = spectrum[ks]
+    peaks = np.flatnonzero((a >= below) & (a >= above) & (a > 0.0))
     if peaks.size == 0:
         return float("nan"), float("nan")
     k = peaks[np.argmax(a[peaks])]
     rms = float(np.sqrt(np.mean(np.square(u))))
-    if not a[k] >= min_ratio * rms or a[k] <= 0.0:
+    if not a[k] >= min_ratio * rms:
         return float("nan"), float("nan")
-    return float(freq[first + 1 + k]), float(a[k])
+    return float(freq[ks[k]]), float(a[k])
+
+
+def _range_max(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """max(x[lo[i]:hi[i] + 1]) for each i (lo <= hi), from a sparse table of the maxima
+    of x over runs of 2^m."""
+    table = [x]
+    while 2 ** len(table) <= x.size:
+        half = 2 ** (len(table) - 1)
+        prev = table[-1]
+        table.append(np.maximum(prev[:-half], prev[half:]))
+    length = hi - lo + 1
+    m = np.floor(np.log2(length)).astype(int)
+    out = np.empty(lo.size)
+    for level in np.unique(m):
+        sel = m == level
+        row = table[level]
+        out[sel] = np.maximum(row[lo[sel]], row[hi[sel] - 2 ** level + 1])
+    return out

@@ -363,14 +363,24 @@ def test_switching_every_sample_is_a_peak_at_the_nyquist_frequency():
     assert abs(freq - FS / 2) <= 1 / 8.0 and amp == pytest.approx(1.0, rel=1e-3)
 
 
-def test_a_peak_at_the_band_edge_is_not_chattering_but_one_above_it_is():
-    """A tone on the band's lowest bin is indistinguishable from a smooth torque's falling
-    tail there: never a peak. One bin higher it is."""
-    edge = mx.CHATTER_MIN_HZ
-    assert math.isnan(mx.chatter(T_TAU, SMOOTH + np.sin(2 * np.pi * edge * T_TAU), 2.0)[0])
-    above = edge + 1 / 8.0
-    freq, _ = mx.chatter(T_TAU, SMOOTH + np.sin(2 * np.pi * above * T_TAU), 2.0)
-    assert freq == pytest.approx(above)
+def test_a_peak_must_dominate_the_half_octave_below_it_inside_the_band():
+    """Near the band's lower edge a tone cannot be told from a smooth torque's falling
+    tail: below √2 × 10 Hz there is no peak; above, the same tone is one."""
+    for f, found in ((10.0, False), (14.0, False), (14.25, True), (20.0, True)):
+        freq, _ = mx.chatter(T_TAU, SMOOTH + np.sin(2 * np.pi * f * T_TAU), 2.0)
+        assert (freq == pytest.approx(f)) if found else math.isnan(freq), f
+
+
+def test_a_harmonic_comb_falling_with_frequency_has_no_peak():
+    """A smooth periodic torque's harmonics above 10 Hz (here 1/k² of a 0.5 Hz
+    fundamental, as a continuous but non-smooth torque has) decay: no chattering peak,
+    though every harmonic is a local maximum of the spectrum."""
+    comb = sum(20.0 / k ** 2 * np.sin(2 * np.pi * 0.5 * k * T_TAU + k) for k in range(1, 200))
+    assert mx.torque_spectrum(T_TAU, comb, t0=2.0)[0] == pytest.approx(10.0, abs=0.5)
+    assert all(math.isnan(x) for x in mx.chatter(T_TAU, comb, t0=2.0))
+    # the same comb with a bump: a resonance at 60 Hz is a peak
+    bump = comb + 0.2 * np.sin(2 * np.pi * 60.0 * T_TAU)
+    assert mx.chatter(T_TAU, bump, t0=2.0)[0] == pytest.approx(60.0)
 
 
 def test_result_chatter_is_per_joint():

@@ -77,10 +77,10 @@ def explain(scenario) -> list[str]:
         "samples (N·m): the chattering measure",
         f"chatter f, amplitude: the chattering peak of tau at or above "
         f"{CHATTER_MIN_HZ:g} Hz after t = {m.transient:g} s (Hz) and its amplitude (N·m), "
-        f"from a Hann-windowed FFT up to the output Nyquist frequency: a local maximum "
-        f"inside the band (not its lower edge) of at least {100 * CHATTER_MIN_RATIO:g} % "
-        f"of the torque's RMS; – for none (a smooth torque). metrics.json keeps the band's "
-        f"largest value (chatter_frequency, chatter_amplitude)",
+        f"from a Hann-windowed FFT up to the output Nyquist frequency: the largest value "
+        f"over the half octave below it (so not the band's edge), at least "
+        f"{100 * CHATTER_MIN_RATIO:g} % of the torque's RMS; – for none (a smooth torque). "
+        f"metrics.json keeps the band's largest value (chatter_frequency, chatter_amplitude)",
         energy,
     ]
 
