@@ -1,7 +1,7 @@
 """What a command costs to start: `import smcarm`, reading a scenario and
 ``smcarm --help`` import none of the heavy libraries (python-control and scipy.signal
-under it, matplotlib, Dask, Optuna, pandas, pyarrow) and no numba; the subpackages
-the docs use are reachable as attributes of `smcarm`."""
+under it, matplotlib, Dask, Optuna, pandas, pyarrow) and no numba (``--help`` not even
+NumPy); the subpackages the docs use are reachable as attributes of `smcarm`."""
 
 from __future__ import annotations
 
@@ -26,10 +26,10 @@ def fresh(code: str, *args: str) -> subprocess.CompletedProcess:
                           text=True, timeout=120)
 
 
-def imported(code: str) -> list[str]:
-    """The `HEAVY` modules in ``sys.modules`` after running ``code`` in a fresh process."""
+def imported(code: str, modules=HEAVY) -> list[str]:
+    """The ``modules`` in ``sys.modules`` after running ``code`` in a fresh process."""
     p = fresh(code + "\nimport json, sys\n"
-              f"print(json.dumps([m for m in {list(HEAVY)!r} if m in sys.modules]))")
+              f"print(json.dumps([m for m in {list(modules)!r} if m in sys.modules]))")
     assert p.returncode == 0, p.stderr
     return json.loads(p.stdout.splitlines()[-1])
 
@@ -47,7 +47,7 @@ def test_import_smcarm_alone_imports_nothing_heavy():
 def test_help_imports_nothing_heavy():
     code = ("import sys\nfrom smcarm import cli\nsys.argv = ['smcarm', '--help']\n"
             "try:\n    cli.main(['--help'])\nexcept SystemExit as exc:\n    assert exc.code == 0\n")
-    assert imported(code) == []
+    assert imported(code, HEAVY + ("numpy",)) == []  # not even NumPy
     for sub in (["--help"], ["validate", "--help"], ["sweep", "--help"]):
         p = subprocess.run([sys.executable, "-m", "smcarm", *sub], capture_output=True, text=True,
                            env={**os.environ, "PYTHONPATH": SRC}, timeout=120)

@@ -25,9 +25,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 if TYPE_CHECKING:  # `smcarm validate --help` reads the tolerances below, nothing more
+    import numpy as np
+
     from smcarm.backends.plant import PlantOptions
     from smcarm.scenario.schema import Scenario
 
@@ -105,6 +105,8 @@ def validate(scenario: Scenario, labels=None,
 
 def compare(label: str, ours, theirs) -> Agreement:
     """The `Agreement` of two `smcarm.Result` of one controller at the same sample times."""
+    import numpy as np
+
     n = ours.n_joints
     nan = np.full(n, math.nan)
     for name, r in (("smcarm", ours), ("MuJoCo", theirs)):
