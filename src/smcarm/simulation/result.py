@@ -293,6 +293,15 @@ class Result:
                 add("saturation", "dense", sat[j])
         return out
 
+    def chatter(self, transient: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
+        """Per joint, the torque's chattering peak after ``transient`` s
+        (`smcarm.metrics.chatter`): frequencies (Hz) and amplitudes, (n,) each; NaN for a
+        joint whose torque has none (a smooth controller). The ``chatter_frequency``
+        record is the band's raw peak (`smcarm.metrics.torque_spectrum`)."""
+        got = [mx.chatter(self.t, self.tau[:, j], transient) for j in range(self.n_joints)]
+        return (np.array([f for f, _ in got], dtype=float),
+                np.array([a for _, a in got], dtype=float))
+
     def metric(self, metric: str, joint: int, grid: str = "dense", **kw) -> float:
         """One value of `metrics`; e.g. ``metric("IAE", 1, "0.05")``."""
         records = self.metrics(**kw)
@@ -349,76 +358,32 @@ class Result:
                 "joint_names": list(self.joint_names), "joint_types": list(self.joint_types),
                 "torque_limit": None if self.torque_limit is None else list(self.torque_limit)}
         records = self.metrics() if self.completed else []
-        text = json.dumps(finite_json({**meta, "metrics": records}), indent=1, allow_nan=False)
-        atomic_write(path, lambda f: np.savez(
-            f, meta=json.dumps(finite_json(meta), allow_nan=False), **self.columns()))
-        mpath = path.with_name(path.stem + ".metrics.json")
-        atomic_write(mpath, lambda f: f.write(text.encode()))
-        return path, mpath
-
-    @classmethod
-    def load(cls, path) -> "Result":
-        """The `Result` written by `save` (the same arrays, bit for bit)."""
-        with np.load(Path(path), allow_pickle=False) as data:
-            meta = json.loads(str(data["meta"]))
-            n = int(meta.get("n_joints") or sum(1 for k in data.files if k[:1] == "q"
-                                                and k[1:].isdigit()))
-
-            def joints(name):
-                return np.column_stack([data[f"{name}{j}"] for j in range(1, n + 1)])
-
-            labels = tuple(meta.get("state_labels", ()))
-            t = data["t"]
-            state = (np.column_stack([data[x] for x in labels]) if labels
-                     else np.empty((t.size, 0)))
-            stats = {k_: (math.nan if x is None else x) for k_, x in meta["stats"].items()}
-            settings = meta.get("settings") or {}
-            for k_, x in settings.items():  # JSON writes inf as null
-                if x is None and k_ in ("max_step",):
-                    settings[k_] = math.inf
-            optional = {name: joints(name) for name in OPTIONAL_SIGNALS
-                        if f"{name}1" in data.files}
-            limit = meta.get("torque_limit")
-            return cls(controller=meta["controller"], t=t, q=joints("q"), dq=joints("dq"),
-                       qd=joints("qd"), dqd=joints("dqd"), tau=joints("tau"),
-                       fhat=joints("fhat"), friction=joints("friction"), s=joints("s"),
-                       integrals=np.column_stack([data[k_] for k_ in data.files
-                                                  if k_.startswith("int_")]),
-                       controller_state=state, state_labels=labels, status=meta["status"],
-                       message=meta["message"], stats=stats, settings=settings,
-                       joint_names=tuple(meta.get("joint_names", ())),
+                       joint_names=tuple(meta.get("joint_names") or ()),
                        joint_types=tuple(meta.get("joint_types", ())),
                        torque_limit=None if limit is None else tuple(limit), **optional)
 
-    def export(self, stem, formats=("csv",)) -> list[Path]:
-        """Write the trajectories (`columns`) as ``<stem>.csv`` (one header row, one row
-        per output time) and/or ``<stem>.mat`` (MATLAB, one variable per column, via
-        scipy.io.savemat), atomically; returns the paths."""
-        stem = Path(stem)
-        cols = self.columns()
-        out = []
-        for fmt in formats:
-            path = stem.with_name(f"{stem.name}.{fmt}")
-            if fmt == "csv":
-                table = np.column_stack(list(cols.values()))
-                header = ",".join(cols)
-
-                def write(f, table=table, header=header):
-                    np.savetxt(f, table, delimiter=",", header=header, comments="", fmt="%.17g")
-                atomic_write(path, write)
-            elif fmt == "mat":
-                from scipy.io import savemat
-                atomic_write(path, lambda f: savemat(
-                    f, {k: np.asarray(v) for k, v in cols.items()}, do_compression=False,
-                    oned_as="column"))
-            elif fmt == "npz":
-                path = self.save(stem)[0]
-            else:
-                raise ValueError(f"formats must hold 'csv', 'mat' or 'npz', got {fmt!r}")
-            out.append(path)
+    def matrices(self) -> dict:
+        """The trajectories as MATLAB variables (`export`'s ``.mat``): ``t`` (N×1); ``q``,
+        ``dq``, ``qd``, ``dqd``, ``e``, ``s``, ``tau``, ``fhat``, ``friction`` and the
+        optional signals this run has (N×n, column j joint j); ``int_<index>`` for each
+        solver-carried integral (N×n); ``controller_state`` (N×k) with
+        ``state_labels`` (1×k cell); ``joint_names`` (1×n cell) and ``controller``."""
+        n = self.n_joints
+        names = self.joint_names or tuple(f"joint{j + 1}" for j in range(n))
+        out = {"t": self.t.reshape(-1, 1)}
+        for name in ("q", "dq", "qd", "dqd", "e", "s", "tau", "fhat", "friction"):
+            out[name] = np.asarray(getattr(self, name)).reshape(-1, n)
+        for name in OPTIONAL_SIGNALS:
+            value = getattr(self, name)
+            if value is not None:
+                out[name] = np.asarray(value).reshape(-1, n)
+        for k, name in enumerate(QUAD):
+            out[f"int_{name}"] = self.integrals[:, k * n:(k + 1) * n]
+        out["controller_state"] = self.controller_state.reshape(self.t.size, -1)
+        out["state_labels"] = _cell(self.state_labels)
+        out["joint_names"] = _cell(names)
+        out["controller"] = self.controller
         return out
-
-
 def replace_status(result: Result, status: str, message: str) -> Result:
     """``result`` with another status and message, its signals and cached metrics kept
     (the metrics do not depend on the status)."""
@@ -451,26 +416,9 @@ def saturation_warnings(label: str, result: Result, transient: float = 2.0) -> l
             f"the controller asks for more than the actuator gives"]
 
 
-def saved_key(path) -> str | None:
-    """The run key stored with a saved run (`Result.save`), or None when the ``.npz``
-    or its ``.metrics.json`` is missing, unreadable or the two disagree."""
-    path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            key = json.loads(str(data["meta"])).get("key")
-        mpath = path.with_name(path.stem + ".metrics.json")
-        other = json.loads(mpath.read_text()).get("key")
-    except (OSError, ValueError, KeyError):
-        return None
-    return key if key is not None and key == other else None
-
-
-def finite_json(obj):
-    """A copy of JSON-ready data with NaN and infinities replaced by None."""
-    if isinstance(obj, dict):
-        return {k: finite_json(x) for k, x in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [finite_json(x) for x in obj]
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
+def _cell(names) -> np.ndarray:
+    """Strings as a 1×k MATLAB cell array (scipy.io.savemat writes object arrays so)."""
+    cell = np.empty((1, len(names)), dtype=object)
+    for k, name in enumerate(names):
+        cell[0, k] = str(name)
+    return cell
