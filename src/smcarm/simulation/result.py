@@ -358,6 +358,43 @@ class Result:
                 "joint_names": list(self.joint_names), "joint_types": list(self.joint_types),
                 "torque_limit": None if self.torque_limit is None else list(self.torque_limit)}
         records = self.metrics() if self.completed else []
+        text = json.dumps(finite_json({**meta, "metrics": records}), indent=1, allow_nan=False)
+        atomic_write(path, lambda f: np.savez(
+            f, meta=json.dumps(finite_json(meta), allow_nan=False), **self.columns()))
+        mpath = path.with_name(path.stem + ".metrics.json")
+        atomic_write(mpath, lambda f: f.write(text.encode()))
+        return path, mpath
+
+    @classmethod
+    def load(cls, path) -> "Result":
+        """The `Result` written by `save` (the same arrays, bit for bit)."""
+        with np.load(Path(path), allow_pickle=False) as data:
+            meta = json.loads(str(data["meta"]))
+            n = int(meta.get("n_joints") or sum(1 for k in data.files if k[:1] == "q"
+                                                and k[1:].isdigit()))
+
+            def joints(name):
+                return np.column_stack([data[f"{name}{j}"] for j in range(1, n + 1)])
+
+            labels = tuple(meta.get("state_labels", ()))
+            t = data["t"]
+            state = (np.column_stack([data[x] for x in labels]) if labels
+                     else np.empty((t.size, 0)))
+            stats = {k_: (math.nan if x is None else x) for k_, x in meta["stats"].items()}
+            settings = meta.get("settings") or {}
+            for k_, x in settings.items():  # JSON writes inf as null
+                if x is None and k_ in ("max_step",):
+                    settings[k_] = math.inf
+            optional = {name: joints(name) for name in OPTIONAL_SIGNALS
+                        if f"{name}1" in data.files}
+            limit = meta.get("torque_limit")
+            return cls(controller=meta["controller"], t=t, q=joints("q"), dq=joints("dq"),
+                       qd=joints("qd"), dqd=joints("dqd"), tau=joints("tau"),
+                       fhat=joints("fhat"), friction=joints("friction"), s=joints("s"),
+                       integrals=np.column_stack([data[k_] for k_ in data.files
+                                                  if k_.startswith("int_")]),
+                       controller_state=state, state_labels=labels, status=meta["status"],
+                       message=meta["message"], stats=stats, settings=settings,
                        joint_names=tuple(meta.get("joint_names") or ()),
                        joint_types=tuple(meta.get("joint_types", ())),
                        torque_limit=None if limit is None else tuple(limit), **optional)
@@ -384,6 +421,37 @@ class Result:
         out["joint_names"] = _cell(names)
         out["controller"] = self.controller
         return out
+
+    def export(self, stem, formats=("csv",)) -> list[Path]:
+        """Write the trajectories as ``<stem>.csv`` (`columns`: one header row, one
+        column per joint signal, one row per output time) and/or ``<stem>.mat``
+        (MATLAB, `matrices`: ``q`` N×n and so on, via scipy.io.savemat), atomically;
+        returns the paths."""
+        stem = Path(stem)
+        cols = self.columns()
+        out = []
+        for fmt in formats:
+            path = stem.with_name(f"{stem.name}.{fmt}")
+            if fmt == "csv":
+                table = np.column_stack(list(cols.values()))
+                header = ",".join(cols)
+
+                def write(f, table=table, header=header):
+                    np.savetxt(f, table, delimiter=",", header=header, comments="", fmt="%.17g")
+                atomic_write(path, write)
+            elif fmt == "mat":
+                from scipy.io import savemat
+                mats = self.matrices()
+                atomic_write(path, lambda f: savemat(f, mats, do_compression=False,
+                                                     oned_as="column"))
+            elif fmt == "npz":
+                path = self.save(stem)[0]
+            else:
+                raise ValueError(f"formats must hold 'csv', 'mat' or 'npz', got {fmt!r}")
+            out.append(path)
+        return out
+
+
 def replace_status(result: Result, status: str, message: str) -> Result:
     """``result`` with another status and message, its signals and cached metrics kept
     (the metrics do not depend on the status)."""
@@ -422,3 +490,28 @@ def _cell(names) -> np.ndarray:
     for k, name in enumerate(names):
         cell[0, k] = str(name)
     return cell
+
+
+def saved_key(path) -> str | None:
+    """The run key stored with a saved run (`Result.save`), or None when the ``.npz``
+    or its ``.metrics.json`` is missing, unreadable or the two disagree."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            key = json.loads(str(data["meta"])).get("key")
+        mpath = path.with_name(path.stem + ".metrics.json")
+        other = json.loads(mpath.read_text()).get("key")
+    except (OSError, ValueError, KeyError):
+        return None
+    return key if key is not None and key == other else None
+
+
+def finite_json(obj):
+    """A copy of JSON-ready data with NaN and infinities replaced by None."""
+    if isinstance(obj, dict):
+        return {k: finite_json(x) for k, x in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite_json(x) for x in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
