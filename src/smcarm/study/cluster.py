@@ -2,8 +2,9 @@
 
 * No address: a `distributed.LocalCluster` of W worker processes (default: the
   machine's cores), one thread each, its scheduler, nannies and workers listening on
-  127.0.0.1 only and no dashboard (the scheduler's health-check HTTP server on a free
-  loopback port). Each worker's compiled kernels run single-threaded
+  127.0.0.1 only, speaking TLS with credentials generated for the run (so no other
+  process can connect), and no dashboard (the scheduler's health-check HTTP server on a
+  free loopback port). Each worker's compiled kernels run single-threaded
   (``NUMBA_NUM_THREADS=1``): the parallelism is the workers'.
 * ``tcp://HOST:PORT``: an existing scheduler, allowed on a loopback address only
   (plain TCP is neither encrypted nor authenticated).
@@ -112,13 +113,20 @@ def worker_env() -> dict[str, str]:
 
 
 def local_cluster(workers: int | None = None):
-    """A `LocalCluster` of ``workers`` processes on 127.0.0.1, no dashboard."""
+    """A `LocalCluster` of ``workers`` processes on 127.0.0.1, no dashboard, speaking TLS
+    with credentials made for this cluster alone (`distributed.security.Security.temporary`:
+    a key and self-signed certificate held in this process and handed to its workers).
+    Listening on the loopback keeps other machines out; the credentials keep out other
+    processes of this machine (any other user's), which could otherwise connect to the
+    scheduler and run code in the workers and in this process."""
     from distributed import LocalCluster
+    from distributed.security import Security
 
     n = workers or os.cpu_count() or 1
     # the scheduler's HTTP server (health checks) on a free loopback port, no dashboard
     return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                        protocol="tcp", dashboard_address="127.0.0.1:0",
+                        protocol="tls", security=Security.temporary(),
+                        dashboard_address="127.0.0.1:0",
                         worker_dashboard_address=None, scheduler_kwargs={"dashboard": False},
                         silence_logs=logging.CRITICAL, env=worker_env())
 
