@@ -321,6 +321,16 @@ def test_animate_writes_a_gif(tmp_path, how):
     assert not (out / "figures").exists()
 
 
+@pytest.mark.parametrize("how", [["--animate"], ["--set", "outputs.animation=true"]])
+def test_animate_on_an_arm_it_cannot_draw_is_refused_before_anything_runs(tmp_path, how):
+    out = tmp_path / "out"
+    rc, _, err = call(["run", "panda", "--controller", "ctc", *how, "--out", out])
+    assert rc == 2
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert "planar two-link arm" in err and "7 joints" in err
+    assert not out.exists()
+
+
 @pytest.mark.parametrize("name", PRESETS)
 def test_each_preset_runs_end_to_end(name, tmp_path):
     out = tmp_path / "out"

@@ -295,6 +295,10 @@ def cmd_run(args, compare: bool = False) -> int:
     from smcarm import __version__, experiment, store
 
     sc, labels, added = _scenario_for_run(args)
+    if (args.animate or sc.outputs.animation) and not sc.plant.is_two_link_planar:
+        what = "--animate" if args.animate else "outputs.animation"
+        raise UsageError(f"{what} draws the planar two-link arm; this arm has {sc.n_joints} "
+                         f"joints: leave out {what} (the figures and report show every joint)")
     jobs = experiment.plan_scenario(sc, labels)  # refuses what cannot be met, before anything
     out = args.out or Path("smcarm-out") / sc.name
     identity = {"command": "run", "scenario": sc.name, "version": __version__,

@@ -421,6 +421,24 @@ def test_result_plot_delegates_and_accepts_axes():
         r.plot("error", ax=[mine[0]])
 
 
+def test_result_plot_is_a_pyplot_figure(tmp_path):
+    """r.plot() then plt.savefig saves what was drawn (pyplot tracks the figure), as a
+    notebook cell shows it."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    r = fake_result(2)
+    axes = r.plot("error")
+    assert plt.gcf() is axes[0].figure
+    path = tmp_path / "error.png"
+    plt.savefig(path)
+    plt.close("all")
+    from matplotlib.image import imread
+    image = imread(path)
+    assert image.shape[0] > 300 and image[..., :3].std() > 0.05  # drawn, not blank
+
+
 def test_failed_run_is_labelled_with_its_status():
     ax = F.plot_joints({"smc": fake_result(2, "smc", ok=False)}, "error")[0]
     assert [line.get_label() for line in labelled_lines(ax)] == ["SMC [diverged]"]

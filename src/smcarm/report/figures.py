@@ -483,7 +483,10 @@ def joint_axes(n_joints: int, *, fig=None, title: str | None = None, legend: boo
     named = 0.2 if names else 0.0
     top = 0.15 + (0.3 if title else 0.0) + (0.3 if legend else 0.0) + named
     height = top + 0.55 + (1.75 + named) * rows
-    fig = fig or new_figure((width, height))
+    if fig is None:
+        fig = new_figure((width, height))
+    else:  # a figure of the caller's (pyplot's, for `Result.plot`): sized as ours
+        fig.set_size_inches(width, height)
     grid = fig.subplots(rows, cols, sharex=True, squeeze=False)
     axes = grid.ravel()
     for ax in axes[n_joints:]:
@@ -503,7 +506,7 @@ def joint_axes(n_joints: int, *, fig=None, title: str | None = None, legend: boo
 
 
 def plot_joints(results, quantity: str = "tracking", *, axes=None, reduce: bool = True,
-                labels: Mapping[str, str] | None = None, names=None):
+                labels: Mapping[str, str] | None = None, names=None, fig=None):
     """Draw ``quantity`` (a key of `QUANTITIES`) of every result, one panel per joint.
 
     ``results``: one `Result`, a sequence, or a label → `Result` mapping (the labels
@@ -527,7 +530,7 @@ def plot_joints(results, quantity: str = "tracking", *, axes=None, reduce: bool 
     if names is not None and len(names) != n:
         raise ValueError(f"names must hold one name per joint ({n}), got {len(names)}")
     if axes is None:
-        _, axes = joint_axes(n, names=names is not None)
+        _, axes = joint_axes(n, names=names is not None, fig=fig)
     axes = np.atleast_1d(np.asarray(axes, dtype=object)).ravel()
     if axes.size < n:
         raise ValueError(f"axes must hold one axes per joint ({n}), got {axes.size}")

@@ -132,10 +132,14 @@ class Result:
 
         ``quantity``: one of `smcarm.report.figures.QUANTITIES` ("tracking", "error",
         "velocity", "torque", "friction_estimate", "sliding_surface"). ``ax``: axes to
-        draw into, one per joint (None: a new figure). See
+        draw into, one per joint; None makes a new pyplot figure (``plt.gcf()``), so that
+        ``plt.savefig``, ``plt.show`` and a notebook show it as any other. See
         `smcarm.report.figures.plot_joints`."""
         from smcarm.report.figures import plot_joints
-        return plot_joints(self, quantity, axes=ax)
+        if ax is not None:
+            return plot_joints(self, quantity, axes=ax)
+        import matplotlib.pyplot as plt
+        return plot_joints(self, quantity, fig=plt.figure())
 
     @property
     def e(self) -> np.ndarray:
