@@ -110,8 +110,9 @@ BOUNDS = {"smc": _sliding_energy_bound, "afsmc": _sliding_energy_bound, "ctc": _
           "pid": _pid_bound, "stsmc": _requirement, "afstsmc": _requirement}
 
 
-def test_every_registered_controller_has_a_stated_bound():
-    assert set(BOUNDS) == set(smcarm.CONTROLLERS)
+def test_every_built_in_controller_has_a_stated_bound():
+    from smcarm.control.registry import BUILT_IN
+    assert set(BOUNDS) == set(BUILT_IN)  # (plugins a test loaded may be registered too)
 
 
 @pytest.mark.parametrize("name, preset", _cases())
