@@ -56,6 +56,14 @@ def _choices(name: str, allowed):
     return parse
 
 
+def out_dir(text: str) -> Path:
+    """``--out DIR``: a folder path; an empty one would be the working directory."""
+    if not text.strip() or "\0" in text:
+        raise argparse.ArgumentTypeError(f"must be a folder path, got {text!r} (an empty "
+                                         f"--out would write into the working directory)")
+    return Path(text)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="smcarm", description="Design, simulate and compare robust controllers "
                 "for uncertain robot arms; reproduce the 2022 AF-STSMC thesis.", epilog=EPILOG)
@@ -67,7 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scenario field (repeatable)")
         if out:
-            sp.add_argument("--out", type=Path, metavar="DIR",
+            sp.add_argument("--out", type=out_dir, metavar="DIR",
                             help="output folder (default ./smcarm-out/<name>). " + OUT_HELP)
             sp.add_argument("--overwrite", action="store_true",
                             help="replace the results of another scenario in --out")
@@ -236,7 +244,7 @@ def _interrupted(kept: int, out: Path) -> Interrupted:
 
 def cmd_show(args) -> int:
     from smcarm.scenario import load, to_toml
-    sys.stdout.write(to_toml(load(args.scenario, args.overrides)))
+    sys.stdout.write(to_toml(load(args.scenario, args.overrides), studies=True))
     return 0
 
 
@@ -281,7 +289,7 @@ def cmd_run(args, compare: bool = False) -> int:
 
     sc, labels, added = _scenario_for_run(args)
     jobs = experiment.plan_scenario(sc, labels)  # refuses what cannot be met, before anything
-    out = args.out or Path("smcarm-out") / sc.name
+    out = args.out or store.default_out(sc.name)
     identity = {"command": "run", "scenario": sc.name, "version": __version__,
                 "key": store.scenario_key(sc, controllers=False)}
     progress = _Progress(args)
@@ -349,7 +357,7 @@ def _write_run_outputs(sc, runs, folder, paths, writer, progress, *, formats, an
     written = {}
     if writer is not None:
         jobs = summary.figure_jobs(sc, runs, out / "figures", paths, formats)
-        _clear_figures(out / "figures", jobs)
+        _clear_figures(folder, jobs)
         started = time.perf_counter()
         try:
             written = writer.write(jobs, _figure_progress(progress, started))
@@ -367,15 +375,14 @@ def _write_run_outputs(sc, runs, folder, paths, writer, progress, *, formats, an
     print(f"report: {out / 'report.html'} (and report.md); outputs in {out}")
 
 
-def _clear_figures(folder: Path, jobs):
-    """Remove figure files in ``folder`` that this command does not write (left by an
-    earlier command with other controllers)."""
-    if not folder.is_dir():
-        return
+def _clear_figures(folder, jobs):
+    """Remove the figures under ``figures/`` that an earlier command wrote (the folder's
+    manifest lists them) and this one does not write (other controllers); a file
+    smcarm did not write stays."""
     keep = {p for job in jobs for p in job.paths()}
-    for path in folder.rglob("*"):
-        if path.is_file() and path.suffix.lstrip(".") in FORMATS and path not in keep:
-            path.unlink()
+    figures = folder.path / "figures"
+    folder.remove(p for p in folder.listed() if figures in p.parents and p not in keep
+                  and p.suffix.lstrip(".") in FORMATS)
 
 
 def cmd_reproduce(args) -> int:
@@ -386,8 +393,10 @@ def cmd_reproduce(args) -> int:
     from smcarm.reproduce import DEFAULT_PRESETS, plan_reproduction, run_plan
 
     presets = tuple(args.presets) or DEFAULT_PRESETS
-    if args.robustness < 0:
-        raise UsageError(f"smcarm reproduce: --robustness must be a whole number >= 0, got "
+    from smcarm.study.spec import MAX_DESIGN
+    if not 0 <= args.robustness <= MAX_DESIGN:
+        raise UsageError(f"smcarm reproduce: --robustness must be a whole number between 0 and "
+                         f"{MAX_DESIGN:,} (samples of each preset's sweep), got "
                          f"{args.robustness}")
     # every scenario loaded and every run planned before anything runs or is written
     plan = plan_reproduction(presets, args.overrides, convergence=not args.no_convergence)
@@ -396,7 +405,8 @@ def cmd_reproduce(args) -> int:
         for sc in plan.scenarios.values():
             if isinstance(sc.raw.get("sweep"), dict):
                 resolve(sc, samples=args.robustness)
-    out = args.out or Path("smcarm-out") / ("reproduce" if not args.presets else "-".join(presets))
+    out = args.out or store.default_out("reproduce" if not args.presets
+                                        else "-".join(plan.scenarios))
     identity = {"command": "reproduce", "scenario": " ".join(presets), "version": __version__,
                 "key": store.key_of(*(store.scenario_key(sc) for sc in plan.scenarios.values()))}
     progress = _Progress(args)
@@ -464,11 +474,11 @@ def cmd_reproduce(args) -> int:
         finally:
             if writer is not None:
                 writer.close()
-    if args.robustness:  # the same machinery as smcarm sweep; its section from smcarm.study
-        from smcarm.study import robustness as rb
-        found = rb.robustness(presets, args.robustness, args.overrides, out / "robustness")
-        rb.append_section(found, args.robustness, paths["report.md"], paths["report.html"])
-        print(f"robustness ({args.robustness} samples): {rb.headline(found)}")
+        if args.robustness:  # the same machinery as smcarm sweep; its section from smcarm.study
+            from smcarm.study import robustness as rb
+            found = rb.robustness(presets, args.robustness, args.overrides, out / "robustness")
+            rb.append_section(found, args.robustness, paths["report.md"], paths["report.html"])
+            print(f"robustness ({args.robustness} samples): {rb.headline(found)}")
     print(f"report: {paths['report.html']} (and {paths['report.md'].name})")
     # a thesis preset that diverges is a finding the report shows, not a failure
     return 0

@@ -117,6 +117,11 @@ def plan(scenario: Scenario, label: str, settings: Continuous | Sampled | None =
                 f"simulation.t_final = {t_final:g} s at {settings.rate:g} Hz is {samples:.3g} "
                 f"controller samples; a run is limited to {MAX_SAMPLES:,}: shorten "
                 f"simulation.t_final or lower simulation.rate")
+        if samples * settings.substeps > MAX_SAMPLES:
+            raise ScenarioError(
+                f"simulation.substeps = {settings.substeps:,} over {samples:,} controller "
+                f"samples is {samples * settings.substeps:.3g} plant steps; a run is limited "
+                f"to {MAX_SAMPLES:,}: lower simulation.substeps or shorten simulation.t_final")
         rows = samples // settings.output_every + 1
         if rows <= MAX_ROWS:
             return Job(scenario, label, settings, setting or scenario.setting_name, None, expected)

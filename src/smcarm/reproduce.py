@@ -15,7 +15,7 @@ import numpy as np
 
 from smcarm import explain, thesis
 from smcarm.experiment import Job, Progress, Run, plan, run_many
-from smcarm.scenario.schema import SETTINGS, Scenario, load
+from smcarm.scenario.schema import SETTINGS, Scenario, ScenarioError, load
 from smcarm.simulation.settings import Continuous, Sampled
 
 DEFAULT_PRESETS = ("thesis-code", "thesis-corrected", "physical")
@@ -103,7 +103,13 @@ def reproduce(presets=DEFAULT_PRESETS, overrides=(), progress: Progress | None =
 def plan_reproduction(presets=DEFAULT_PRESETS, overrides=(), convergence: bool = True) -> Plan:
     """Load the presets and plan every run; raises ValueError (naming the field) for a
     scenario or a request that cannot be met, before anything runs."""
-    scenarios = {name: load(name, list(overrides)) for name in presets}
+    scenarios = {}
+    for preset in presets:  # by the scenario's name: a preset may be a path to a file
+        sc = load(preset, list(overrides))
+        if sc.name in scenarios:
+            raise ScenarioError(f"{preset}: another scenario to reproduce is named "
+                                f"{sc.name!r} too; give each a name of its own")
+        scenarios[sc.name] = sc
     jobs, keys = [], []
     for name, sc in scenarios.items():
         for label in sc.controllers:

@@ -1,13 +1,22 @@
 """The output folder of a command: checked before anything runs, locked while in use,
 keyed on what it holds, and its finished runs reused by a rerun.
 
-Layout written here (everything else in the folder is the commands' own)::
+One protocol for every command that writes a folder (run, compare, reproduce, sweep,
+tune): `OutputFolder`. Layout written here (everything else is the commands' own)::
 
-    .smcarm-folder.json   what the folder holds: the command, the scenario(s) and
-                          their key (a hash of the resolved scenario TOML + version)
+    .smcarm-folder.json   the manifest: the command, the scenario(s) and their key (a
+                          hash of the resolved scenario TOML, any file it reads, and the
+                          version), and ``files``, every file smcarm wrote into the
+                          folder (paths relative to it)
     .smcarm.lock          the PID of the smcarm process using the folder; an
                           advisory lock (flock) held on it marks the folder in use,
                           so the lock of a process that died is free again
+
+A folder smcarm did not make is not smcarm's: a command writes only into a new folder,
+an empty one (hidden entries, names starting with ``.``, do not count: smcarm never
+writes or removes such a name but its own two files and its temporaries) or one whose
+manifest is of the same command. ``--overwrite`` and the clearing of stale figures
+remove only files the manifest lists; a file someone else put in the folder stays.
 
 Each run's files carry their own key (`run_key`: the resolved scenario, the run's
 label and simulation setting, the package version) in the ``.npz`` metadata and
@@ -21,19 +30,15 @@ import errno
 import hashlib
 import json
 import os
-import shutil
+import stat
 import sys
-from pathlib import Path
+import time
+from pathlib import Path, PurePosixPath
 
 from smcarm._io import atomic_text
 
 MANIFEST = ".smcarm-folder.json"
 LOCK = ".smcarm.lock"
-
-#: What the commands write into a folder: cleared by ``--overwrite``, nothing else is.
-OWNED = ("runs", "figures", "scenarios", "report.html", "report.md", "metrics.json",
-         "metrics.csv", "scenario.toml", "convergence.csv", MANIFEST)
-
 
 class OutputError(ValueError):
     """The output folder cannot be used; the message is one line for the user."""
@@ -47,7 +52,8 @@ def key_of(*parts) -> str:
 
 def scenario_key(scenario, *, controllers: bool = True) -> str:
     """Key of a resolved scenario: its TOML (every default filled in, less the
-    ``[outputs]`` table, which changes no number) and the package version.
+    ``[outputs]`` table, which changes no number), the SHA-256 of each file it reads
+    (`Scenario.files`: a changed URDF is another scenario) and the package version.
 
     ``controllers=False`` leaves the controllers out: the key of an output folder,
     which holds the runs of one plant, reference and simulation setting, whatever
@@ -57,7 +63,8 @@ def scenario_key(scenario, *, controllers: bool = True) -> str:
     from smcarm import __version__
     data = {k: v for k, v in scenario.resolved().items()
             if k != "outputs" and (controllers or k != "controllers")}
-    return key_of(tomli_w.dumps(data), __version__)
+    files = getattr(scenario, "files", None)  # the content of a URDF it reads
+    return key_of(tomli_w.dumps(data), __version__, *([files] if files else []))
 
 
 def run_key(scenario, label: str, setting: str, settings) -> str:
@@ -75,6 +82,21 @@ def run_key(scenario, label: str, setting: str, settings) -> str:
 
 
 # -- checks before anything runs -------------------------------------------------------
+
+#: Where a command writes without ``--out``: ``./smcarm-out/<name>``.
+DEFAULT_ROOT = Path("smcarm-out")
+
+
+def default_out(name: str) -> Path:
+    """``smcarm-out/<name>``; ``name`` (made of scenario names and controller labels,
+    which the schema checks) must be one folder name, so the folder is always under
+    ``./smcarm-out/``."""
+    if (not name or "/" in name or "\\" in name or "\0" in name or name.startswith(".")
+            or len(name) > 255):
+        raise OutputError(f"the default output folder would be {DEFAULT_ROOT}/{name!r}, which "
+                          f"is not a folder name; give --out")
+    return DEFAULT_ROOT / name
+
 
 def check_folder(path) -> Path:
     """Make sure ``path`` is, or can become, a writable folder; create it.
@@ -110,19 +132,34 @@ def _reason(exc: OSError) -> str:
 class OutputFolder:
     """A checked, locked output folder holding one identity (`identity`).
 
-    Use as a context manager: entering checks the folder, takes its lock (refused if
-    another live process holds it), then compares the folder's identity with this
-    command's (refused if it holds another scenario's results, unless ``overwrite``,
-    which first removes what smcarm wrote there: `OWNED`)."""
+    Use as a context manager. Entering refuses a folder smcarm did not make: one that
+    exists, holds anything but hidden entries (names starting with ``.``) and has no
+    manifest. It then checks the folder is writable, takes its lock (refused while
+    another live process holds it, naming its PID) and compares the manifest with this
+    command's identity: another command's or another scenario's folder is refused,
+    unless ``overwrite`` (commands that offer ``--overwrite``), which first removes the
+    files the manifest lists (`clear`), nothing else. ``identity["key"] = None`` leaves
+    the scenario to the command's own store (a sweep's ``sweep.json``), checking only
+    that the folder is this command's.
+
+    Leaving (also on an error or Ctrl-C) records in the manifest every file this
+    command wrote or replaced, and releases the lock; a folder it created and wrote
+    nothing into (a refusal after entering) is removed again."""
 
     def __init__(self, path, identity: dict, *, overwrite: bool = False):
         self.path = Path(path).expanduser()
         self.identity = dict(identity)
         self.overwrite = overwrite
         self._lock = None
+        self._created = False
+        self._opened = False
+        self._listed: set[str] = set()
+        self._before: dict[str, tuple] = {}
 
     # entering and leaving
     def __enter__(self) -> "OutputFolder":
+        refuse_foreign(self.path)  # before anything is written into it
+        self._created = not self.path.exists()
         check_folder(self.path)
         self._lock = acquire_lock(self.path)
         try:
@@ -136,39 +173,81 @@ class OutputFolder:
         self.close()
 
     def close(self):
-        if self._lock is not None:
+        if self._lock is None:
+            return
+        now = None
+        try:
+            now = _files(self.path)
+            if self._opened:  # refused before opening: the manifest stays as it was
+                wrote = {p for p, stat in now.items() if self._before.get(p) != stat}
+                self._listed = (self._listed & set(now)) | wrote
+                self._write_manifest(open_=False)
+        except OSError:
+            pass  # the folder went away or cannot be written: nothing to record
+        finally:
             release_lock(self._lock)
             self._lock = None
+            self._opened = False
+        if self._created and now == {}:  # refused before writing: leave no empty folder
+            for name in (MANIFEST, LOCK):
+                (self.path / name).unlink(missing_ok=True)
+            try:
+                self.path.rmdir()
+            except OSError:
+                pass
+
+    def _write_manifest(self, open_: bool):
+        data = {**self.identity, "files": sorted(self._listed)}
+        if open_:
+            data["open"] = {"pid": os.getpid(), "since_ns": time.time_ns()}
+        atomic_text(self.path / MANIFEST, json.dumps(data, indent=1, sort_keys=True))
 
     def _check_identity(self):
-        manifest = self.path / MANIFEST
-        held = None
-        if manifest.is_file():
-            try:
-                held = json.loads(manifest.read_text())
-            except (OSError, ValueError):
-                held = {"key": "unreadable"}
-        elif any((self.path / name).exists() for name in ("metrics.json", "runs", "report.html")):
-            held = {"key": "unknown", "what": "results of an earlier smcarm without a manifest"}
-        if held is not None and held.get("key") != self.identity["key"]:
-            if not self.overwrite:
-                what = held.get("what") or (f"the results of smcarm {held.get('command', '?')} "
-                                            f"{held.get('scenario', '?')}")
-                raise OutputError(f"--out {self.path} holds {what}, another scenario or other "
-                                  f"settings; give another --out, or --overwrite to replace them")
-            self.clear()
-        atomic_text(manifest, json.dumps(self.identity, indent=1, sort_keys=True))
+        held = read_manifest(self.path)
+        if held is None:
+            refuse_foreign(self.path)  # a folder filled since the first look
+        else:
+            mine = held.get("command") == self.identity.get("command")
+            same = mine and (self.identity.get("key") is None
+                             or held.get("key") == self.identity.get("key"))
+            self._listed = set(held["files"])
+            session = held.get("open")
+            if isinstance(session, dict) and isinstance(session.get("since_ns"), int):
+                # an earlier command ended without recording its files (killed): what
+                # was written since it opened the folder is its
+                self._listed |= {p for p, stat in _files(self.path).items()
+                                 if stat[1] >= session["since_ns"]}
+            if not same:
+                what = (f"the results of smcarm {held.get('command', '?')} "
+                        f"{held.get('scenario', '?')}")
+                if self.identity.get("key") is None or not self.overwrite:
+                    hint = ("give another --out, or --overwrite to replace them"
+                            if self.identity.get("key") is not None else "choose another --out")
+                    why = ("another scenario or other settings" if mine else
+                           f"not a {self.identity.get('command')} folder")
+                    raise OutputError(f"--out {self.path} holds {what}, {why}; {hint}")
+                self.clear()
+        self._before = _files(self.path)
+        self._write_manifest(open_=True)
+        self._opened = True
+
+    def listed(self) -> set[Path]:
+        """The files smcarm wrote into the folder (as the manifest lists them)."""
+        return {self.path / p for p in self._listed}
+
+    def remove(self, paths) -> None:
+        """Remove those of ``paths`` that smcarm wrote (listed); keep every other."""
+        listed = self.listed()
+        for path in paths:
+            if Path(path) in listed and Path(path).is_file():
+                Path(path).unlink()
 
     def clear(self):
-        """Remove what smcarm wrote into the folder (`OWNED`, GIFs); nothing else."""
-        for name in OWNED:
-            target = self.path / name
-            if target.is_dir() and not target.is_symlink():
-                shutil.rmtree(target)
-            elif target.exists() or target.is_symlink():
-                target.unlink()
-        for gif in self.path.glob("*.gif"):
-            gif.unlink()
+        """Remove every file the manifest lists (and the folders this empties); nothing
+        else: a file smcarm did not write stays."""
+        self.remove(sorted(self.listed()))
+        _prune(self.path, {(self.path / p).parent for p in self._listed})
+        self._listed = set()
 
     # runs
     def run_path(self, *parts: str) -> Path:
@@ -190,6 +269,98 @@ class OutputFolder:
             return Result.load(path)
         except (OSError, ValueError, KeyError):
             return None
+
+
+def refuse_foreign(path: Path) -> None:
+    """Refuse (`OutputError`) an existing folder that holds anything but hidden entries
+    and has no manifest: smcarm did not make it, so nothing in it is smcarm's."""
+    path = Path(path)
+    if not path.is_dir() or (path / MANIFEST).exists():
+        return
+    try:
+        names = sorted(e.name for e in os.scandir(path) if not e.name.startswith("."))
+    except OSError:
+        return  # check_folder says why it cannot be used
+    if names:
+        shown = ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")
+        raise OutputError(f"--out {path} already holds files smcarm did not write ({shown}); "
+                          f"smcarm writes only into a new or empty folder, or one it made "
+                          f"(with {MANIFEST}); choose another --out")
+
+
+def read_manifest(root) -> dict | None:
+    """The manifest of ``root`` (None if it has none), its ``files`` checked: relative
+    paths inside the folder only (a manifest is data from the folder, not trusted)."""
+    path = Path(root) / MANIFEST
+    if not path.exists():
+        return None
+    try:
+        held = json.loads(path.read_text(encoding="utf-8"))
+        if not isinstance(held, dict):
+            raise ValueError
+    except (OSError, ValueError):
+        raise OutputError(f"--out {root}: its {MANIFEST} cannot be read; choose another "
+                          f"--out") from None
+    files = held.get("files", [])
+    files = files if isinstance(files, list) else []
+    held["files"] = sorted({f for f in files if _inside(f)})
+    return held
+
+
+def listed_files(root) -> set[Path]:
+    """The files the manifest of ``root`` lists (empty without one)."""
+    try:
+        held = read_manifest(root)
+    except OutputError:
+        return set()
+    return {Path(root) / p for p in held["files"]} if held else set()
+
+
+def remove_listed(paths, root) -> None:
+    """Remove those of ``paths`` that the manifest of ``root`` lists; keep the others."""
+    listed = listed_files(root)
+    for path in paths:
+        if Path(path) in listed and Path(path).is_file():
+            Path(path).unlink()
+
+
+def _inside(rel) -> bool:
+    if not isinstance(rel, str) or not rel or "\0" in rel or "\\" in rel:
+        return False
+    p = PurePosixPath(rel)
+    return not p.is_absolute() and ".." not in p.parts and not any(
+        part.startswith(".") for part in p.parts)
+
+
+def _files(root: Path) -> dict[str, tuple]:
+    """Every regular file under ``root`` that is not hidden (no part of its path
+    starts with ``.``), not following links: relative path -> (inode, mtime_ns, size)."""
+    out = {}
+    for top, dirs, files in os.walk(root):
+        dirs[:] = [d for d in dirs if not d.startswith(".")]
+        for name in files:
+            if name.startswith("."):
+                continue
+            full = os.path.join(top, name)
+            try:
+                st = os.lstat(full)
+            except OSError:
+                continue
+            if stat.S_ISREG(st.st_mode):
+                out[Path(full).relative_to(root).as_posix()] = (st.st_ino, st.st_mtime_ns,
+                                                                st.st_size)
+    return out
+
+
+def _prune(root: Path, folders) -> None:
+    """Remove the empty ones of ``folders`` (and their empty parents) below ``root``."""
+    for folder in sorted(folders, key=lambda p: len(p.parts), reverse=True):
+        while folder != root and root in folder.parents:
+            try:
+                folder.rmdir()
+            except OSError:
+                break
+            folder = folder.parent
 
 
 # -- the lock ----------------------------------------------------------------------------

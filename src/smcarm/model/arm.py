@@ -169,7 +169,14 @@ class Arm:
                 chain = chain._replace(gravity=chain.gravity / np.linalg.norm(chain.gravity)
                                        * self.gravity)
             return chain
-        return chain_from_urdf(Path(self.urdf), base=self.base, tip=self.tip, gravity=self.gravity)
+        path = Path(self.urdf)
+        try:
+            return chain_from_urdf(path, base=self.base, tip=self.tip, gravity=self.gravity)
+        except ValueError as exc:  # "PATH: why" -> "urdf (PATH): why", the field first
+            message = str(exc)
+            if message.startswith(f"{path}:"):
+                message = message[len(f"{path}:"):].lstrip()
+            raise ValueError(f"urdf ({path}): {message}") from None
 
     # -- what it is ---------------------------------------------------------------------
 

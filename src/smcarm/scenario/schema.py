@@ -9,10 +9,11 @@ field, and the line where it stands::
 
 Sections::
 
-    name, description           strings
+    name, description           strings; name is a name (`NAME_RULE`), as are the
+                                controller labels: they become file names
     [arm]                       smcarm.Arm fields (the nominal plant): planar masses,
                                 lengths, inertias; or urdf (path relative to the
-                                scenario file), base, tip; or robot (a shipped model);
+                                scenario file, kept absolute), base, tip; or robot (a shipped model);
                                 armature (rotor inertia per joint) for any of them
     [friction]                  smcarm.Friction fields
     [disturbance]               smcarm.Disturbance fields
@@ -38,7 +39,9 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import hashlib
 import math
+import os
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -75,8 +78,45 @@ STUDY_TABLES = ("sweep", "tune")
 BASIS_NAMES = {"text": FuzzyBasis.text, "code": FuzzyBasis.code}
 
 
+#: A scenario's ``name`` and a controller's label become file and folder names
+#: (``smcarm-out/NAME``, ``runs/LABEL.npz``): they are names, never paths.
+NAME_MAX = 64
+NAME_RULE = (f"letters, digits, '-', '_', '.' and '+', not starting with '.', at most "
+             f"{NAME_MAX} characters")
+_NAME = re.compile(r"[A-Za-z0-9_+\-][A-Za-z0-9_+.\-]*")
+
+
 class ScenarioError(ValueError):
     """A scenario that cannot be built; the message is one line for the user."""
+
+
+def name_problem(text) -> str | None:
+    """Why ``text`` is not a name (`NAME_RULE`), or None when it is one."""
+    if not isinstance(text, str):
+        return f"it must be a string, got {text!r}"
+    shown = repr(text if len(text) <= 70 else text[:70] + "...")
+    if not text:
+        return "it is empty"
+    if len(text) > NAME_MAX:
+        return f"it has {len(text)} characters: {shown}"
+    if "\0" in text:
+        return f"it holds a NUL character: {shown}"
+    if "/" in text or "\\" in text:
+        return f"it holds a path separator: {shown}"
+    if text.startswith("."):
+        return f"it starts with '.': {shown}"
+    if ".." in text:
+        return f"it holds '..': {shown}"
+    if not _NAME.fullmatch(text):
+        bad = next(c for c in text if not re.fullmatch(r"[A-Za-z0-9_+.\-]", c))
+        return f"it holds {bad!r}: {shown}"
+    return None
+
+
+def default_name(stem: str) -> str:
+    """A name (`NAME_RULE`) made of a file's stem: what a scenario without ``name`` gets."""
+    name = re.sub(r"[^A-Za-z0-9_+.\-]+", "-", stem).lstrip(".").replace("..", "-")[:NAME_MAX]
+    return name or "scenario"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -166,6 +206,8 @@ class Scenario:
     motors: Motors | None = None  # the [motors] table; None: torque applied directly
     source: str = "<dict>"
     raw: dict = field(default_factory=dict, repr=False)
+    #: SHA-256 of each file the scenario reads, by field (``{"arm.urdf": ...}``)
+    files: dict = field(default_factory=dict, repr=False, compare=False)
 
     def with_settings(self, settings: Continuous | Sampled, name: str) -> "Scenario":
         return dataclasses.replace(self, settings=settings, setting_name=name)
@@ -233,11 +275,17 @@ class Scenario:
         return out
 
 
-def to_toml(scenario: Scenario, width: int = 88) -> str:
-    """The resolved scenario as TOML (what `smcarm show` prints): one line per field,
-    lists and nested tables inline, the description wrapped at ``width`` columns."""
+def to_toml(scenario: Scenario, width: int = 88, *, studies: bool = False) -> str:
+    """The resolved scenario as TOML: one line per field, lists and nested tables
+    inline, the description wrapped at ``width`` columns. ``studies`` adds the
+    scenario's ``[sweep]`` and ``[tune]`` tables as written (what `smcarm show`
+    prints, so that the shown file sweeps and tunes the same)."""
     head = f"# resolved scenario {scenario.name!r} (from {scenario.source})\n"
-    return head + _dumps(scenario.resolved(), width)
+    data = scenario.resolved()
+    if studies:
+        data.update({k: scenario.raw[k] for k in STUDY_TABLES
+                     if isinstance(scenario.raw.get(k), dict)})
+    return head + _dumps(data, width)
 
 
 def _dumps(data: dict, width: int) -> str:
@@ -319,7 +367,15 @@ def load(name_or_path: str, overrides: list[str] = ()) -> Scenario:
     """Read, override (``KEY=VALUE`` strings, as ``--set``) and validate a scenario:
     a shipped preset by name or a TOML file."""
     path = locate(name_or_path)
-    text = path.read_text()
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ScenarioError(f"{path.name}: cannot be read ({exc.strerror or exc})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path.name}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at "
+                            f"offset {exc.start}); save the scenario as UTF-8") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -327,7 +383,8 @@ def load(name_or_path: str, overrides: list[str] = ()) -> Scenario:
     for item in overrides:
         apply_override(data, item)
     keys = {item.partition("=")[0].strip() for item in overrides}
-    return from_dict(data, source=path.name, text=text, overridden=keys, base_dir=path.parent)
+    return from_dict(data, source=path.name, text=text, overridden=keys,
+                     base_dir=path.parent.absolute())
 
 
 def apply_override(data: dict, item: str) -> None:
@@ -359,20 +416,41 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
 
     ``overridden``: dotted keys set by ``--set``; errors in them name the option, not
     a line of the file. ``base_dir``: where a relative ``arm.urdf`` path starts (the
-    scenario file's folder; default the working directory)."""
+    scenario file's folder; default the working directory); the scenario keeps it
+    absolute, in its fields and in ``raw``. ``name`` and the controller labels must
+    be names (`NAME_RULE`): they become file and folder names."""
     ctx = _Context(source, text, overridden)
     top = {"name", "description", "arm", "friction", "disturbance", "noise", "mismatch",
            "initial", "reference", "simulation", "metrics", "outputs", "controllers", "plant",
            "sensors", "motors", *STUDY_TABLES}
     ctx.unknown(data, top, "")
-    name = ctx.typed(data, "name", str, "", default=Path(source).stem)
+    name = ctx.typed(data, "name", str, "", default=default_name(Path(source).stem))
+    problem = name_problem(name)
+    if problem:
+        raise ctx.error("name", f"name: a scenario name is a name, not a path ({NAME_RULE}); "
+                        f"{problem}")
     description = ctx.typed(data, "description", str, "", default="")
     arm_raw = dict(ctx.section(data, "arm"))
-    if isinstance(arm_raw.get("urdf"), str) and base_dir is not None:
-        arm_raw["urdf"] = str(Path(base_dir) / arm_raw["urdf"])
+    files = {}
+    if isinstance(arm_raw.get("urdf"), str):
+        # relative to the scenario file, made absolute here and in the data the scenario
+        # keeps (``raw``), so that every rebuild of it -- a sweep's samples, on any
+        # worker, from any working directory -- reads the same file
+        if "\0" in arm_raw["urdf"] or not arm_raw["urdf"].strip():
+            raise ctx.error("arm.urdf", f"arm.urdf must be a path to a URDF file, got "
+                            f"{arm_raw['urdf']!r}")
+        here = Path(base_dir) if base_dir is not None else Path.cwd()
+        arm_raw["urdf"] = os.path.abspath(here / Path(arm_raw["urdf"]).expanduser())
+        data = {**data, "arm": {**data["arm"], "urdf": arm_raw["urdf"]}}
     planar = not ({"urdf", "robot"} & set(arm_raw))
     arm = ctx.build(Arm, arm_raw, "arm", raw=ctx.section(data, "arm"),
                     defaults=dict(masses=(1.0, 1.5), lengths=(1.0, 0.8)) if planar else None)
+    if arm.urdf is not None:
+        try:
+            files["arm.urdf"] = hashlib.sha256(Path(arm.urdf).read_bytes()).hexdigest()
+        except OSError as exc:
+            raise ctx.error("arm.urdf", f"arm.urdf ({arm.urdf}): cannot be read "
+                            f"({exc.strerror or exc})") from None
     n = arm.n_joints
     friction = ctx.build(Friction, ctx.section(data, "friction"), "friction")
     disturbance = ctx.build(Disturbance, ctx.section(data, "disturbance"), "disturbance")
@@ -470,6 +548,11 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
     if not ctrl_raw:
         raise ctx.error("controllers", "the scenario needs at least one [controllers.NAME] table "
                         f"(NAME one of {', '.join(CONTROLLERS)})")
+    for label in ctrl_raw:
+        problem = name_problem(label)
+        if problem:
+            raise ctx.error(f"controllers.{label}", f"controllers.{_key(label)}: a controller "
+                            f"label is a name, not a path ({NAME_RULE}); {problem}")
     controllers = {label: ctx.controller(label, body, model) for label, body in ctrl_raw.items()}
     for label, c in controllers.items():
         ctx.joint_lengths(c, f"controllers.{label}", n)
@@ -482,7 +565,7 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
                         reference=reference, controllers=controllers, settings=settings,
                         setting_name=setting_name, t_final=t_final, metrics=metrics,
                         outputs=outputs, initial=initial, engine=engine, sensors=sensors, motors=motors,
-                        source=source, raw=data)
+                        source=source, raw=data, files=files)
     if isinstance(settings, Continuous) and noise.active:
         raise ctx.error("noise", "measurement noise needs simulation.mode = \"sampled\"")
     if isinstance(settings, Sampled) and not math.isclose(round(t_final * settings.rate),

@@ -8,6 +8,9 @@ from dataclasses import dataclass, fields
 from smcarm import _validate as v
 from smcarm.simulation.tableaux import FIXED_STEP
 
+#: Plant steps per controller sample at most (`Sampled.substeps`).
+MAX_SUBSTEPS = 10_000
+
 
 @dataclass(frozen=True, kw_only=True)
 class Continuous:
@@ -74,6 +77,9 @@ class Sampled:
             value = getattr(self, name)
             if isinstance(value, bool) or int(value) != value or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        if self.substeps > MAX_SUBSTEPS:
+            raise ValueError(f"substeps must be an integer between 1 and {MAX_SUBSTEPS:,} "
+                             f"(plant steps per controller sample), got {self.substeps!r}")
         v.choice("method", self.method, tuple(FIXED_STEP))
         v.positive("q_max", self.q_max)
         v.positive("dq_max", self.dq_max)

@@ -33,7 +33,7 @@ def register(sub) -> None:
     _cluster(s)
     s.add_argument("--chunk-size", type=_count, metavar="N",
                    help="samples per task (default: about 4 tasks per worker)")
-    s.add_argument("--out", type=Path, metavar="DIR",
+    s.add_argument("--out", type=out_dir, metavar="DIR",
                    help="output folder (default ./smcarm-out/<name>-sweep)")
     s.add_argument("--resume", action="store_true", help="continue the sweep in DIR")
     s.add_argument("--quiet", action="store_true", help="no progress bar or final line")
@@ -53,7 +53,7 @@ def register(sub) -> None:
                    help="score each trial on N samples of the scenario's sweep (p90)")
     t.add_argument("--seed", type=_seed, metavar="S", help="seed of the sampler")
     _cluster(t)
-    t.add_argument("--out", type=Path, metavar="DIR",
+    t.add_argument("--out", type=out_dir, metavar="DIR",
                    help="output folder (default ./smcarm-out/<name>-tune-<label>)")
     t.add_argument("--resume", action="store_true", help="continue the study in DIR")
     t.add_argument("--quiet", action="store_true", help="no progress bar or final line")
@@ -63,7 +63,7 @@ def register(sub) -> None:
 
 
 def _cluster(p):
-    p.add_argument("--workers", type=_count, metavar="W",
+    p.add_argument("--workers", type=_workers, metavar="W",
                    help="local worker processes (default: the machine's cores)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask scheduler: tcp://127.0.0.1:PORT, or tls://HOST:PORT")
@@ -71,8 +71,23 @@ def _cluster(p):
                    help="TOML with ca_file, cert, key for a tls:// scheduler")
 
 
+def out_dir(text: str) -> Path:
+    from smcarm.cli import out_dir
+    return out_dir(text)
+
+
 def _count(text: str) -> int:
     return _whole(text, 1)
+
+
+def _workers(text: str) -> int:
+    import argparse
+
+    from smcarm.study.spec import SpecError, check_workers
+    try:
+        return check_workers(_whole(text, 1), "")
+    except SpecError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _count0(text: str) -> int:
@@ -96,10 +111,11 @@ def _whole(text: str, low: int) -> int:
 
 def cmd_sweep(args) -> int:
     from smcarm.scenario import load
+    from smcarm.store import default_out
     from smcarm.study.montecarlo import sweep
 
     sc = load(args.scenario, args.overrides)
-    out = args.out or Path("smcarm-out") / f"{sc.name}-sweep"
+    out = args.out or default_out(f"{sc.name}-sweep")
     try:
         table = sweep(sc, vary=args.vary, samples=args.samples, seed=args.seed,
                       controllers=args.controller or None, workers=args.workers,
@@ -120,10 +136,11 @@ def cmd_sweep(args) -> int:
 
 def cmd_tune(args) -> int:
     from smcarm.scenario import load
+    from smcarm.store import default_out
     from smcarm.study.tuning import tune
 
     sc = load(args.scenario, args.overrides)
-    out = args.out or Path("smcarm-out") / f"{sc.name}-tune-{args.controller}"
+    out = args.out or default_out(f"{sc.name}-tune-{args.controller}")
     try:
         table = tune(sc, controller=args.controller, trials=args.trials,
                      objective=args.objective, robust=args.robust, seed=args.seed,

@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from smcarm.scenario.schema import Scenario, load, to_toml
+from smcarm.store import OutputFolder
 from smcarm.study import runner, spec as specs
 from smcarm.study.store import FORMAT, Store, scenario_hash
 
@@ -68,18 +69,18 @@ def sweep(scenario, *, vary: Sequence[str] = (), samples: int | None = None,
     if scheduler is not None and isinstance(scheduler, str):
         from smcarm.study.cluster import check_address
         check_address(scheduler, tls_config)
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 1):
-        raise specs.SpecError(f"--workers must be a whole number >= 1, got {workers!r}")
+    specs.check_workers(workers)
     if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, int)
                                    or chunk_size < 1):
         raise specs.SpecError(f"--chunk-size must be a whole number >= 1, got {chunk_size!r}")
     temporary = out is None
     root = Path(tempfile.mkdtemp(prefix="smcarm-sweep-")) if temporary else Path(out)
     try:
-        return _sweep(sc, sp, root, workers=workers, scheduler=scheduler, tls_config=tls_config,
-                      resume=resume, chunk_size=chunk_size, retries=retries, progress=progress,
-                      report=report and not temporary)
+        # checked and locked before anything runs, held until the report is written
+        with OutputFolder(root, folder_identity("sweep", sc)):
+            return _sweep(sc, sp, root, workers=workers, scheduler=scheduler,
+                          tls_config=tls_config, resume=resume, chunk_size=chunk_size,
+                          retries=retries, progress=progress, report=report and not temporary)
     finally:
         if temporary:
             import shutil
@@ -87,8 +88,16 @@ def sweep(scenario, *, vary: Sequence[str] = (), samples: int | None = None,
 
 
 def manifest(sc: Scenario, sp: specs.SweepSpec) -> dict:
-    return {"format": FORMAT, "scenario": sc.name, "scenario_sha256": scenario_hash(sc.resolved()),
-            "spec": sp.canonical()}
+    return {"format": FORMAT, "scenario": sc.name,
+            "scenario_sha256": scenario_hash(sc.resolved(), sc.files), "spec": sp.canonical()}
+
+
+def folder_identity(command: str, sc: Scenario) -> dict:
+    """What `smcarm.store.OutputFolder` records of a study's folder: the command (a
+    folder of another command is refused); the study's own manifest (``sweep.json``,
+    ``tune.json``) decides whether it is the same study."""
+    from smcarm import __version__
+    return {"command": command, "scenario": sc.name, "version": __version__, "key": None}
 
 
 def _sweep(sc, sp, root, *, workers, scheduler, tls_config, resume, chunk_size, retries,

@@ -83,10 +83,10 @@ def robustness(presets, samples: int, overrides=(), out=None, workers=None, sche
 
     out = Path(out)
     found = []
-    for name in presets:
-        sc = load(name, list(overrides))
+    for preset in presets:
+        sc = load(preset, list(overrides))
         if isinstance(sc.raw.get("sweep"), dict) and PROPOSED in sc.controllers:
-            found.append((name, sc))
+            found.append((sc.name, sc))  # the name: a preset may be a path to a file
     results = []
     for name, sc in found:
         folder = out / name
@@ -95,8 +95,8 @@ def robustness(presets, samples: int, overrides=(), out=None, workers=None, sche
         try:
             table = sweep(sc, **kw)
         except StoreError:  # an earlier reproduction's sweep of another N: regenerated
-            import shutil
-            shutil.rmtree(folder)
+            from smcarm.store import listed_files, remove_listed
+            remove_listed(listed_files(folder), folder)  # smcarm's files only
             table = sweep(sc, **kw)
         results.append(compare(name, table, folder, {label: _label(sc, label)
                                                      for label in sc.controllers}))

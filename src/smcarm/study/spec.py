@@ -60,6 +60,26 @@ FIXED = {
     "reference.kind": "one batch packs one kind of reference",
 }
 _BIG = 1e300  # stands for the infinite end of an unbounded law when probing a field
+#: Samples of one sweep at most (grid points × random draws), and of a grid law.
+MAX_DESIGN = 1_000_000
+
+
+def max_workers() -> int:
+    """Local worker processes at most: 8 per core of this machine (at least 8)."""
+    import os
+    return max(8, 8 * (os.cpu_count() or 1))
+
+
+def check_workers(workers, where: str = "--workers"):
+    """``workers`` (None, or a whole number between 1 and `max_workers`), or SpecError."""
+    if workers is None:
+        return None
+    prefix = f"{where} " if where else ""
+    if isinstance(workers, bool) or not isinstance(workers, int) or not \
+            1 <= workers <= max_workers():
+        raise SpecError(f"{prefix}must be a whole number between 1 and {max_workers()} (local "
+                        f"worker processes: 8 per core of this machine), got {workers!r}")
+    return workers
 
 
 class SpecError(ScenarioError):
@@ -226,8 +246,9 @@ class Grid(Law):
 
     def __post_init__(self):
         a, b, n = _numbers(self, 3)
-        if not (float(n).is_integer() and n >= 1):
-            raise ValueError(f"{self.text}: n must be a whole number >= 1")
+        if not (float(n).is_integer() and 1 <= n <= MAX_DESIGN):
+            raise ValueError(f"{self.text}: n must be a whole number between 1 and "
+                             f"{MAX_DESIGN:,} (the points of a sweep)")
         if n > 1 and not a < b:
             raise ValueError(f"{self.text}: needs a < b")
 
@@ -236,7 +257,10 @@ class Grid(Law):
         return [float(x) for x in np.linspace(a, b, int(n))]
 
     def probes(self):
-        return [(x, "one of its points") for x in self.points()]
+        points = self.points() if self.args[2] <= 5 else [
+            float(self.args[0]), float(np.linspace(*self.args[:2], int(self.args[2]))[
+                int(self.args[2]) // 2]), float(self.args[1])]
+        return [(x, "one of its points") for x in points]
 
 
 LAWS = {cls.name: cls for cls in (Uniform, LogUniform, Normal, TruncNormal, LogNormal, Choice,
@@ -366,6 +390,9 @@ def resolve(scenario: Scenario, *, vary=(), samples=None, seed=None, controllers
         if not sep or not path.strip() or not text.strip():
             raise SpecError(f"--vary needs PATH=LAW such as arm.masses[1]=uniform(1.2,1.8), "
                             f"got {item!r}")
+        if path.strip() in laws:
+            raise SpecError(f"--vary {path.strip()} is given twice ({laws[path.strip()][1]} and "
+                            f"{text.strip()}); give each path once")
         laws[path.strip()] = (f"--vary {path.strip()}", text.strip())
     if not laws:
         raise SpecError(f"{src}: nothing varies: give --vary PATH=LAW (e.g. "
@@ -393,14 +420,22 @@ def resolve(scenario: Scenario, *, vary=(), samples=None, seed=None, controllers
             raise SpecError(f"{where}: {exc}") from None
         params.append((where, Parameter(tgt, law)))
     _overlaps([p for _, p in params], fixed, src)
+
+    n = samples if samples is not None else table.get("samples", 100)
+    n_where = "--samples" if samples is not None else f"{src}: sweep.samples"
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_DESIGN:
+        raise SpecError(f"{n_where} must be a whole number between 1 and {MAX_DESIGN:,} (the "
+                        f"samples of a sweep), got {n!r}")
+    points = math.prod(int(p.law.args[2]) for _, p in params if p.law.grid)
+    draws = n if any(not p.law.grid for _, p in params) else 1
+    if points * draws > MAX_DESIGN:  # before any probe or draw
+        where = "--vary" if points > MAX_DESIGN and vary else n_where if draws > 1 else src
+        raise SpecError(f"{where}: the sweep would have {points * draws:,} samples ({points:,} "
+                        f"grid points × {draws:,} draws); a sweep is limited to "
+                        f"{MAX_DESIGN:,}: fewer samples or grid points")
     for where, p in params:
         _probe(where, p, base_raw, resolved, src)
     _probe_together([p for _, p in params], base_raw, resolved, src)
-
-    n = samples if samples is not None else table.get("samples", 100)
-    where = "--samples" if samples is not None else f"{src}: sweep.samples"
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise SpecError(f"{where} must be a whole number >= 1, got {n!r}")
     s = seed if seed is not None else table.get("seed", 0)
     where = "--seed" if seed is not None else f"{src}: sweep.seed"
     if isinstance(s, bool) or not isinstance(s, int) or s < 0:

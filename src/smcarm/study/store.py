@@ -30,8 +30,10 @@ class StoreError(ScenarioError):
     """A folder that holds another sweep, or cannot be resumed; one line."""
 
 
-def scenario_hash(resolved: dict) -> str:
-    return hashlib.sha256(json.dumps(resolved, sort_keys=True).encode()).hexdigest()
+def scenario_hash(resolved: dict, files: dict | None = None) -> str:
+    """SHA-256 of a resolved scenario and of the files it reads (`Scenario.files`)."""
+    parts = [resolved, files] if files else resolved
+    return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()
 
 
 class Store:

@@ -122,8 +122,9 @@ def write_report(sc: Scenario, sp: SweepSpec, table, root) -> dict[str, Path]:
     stats = summary(table, sp)
     atomic_text(root / "summary.csv", stats.to_csv(index=False, float_format="%.10g"))
     worst = worst_samples(table, sp)
-    for old in (root / "worst").glob("*.toml"):
-        old.unlink()
+    from smcarm.store import listed_files, remove_listed
+    # an earlier session's worst samples (smcarm's: the folder's manifest lists them)
+    remove_listed([p for p in listed_files(root) if p.parent == root / "worst"], root)
     files = write_worst(sc, sp, worst, root)
     return render.sweep_report(sc, sp, table, stats, worst, files, root)
 

@@ -44,12 +44,19 @@ import numpy as np
 
 from smcarm._io import atomic_text
 from smcarm.scenario.schema import Scenario, load, to_toml
+from smcarm.store import OutputFolder, listed_files, remove_listed
 from smcarm.study import runner, spec as specs
+from smcarm.study.montecarlo import folder_identity
 from smcarm.study.spec import Parameter, SpecError
 
 PENALTY = 1e12  # the value told for an objective no run could compute
+def _divide(a: float, b: float) -> float:
+    """a / b; NaN (no score) where b is 0 -- a metric that came out zero."""
+    return a / b if b != 0 else math.nan
+
+
 _BINOPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
-           ast.Div: operator.truediv}
+           ast.Div: _divide}
 
 
 # -- objectives ------------------------------------------------------------------------------
@@ -71,11 +78,18 @@ class Objective:
 
     def _check(self, node):
         if isinstance(node, ast.BinOp) and isinstance(node.op, ast.MatMult):
-            if not (isinstance(node.left, ast.Name) and isinstance(node.right, ast.Constant)):
-                raise SpecError(f"--objective {self.text!r}: write a grid as NAME@0.05")
+            grid = getattr(node.right, "value", None)
+            if not (isinstance(node.left, ast.Name) and isinstance(node.right, ast.Constant)
+                    and isinstance(grid, (int, float)) and not isinstance(grid, bool)
+                    and math.isfinite(grid) and grid > 0):
+                raise SpecError(f"--objective {self.text!r}: write a grid as NAME@0.05 (a "
+                                f"number > 0 after @)")
         elif isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
             self._check(node.left)
             self._check(node.right)
+            if isinstance(node.op, ast.Div) and isinstance(node.right, ast.Constant) \
+                    and node.right.value == 0:
+                raise SpecError(f"--objective {self.text!r}: a division by zero")
         elif isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
             self._check(node.operand)
         elif isinstance(node, ast.Constant):
@@ -184,6 +198,10 @@ def resolve(sc: Scenario, *, controller: str, trials=None, objective=None, robus
                "--trials" if trials is not None else f"{src}: tune.trials", 1)
     r = _whole(robust if robust is not None else table.get("robust", 0),
                "--robust" if robust is not None else f"{src}: tune.robust", 0)
+    if r > specs.MAX_DESIGN:
+        raise SpecError(f"{'--robust' if robust is not None else f'{src}: tune.robust'} must "
+                        f"be a whole number between 0 and {specs.MAX_DESIGN:,} (samples of the "
+                        f"sweep per trial), got {r!r}")
     s = _whole(seed if seed is not None else table.get("seed", 0),
                "--seed" if seed is not None else f"{src}: tune.seed", 0)
     text = objective if objective is not None else table.get("objective", "IAE")
@@ -470,16 +488,17 @@ def tune(scenario, *, controller: str, trials: int | None = None, objective: str
     if isinstance(scheduler, str):
         from smcarm.study.cluster import check_address
         check_address(scheduler, tls_config)
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 1):
-        raise SpecError(f"--workers must be a whole number >= 1, got {workers!r}")
-    check_objectives(sc, ts)
+    specs.check_workers(workers)
     temporary = out is None
     root = Path(tempfile.mkdtemp(prefix="smcarm-tune-")) if temporary else Path(out)
     try:
-        result = _tune(sc, ts, root, workers=workers, scheduler=scheduler,
-                       tls_config=tls_config, resume=resume, retries=retries, progress=progress,
-                       write=not temporary)
+        # the folder checked and locked before the nominal run that checks the objectives
+        with OutputFolder(root, folder_identity("tune", sc)):
+            _open(sc, ts, root, resume)
+            check_objectives(sc, ts)
+            result = _tune(sc, ts, root, workers=workers, scheduler=scheduler,
+                           tls_config=tls_config, retries=retries, progress=progress,
+                           write=not temporary)
     finally:
         if temporary:
             import shutil
@@ -492,14 +511,13 @@ def tune(scenario, *, controller: str, trials: int | None = None, objective: str
     return table
 
 
-def _tune(sc, ts: TuneSpec, root: Path, *, workers, scheduler, tls_config, resume, retries,
-          progress, write):
-    import optuna
-
-    from smcarm.study.cluster import connect
+def _open(sc, ts: TuneSpec, root: Path, resume: bool) -> None:
+    """Check ``root``'s ``tune.json`` against this study (``resume`` to continue it);
+    write it for a new one."""
     from smcarm.study.store import StoreError, scenario_hash
 
-    manifest = {"format": 1, "scenario": sc.name, "scenario_sha256": scenario_hash(sc.resolved()),
+    manifest = {"format": 1, "scenario": sc.name,
+                "scenario_sha256": scenario_hash(sc.resolved(), sc.files),
                 "spec": ts.canonical()}
     path = root / "tune.json"
     if path.exists():
@@ -517,6 +535,14 @@ def _tune(sc, ts: TuneSpec, root: Path, *, workers, scheduler, tls_config, resum
     root.mkdir(parents=True, exist_ok=True)
     if not path.exists():
         atomic_text(path, json.dumps(manifest, indent=1, sort_keys=True))
+
+
+def _tune(sc, ts: TuneSpec, root: Path, *, workers, scheduler, tls_config, retries, progress,
+          write):
+    import optuna
+
+    from smcarm.study.cluster import connect
+
     distributions = {name: distribution(p.law) for name, p in ts.space.items()}
     preset = {name: _preset(sc, p) for name, p in ts.space.items()}
     inside = all(_inside(distributions[n], v) for n, v in preset.items())
@@ -650,8 +676,8 @@ def _write(sc, ts, result: Tuning, root: Path):
                 f"{', '.join(result.objectives)}\n# {gains}\n")
         return head + to_toml(tuned) + ("\n" + tomli_w.dumps(extra) if extra else "")
 
-    for old in (root / "pareto").glob("*.toml"):  # the front of an earlier session
-        old.unlink()
+    # the front of an earlier session (smcarm's: the folder's manifest lists it)
+    remove_listed([p for p in listed_files(root) if p.parent == root / "pareto"], root)
     if result.best_number >= 0:
         note = "lowest " + result.objectives[0] + (" on the Pareto front" if result.front else "")
         atomic_text(root / "best.toml", toml(result.best_params, result.best_number, note))

@@ -1,0 +1,535 @@
+"""A scenario file someone sends, a folder someone points --out at: nothing escapes the
+output folder, nothing smcarm did not write is lost, and every refusal is one line
+(exit 2, the field named, no traceback) before any work.
+
+* names are names: a scenario's ``name`` and a controller's label become file and
+  folder names, so they are checked as names in the schema;
+* a folder smcarm did not create is not smcarm's: commands write only into a new or
+  empty folder or one whose manifest is theirs, and ``--overwrite`` and figure
+  clearing remove only the files the manifest lists;
+* paths in a scenario are relative to the scenario file, kept absolute, on every
+  rebuild (a sweep's samples) and in every working directory;
+* ``smcarm show`` writes the ``[sweep]`` and ``[tune]`` tables, so the shown file
+  sweeps and tunes the same;
+* limits are refused at once.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from smcarm import experiment, store
+from smcarm.scenario import load, preset_names
+from smcarm.scenario.schema import NAME_MAX, default_name, name_problem
+from test_cli import SMC_ONLY, call, one_line_error, scenario_file
+
+SHORT_STUDY = ["--set", "simulation.preset=hardware-1k", "--set", "simulation.t_final=1"]
+
+
+@pytest.fixture
+def no_simulation(monkeypatch):
+    """Fail the test if anything is simulated (by a command or a study)."""
+    def refuse(*args, **kwargs):
+        raise AssertionError("something was simulated")
+    monkeypatch.setattr(experiment, "run_job", refuse)
+    from smcarm.study import runner, tuning
+    monkeypatch.setattr(runner, "simulate_scenarios", refuse)
+    monkeypatch.setattr(tuning, "check_objectives", refuse)
+
+
+def refused(argv, *fields) -> str:
+    """``smcarm ARGV`` exits 2 with one line on stderr naming each of ``fields``."""
+    rc, stdout, err = call(argv)
+    assert rc == 2, (rc, stdout, err)
+    line = one_line_error(err)
+    assert line.startswith("smcarm: error: "), line
+    for f in fields:
+        assert f in line, line
+    return line
+
+
+def tree(root: Path) -> dict[str, bytes]:
+    return {p.relative_to(root).as_posix(): p.read_bytes()
+            for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+# -- names are names ---------------------------------------------------------------------------
+
+BAD_LABELS = ["../../../x", "/abs/path/x", "a\u0000b", ".hidden", "a" * (NAME_MAX + 1), "a b",
+              "sub/x", "..", "x\\y"]
+
+
+@pytest.mark.parametrize("label", BAD_LABELS, ids=repr)
+def test_a_controller_label_is_a_name(tmp_path, monkeypatch, no_simulation, label):
+    monkeypatch.chdir(tmp_path)
+    key = json.dumps(label)
+    path = scenario_file(tmp_path, f'[controllers.{key}]\ntype = "smc"\n', "labels")
+    before = tree(tmp_path)
+    line = refused(["run", path, "--out", tmp_path / "out"], "controllers.",
+                   "a controller label is a name")
+    assert "\u0000" not in line
+    assert tree(tmp_path) == before  # nothing written, here or anywhere near
+
+
+@pytest.mark.parametrize("name", ["/abs/dir", "../../x", "..", ".", "a/b", "a\u0000",
+                                  "x" * (NAME_MAX + 1), ""], ids=repr)
+def test_a_scenario_name_is_a_name(tmp_path, monkeypatch, no_simulation, name):
+    monkeypatch.chdir(tmp_path)
+    path = scenario_file(tmp_path, f"name = {json.dumps(name)}\n" + SMC_ONLY.split("\n", 1)[1],
+                         "named")
+    refused(["run", path], "name: a scenario name is a name")
+    refused(["sweep", path, "--vary", "friction.coulomb=uniform(4,8)"], "name:")
+    assert not (tmp_path / "smcarm-out").exists()
+
+
+def test_a_name_set_on_the_command_line_is_checked(tmp_path, monkeypatch, no_simulation):
+    monkeypatch.chdir(tmp_path)
+    refused(["run", "physical", "--set", 'name="../.."'], "--set name", "a scenario name")
+    refused(["compare", "physical", "--set", 'name="/tmp/elsewhere"'], "--set name")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_shipped_presets_have_names_and_labels():
+    for preset in preset_names():
+        sc = load(preset)
+        assert name_problem(sc.name) is None, preset
+        for label in sc.controllers:
+            assert name_problem(label) is None, (preset, label)
+
+
+def test_a_file_without_a_name_gets_one_made_of_its_stem(tmp_path):
+    path = tmp_path / "my scenario (v2).toml"
+    path.write_text(SMC_ONLY.split("\n", 1)[1])
+    sc = load(str(path))
+    assert sc.name == "my-scenario-v2-" and name_problem(sc.name) is None
+    assert default_name("..hidden") == "hidden" and default_name("") == "scenario"
+
+
+def test_the_default_output_folder_is_under_smcarm_out():
+    assert store.default_out("physical") == Path("smcarm-out") / "physical"
+    for bad in ("../x", "/abs", ".", "..", "a/b", ""):
+        with pytest.raises(store.OutputError):
+            store.default_out(bad)
+
+
+@pytest.mark.parametrize("command", [["run", "physical"], ["compare", "physical"],
+                                     ["reproduce", "physical"],
+                                     ["sweep", "physical"], ["tune", "physical", "--controller",
+                                                             "smc"]])
+def test_an_empty_out_is_refused(tmp_path, monkeypatch, no_simulation, command):
+    monkeypatch.chdir(tmp_path)
+    refused([*command, "--out", ""], "--out", "working directory")
+    refused([*command, "--out", " "], "--out")
+    assert list(tmp_path.iterdir()) == []
+
+
+# -- a folder smcarm did not create is not smcarm's ---------------------------------------------
+
+def users_folder(tmp_path) -> Path:
+    out = tmp_path / "mine"
+    (out / "figures").mkdir(parents=True)
+    (out / "figures" / "plot.pdf").write_bytes(b"%PDF-1.4 mine")
+    (out / "notes.txt").write_text("my notes")
+    (out / "scenario.toml").write_text("# my own scenario")
+    return out
+
+
+@pytest.mark.parametrize("command", [
+    ["run", "physical"], ["run", "physical", "--overwrite"], ["compare", "physical"],
+    ["reproduce", "physical", "--overwrite"],
+    ["sweep", "physical", *SHORT_STUDY], ["sweep", "physical", "--resume", *SHORT_STUDY],
+    ["tune", "physical", "--controller", "smc", *SHORT_STUDY],
+    ["tune", "physical", "--controller", "smc", "--resume", *SHORT_STUDY]],
+    ids=" ".join)
+def test_a_users_folder_is_refused_and_left_as_it_is(tmp_path, no_simulation, command):
+    out = users_folder(tmp_path)
+    before = tree(out)
+    line = refused([*command, "--out", out], "smcarm did not write", "notes.txt")
+    assert tree(out) == before
+    assert sorted(p.name for p in out.iterdir()) == ["figures", "notes.txt", "scenario.toml"]
+    assert "figures" in line
+
+
+def test_hidden_entries_do_not_make_a_folder_someone_elses(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / ".DS_Store").write_bytes(b"x")
+    with store.OutputFolder(out, {"command": "run", "key": "a"}) as folder:
+        (out / "metrics.json").write_text("[]")
+    assert (out / ".DS_Store").read_bytes() == b"x"
+    assert folder.listed() == {out / "metrics.json"}
+
+
+def write_as_smcarm(out: Path, identity: dict, files: dict[str, str]) -> None:
+    with store.OutputFolder(out, identity):
+        for name, text in files.items():
+            (out / name).parent.mkdir(parents=True, exist_ok=True)
+            (out / name).write_text(text)
+
+
+def test_the_manifest_lists_what_smcarm_wrote(tmp_path):
+    out = tmp_path / "out"
+    write_as_smcarm(out, {"command": "run", "key": "a"},
+                    {"runs/smc.npz": "run", "figures/smc/q.png": "png", "report.md": "r"})
+    held = json.loads((out / store.MANIFEST).read_text())
+    assert held["files"] == ["figures/smc/q.png", "report.md", "runs/smc.npz"]
+    assert "open" not in held  # closed cleanly
+
+
+def test_overwrite_removes_only_what_the_manifest_lists(tmp_path):
+    out = tmp_path / "out"
+    write_as_smcarm(out, {"command": "run", "scenario": "a", "key": "a"},
+                    {"runs/smc.npz": "run", "figures/smc/q.png": "png", "report.html": "r"})
+    (out / "figures" / "smc" / "mine.pdf").write_text("mine")   # put there by the user
+    (out / "runs" / "keep.npz").write_text("mine")
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(store.OutputError, match="holds the results of smcarm run a"):
+        store.OutputFolder(out, {"command": "run", "key": "b"}).__enter__()
+    with store.OutputFolder(out, {"command": "run", "key": "b"}, overwrite=True) as folder:
+        assert folder.listed() == set()
+    assert sorted(p for p in tree(out) if not p.startswith(".")) == [
+        "figures/smc/mine.pdf", "notes.txt", "runs/keep.npz"]
+    assert json.loads((out / store.MANIFEST).read_text())["files"] == []
+
+
+def test_a_manifest_cannot_point_outside_its_folder(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep me")
+    (out / "x.txt").write_text("x")
+    (out / store.MANIFEST).write_text(json.dumps({
+        "command": "run", "key": "other",
+        "files": ["../victim.txt", str(victim), "x.txt/../../victim.txt", ".smcarm.lock"]}))
+    with store.OutputFolder(out, {"command": "run", "key": "mine"}, overwrite=True):
+        pass
+    assert victim.read_text() == "keep me"
+    assert (out / "x.txt").exists()  # not listed (the manifest lists nothing usable)
+
+
+def test_files_of_a_killed_command_are_adopted(tmp_path):
+    """A command killed before it recorded its files left ``open`` in the manifest: what
+    was written since it opened the folder is smcarm's."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "old.txt").write_text("the user's, from before")
+    os.utime(out / "old.txt", ns=(1, 1))
+    (out / "runs").mkdir()
+    (out / "runs" / "smc.npz").write_text("written by the killed command")
+    (out / store.MANIFEST).write_text(json.dumps({"command": "run", "key": "a", "files": [],
+                                                  "open": {"pid": 1, "since_ns": 10}}))
+    with store.OutputFolder(out, {"command": "run", "key": "a"}) as folder:
+        assert folder.listed() == {out / "runs" / "smc.npz"}
+
+
+def test_figure_clearing_keeps_files_smcarm_did_not_write(tmp_path):
+    two = SMC_ONLY + '[controllers.stsmc]\npreset = "table-5.4"\n'
+    path = scenario_file(tmp_path, two, "two")
+    out = tmp_path / "out"
+    rc, _, err = call(["compare", path, "--out", out, "--quiet", "--format", "svg"])
+    assert rc == 0, err
+    ours = sorted(p.relative_to(out).as_posix() for p in (out / "figures").rglob("*.svg"))
+    assert any("stsmc" in p for p in ours)
+    (out / "figures" / "mine.svg").write_text("<svg/>")
+    (out / "figures" / "stsmc-annotated.pdf").write_bytes(b"%PDF mine")
+    rc, _, err = call(["run", path, "--controller", "smc", "--out", out, "--quiet", "--format",
+                       "svg"])
+    assert rc == 0, err
+    left = sorted(p.relative_to(out).as_posix() for p in (out / "figures").rglob("*.*"))
+    assert "figures/mine.svg" in left and "figures/stsmc-annotated.pdf" in left
+    assert not [p for p in left if "stsmc" in p and p != "figures/stsmc-annotated.pdf"]
+
+
+def run_folder(tmp_path) -> Path:
+    out = tmp_path / "a-run"
+    write_as_smcarm(out, {"command": "run", "scenario": "physical", "key": "k"},
+                    {"metrics.json": "[]", "runs/smc.npz": "x"})
+    return out
+
+
+@pytest.mark.parametrize("command", [
+    ["sweep", "physical", "--resume", *SHORT_STUDY], ["sweep", "physical", *SHORT_STUDY],
+    ["tune", "physical", "--controller", "smc", "--resume", *SHORT_STUDY]], ids=" ".join)
+def test_a_study_is_refused_into_a_folder_of_another_command(tmp_path, no_simulation, command):
+    out = run_folder(tmp_path)
+    before = tree(out)
+    refused([*command, "--out", out], "holds the results of smcarm run physical",
+            f"not a {command[0]} folder")
+    assert tree(out) == before
+
+
+def test_a_run_is_refused_into_a_sweep_folder(tmp_path, no_simulation):
+    out = tmp_path / "s"
+    write_as_smcarm(out, {"command": "sweep", "scenario": "physical", "key": None},
+                    {"sweep.json": "{}"})
+    refused(["run", "physical", "--out", out], "holds the results of smcarm sweep physical",
+            "--overwrite")
+
+
+def hold_lock(out: Path) -> subprocess.Popen:
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time, pathlib; from smcarm import store; "
+         f"store.acquire_lock(pathlib.Path({str(out)!r})); print('locked', flush=True); "
+         "time.sleep(120)"], stdout=subprocess.PIPE, text=True,
+        env={**os.environ, "PYTHONPATH": str(Path(store.__file__).parent.parent)})
+    assert holder.stdout.readline().strip() == "locked"
+    return holder
+
+
+@pytest.mark.parametrize("command", [
+    ["sweep", "physical", "--resume", *SHORT_STUDY],
+    ["tune", "physical", "--controller", "smc", "--resume", *SHORT_STUDY],
+    ["reproduce", "physical"]], ids=lambda c: c[0])
+def test_a_second_writer_is_refused_naming_the_holder(tmp_path, no_simulation, command):
+    out = tmp_path / "busy"
+    out.mkdir()
+    holder = hold_lock(out)
+    try:
+        refused([*command, "--out", out], "in use by another smcarm command",
+                f"(PID {holder.pid})")
+    finally:
+        holder.kill()
+        holder.wait()
+
+
+@pytest.mark.slow
+def test_two_concurrent_sweeps_on_one_folder(tmp_path):
+    """The second sweep is refused while the first runs, naming the first's PID; the
+    first's folder is untouched by it."""
+    out = tmp_path / "sweep"
+    argv = [sys.executable, "-m", "smcarm", "sweep", "thesis-corrected", "--vary",
+            "friction.coulomb=uniform(4,8)", "--samples", "40", "--controller", "smc",
+            "--workers", "1", "--quiet", "--out", str(out), "--set",
+            "simulation.preset=converged", "--set", "simulation.t_final=4"]
+    env = {**os.environ, "PYTHONPATH": str(Path(store.__file__).parent.parent)}
+    first = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
+                             start_new_session=True)
+    try:
+        end = time.monotonic() + 120
+        while time.monotonic() < end:
+            lock = out / store.LOCK
+            if lock.exists() and lock.read_text().strip():
+                break
+            assert first.poll() is None, first.communicate()
+            time.sleep(0.05)
+        line = refused(argv[3:], "in use by another smcarm command")
+        assert f"(PID {first.pid})" in line
+    finally:
+        os.killpg(first.pid, 9)
+        first.wait()
+
+
+def test_a_dead_holders_lock_is_taken_over(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    (out / store.LOCK).write_text(f"{dead.pid}\n")
+    with store.OutputFolder(out, {"command": "sweep", "key": None}):
+        assert (out / store.LOCK).read_text().strip() == str(os.getpid())
+
+
+# -- paths in a scenario are relative to the scenario file ------------------------------------
+
+def two_link_urdf(m1: float, m2: float) -> str:
+    def link(name, m):
+        return (f'<link name="{name}"><inertial><origin xyz="0.5 0 0"/><mass value="{m}"/>'
+                f'<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>'
+                f'</inertial></link>')
+
+    def joint(name, parent, child, x):
+        return (f'<joint name="{name}" type="revolute"><parent link="{parent}"/>'
+                f'<child link="{child}"/><origin xyz="{x} 0 0"/><axis xyz="0 1 0"/>'
+                f'<limit lower="-3" upper="3" effort="100" velocity="10"/></joint>')
+    return ('<?xml version="1.0"?><robot name="two"><link name="base"/>'
+            + joint("j1", "base", "a", 0) + link("a", m1) + joint("j2", "a", "b", 1)
+            + link("b", m2) + "</robot>")
+
+
+URDF_SCENARIO = """\
+name = "urdf-arm"
+[arm]
+urdf = "good.urdf"
+base = "base"
+tip = "b"
+[reference]
+kind = "sinusoid"
+amplitude = 0.1
+[simulation]
+preset = "hardware-1k"
+t_final = 0.5
+[controllers.smc]
+K = 5.0
+[sweep]
+samples = 3
+[sweep.vary]
+"friction.viscous" = "uniform(0.5, 1.5)"
+"""
+
+
+def urdf_scenario(tmp_path) -> tuple[Path, Path]:
+    """The scenario with its URDF in one folder, and a decoy ``good.urdf`` (other masses)
+    in another."""
+    here, decoy = tmp_path / "project", tmp_path / "elsewhere"
+    here.mkdir()
+    decoy.mkdir()
+    (here / "good.urdf").write_text(two_link_urdf(1.0, 1.5))
+    (decoy / "good.urdf").write_text(two_link_urdf(7.0, 9.0))
+    path = here / "arm.toml"
+    path.write_text(URDF_SCENARIO)
+    return path, decoy
+
+
+def test_a_scenario_keeps_its_urdf_path_absolute(tmp_path, monkeypatch):
+    from smcarm.study import runner
+    path, decoy = urdf_scenario(tmp_path)
+    monkeypatch.chdir(path.parent)
+    sc = load("arm.toml")
+    assert sc.arm.urdf == str(path.parent / "good.urdf")
+    assert sc.raw["arm"]["urdf"] == str(path.parent / "good.urdf")
+    monkeypatch.chdir(decoy)
+    # a sample rebuilt from the raw data (what a sweep's worker does), in another folder
+    resolved = sc.resolved(per_joint_lists=True)
+    again = runner.build(sc.raw, {}, resolved, sc.source)
+    assert list(again.plant.chain.masses) == list(sc.plant.chain.masses) == [1.0, 1.5]
+
+
+def test_the_urdfs_content_is_in_the_scenario_key(tmp_path):
+    from smcarm.study.store import scenario_hash
+    path, _ = urdf_scenario(tmp_path)
+    sc = load(str(path))
+    key, digest = store.scenario_key(sc), scenario_hash(sc.resolved(), sc.files)
+    (path.parent / "good.urdf").write_text(two_link_urdf(1.0, 1.6))
+    changed = load(str(path))
+    assert store.scenario_key(changed) != key
+    assert scenario_hash(changed.resolved(), changed.files) != digest
+
+
+def test_a_urdf_error_names_the_field_and_the_file(tmp_path):
+    path = scenario_file(tmp_path, '[arm]\nurdf = "absent.urdf"\n[controllers.smc]\n', "absent")
+    line = refused(["show", path], f"arm.urdf ({tmp_path / 'absent.urdf'}): no such file")
+    assert "arm./" not in line
+
+
+@pytest.mark.slow
+def test_a_urdf_sweep_is_the_same_from_any_working_directory(tmp_path, monkeypatch):
+    import pandas as pd
+    path, decoy = urdf_scenario(tmp_path)
+    tables = []
+    for cwd, out in ((path.parent, tmp_path / "s1"), (decoy, tmp_path / "s2")):
+        monkeypatch.chdir(cwd)
+        rc, _, err = call(["sweep", path if cwd == decoy else "arm.toml", "--workers", "1",
+                           "--quiet", "--out", out])
+        assert rc == 0, err
+        tables.append(pd.read_parquet(out / "samples.parquet"))
+    pd.testing.assert_frame_equal(tables[0], tables[1])
+    assert (tables[0]["status"] == "ok").all()
+
+
+# -- round trips -----------------------------------------------------------------------------
+
+TUNE = ["tune.trials=7", 'tune.objective="IAE,TV"', 'tune.space.afstsmc.c="uniform(1, 50)"']
+
+
+@pytest.mark.parametrize("preset", ["physical", "thesis-corrected"])
+def test_show_writes_the_study_tables(tmp_path, preset):
+    """smcarm show PRESET > p.toml; smcarm sweep p.toml sweeps the same (and tunes)."""
+    from smcarm.study import spec, tuning
+    rc, shown, err = call(["show", preset, *sum((["--set", s] for s in TUNE), [])])
+    assert rc == 0, err
+    path = tmp_path / "p.toml"
+    path.write_text(shown)
+    original, again = load(preset, TUNE), load(str(path))
+    assert spec.resolve(again).canonical() == spec.resolve(original).canonical()
+    assert (tuning.resolve(again, controller="afstsmc").canonical()
+            == tuning.resolve(original, controller="afstsmc").canonical())
+    assert tuning.resolve(again, controller="afstsmc").trials == 7
+
+
+# -- one-line errors -----------------------------------------------------------------------------
+
+def test_a_scenario_that_is_not_utf8_names_the_file(tmp_path):
+    path = tmp_path / "latin1.toml"
+    path.write_bytes('name = "bras-\u00e9l\u00e9gant"\n'.encode("latin-1"))
+    refused(["show", path], "latin1.toml: not UTF-8 text")
+
+
+@pytest.mark.parametrize("objective, message", [
+    ("IAE/0", "division by zero"), ('IAE@"x"', "NAME@0.05"), ("IAE@0", "NAME@0.05"),
+    ("IAE@true", "NAME@0.05")])
+def test_bad_objectives_are_refused_before_any_run(tmp_path, no_simulation, objective, message):
+    out = tmp_path / "out"
+    refused(["tune", "physical", "--controller", "smc", "--objective", objective, "--out", out],
+            "--objective", message)
+    assert not out.exists()
+
+
+def test_a_metric_that_is_zero_divides_to_no_score():
+    from smcarm.study.tuning import Objective
+    assert Objective("IAE/TV")({"IAE_1": 1.0, "TV_1": 0.0}) != Objective("IAE")(
+        {"IAE_1": 1.0})  # NaN, not ZeroDivisionError
+
+
+@pytest.mark.parametrize("setting, field", [
+    ("plant.timestep=1e-300", "plant.timestep"), ("simulation.substeps=1000000000",
+                                                  "simulation.substeps")])
+def test_absurd_steps_are_refused_in_the_schema(setting, field, no_simulation):
+    refused(["show", "physical", "--set", "plant.engine=mujoco", "--set", setting], field)
+
+
+@pytest.mark.parametrize("command", [["sweep", "physical", *SHORT_STUDY],
+                                     ["tune", "physical", "--controller", "smc", *SHORT_STUDY]],
+                         ids=lambda c: c[0])
+def test_a_study_out_under_a_file_is_refused(tmp_path, no_simulation, command):
+    f = tmp_path / "file"
+    f.write_text("x")
+    line = refused([*command, "--out", f / "sub"], f"is under {f}, which is a file")
+    assert "Errno" not in line
+    refused([*command, "--out", f], "is a file, not a folder")
+
+
+def test_tune_checks_its_folder_before_the_nominal_run(tmp_path, no_simulation):
+    out = users_folder(tmp_path)
+    refused(["tune", "physical", "--controller", "smc", "--out", out], "smcarm did not write")
+
+
+def test_a_path_varied_twice_is_refused(no_simulation, tmp_path):
+    refused(["sweep", "physical", "--vary", "friction.coulomb=uniform(4,8)", "--vary",
+             "friction.coulomb=uniform(5,6)", "--out", tmp_path / "o"],
+            "--vary friction.coulomb is given twice")
+
+
+# -- limits refused at once -----------------------------------------------------------------------
+
+LIMITS = [
+    (["sweep", "physical", "--vary", "arm.masses[0]=grid(1,2,1000000000)"], "--vary arm.masses[0]",
+     "1,000,000"),
+    (["sweep", "physical", "--samples", "1000000000000"], "--samples", "1,000,000"),
+    (["sweep", "physical", "--vary", "arm.masses[0]=grid(1,2,1000)", "--vary",
+      "arm.masses[1]=grid(1,2,1001)", "--samples", "1"], "--vary: the sweep would have 1,001,000 samples",
+     "1,000,000"),
+    (["tune", "physical", "--controller", "smc", "--robust", "1000000000000"], "--robust",
+     "1,000,000"),
+    (["reproduce", "physical", "--robustness", "1000000000000"], "--robustness", "1,000,000"),
+    (["run", "physical", "--set", "simulation.substeps=1000000000"], "simulation.substeps",
+     "10,000"),
+    (["sweep", "physical", "--workers", "100000"], "--workers", "8 per core"),
+    (["tune", "physical", "--controller", "smc", "--workers", "100000"], "--workers",
+     "8 per core"),
+]
+
+
+@pytest.mark.parametrize("argv, field, limit", LIMITS, ids=[" ".join(a[:3]) for a, _, _ in LIMITS])
+def test_limits_are_refused_at_once(tmp_path, no_simulation, argv, field, limit):
+    call(["show", "physical"])  # imports warm
+    start = time.perf_counter()
+    refused([*argv, "--out", tmp_path / "o"], field, limit)
+    assert time.perf_counter() - start < 1.0
+    assert not (tmp_path / "o").exists()
