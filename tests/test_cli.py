@@ -158,7 +158,9 @@ def test_show_prints_toml_that_parses(name, capsys):
     assert cli.main(["show", name, "--set", "simulation.t_final=2"]) == 0
     out = capsys.readouterr().out
     data = tomllib.loads(out)
-    assert data == load(name, ["simulation.t_final=2"]).resolved()
+    sc = load(name, ["simulation.t_final=2"])
+    # the resolved scenario, and its [sweep] and [tune] tables as written
+    assert data == {**sc.resolved(), **{k: sc.raw[k] for k in ("sweep", "tune") if k in sc.raw}}
     assert data["simulation"]["t_final"] == 2.0
 
 
@@ -589,7 +591,7 @@ def test_show_prints_lists_on_one_line_and_stays_short(capsys):
     assert cli.main(["show", "physical"]) == 0
     out = capsys.readouterr().out
     lines = out.splitlines()
-    assert len(lines) <= 120
+    assert len(lines) <= 150  # the resolved scenario and its [sweep] table
     assert not [x for x in lines if x.rstrip().endswith(("[", ","))]  # no list spread out
     assert "masses = [1.0, 1.5]" in lines
     assert max(len(x) for x in lines if not x.startswith(("basis", "description"))) <= 100

@@ -230,21 +230,22 @@ def test_files_of_a_killed_command_are_adopted(tmp_path):
 
 
 def test_figure_clearing_keeps_files_smcarm_did_not_write(tmp_path):
-    two = SMC_ONLY + '[controllers.stsmc]\npreset = "table-5.4"\n'
-    path = scenario_file(tmp_path, two, "two")
+    """A run with fewer controllers removes the figures an earlier command wrote that it
+    does not (the fuzzy sets of a controller it leaves out), and nothing else."""
+    path = scenario_file(tmp_path, SMC_ONLY + "[controllers.afsmc]\n", "two")
     out = tmp_path / "out"
     rc, _, err = call(["compare", path, "--out", out, "--quiet", "--format", "svg"])
     assert rc == 0, err
-    ours = sorted(p.relative_to(out).as_posix() for p in (out / "figures").rglob("*.svg"))
-    assert any("stsmc" in p for p in ours)
+    assert (out / "figures" / "membership_functions.svg").is_file()
     (out / "figures" / "mine.svg").write_text("<svg/>")
-    (out / "figures" / "stsmc-annotated.pdf").write_bytes(b"%PDF mine")
+    (out / "figures" / "membership_functions-annotated.pdf").write_bytes(b"%PDF mine")
     rc, _, err = call(["run", path, "--controller", "smc", "--out", out, "--quiet", "--format",
                        "svg"])
     assert rc == 0, err
-    left = sorted(p.relative_to(out).as_posix() for p in (out / "figures").rglob("*.*"))
-    assert "figures/mine.svg" in left and "figures/stsmc-annotated.pdf" in left
-    assert not [p for p in left if "stsmc" in p and p != "figures/stsmc-annotated.pdf"]
+    assert not (out / "figures" / "membership_functions.svg").exists()
+    assert (out / "figures" / "mine.svg").read_text() == "<svg/>"
+    assert (out / "figures" / "membership_functions-annotated.pdf").read_bytes() == b"%PDF mine"
+    assert (out / "figures" / "tracking.svg").is_file()
 
 
 def run_folder(tmp_path) -> Path:

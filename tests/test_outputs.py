@@ -58,8 +58,20 @@ def test_folder_that_cannot_be_created_or_written_is_refused(tmp_path, no_simula
     # /proc refuses new entries even to root
     line = refused(["run", scenario_file(tmp_path), "--out", "/proc/self/smcarm-out"])
     assert "cannot create the folder" in line
+    # /proc/self holds files smcarm did not write: refused before anything is tried
     line = refused(["run", scenario_file(tmp_path), "--out", "/proc/self"])
-    assert "cannot write into the folder" in line
+    assert "already holds files smcarm did not write" in line
+
+
+def test_empty_folder_that_cannot_be_written_is_refused(tmp_path, no_simulation, monkeypatch):
+    out = tmp_path / "out"
+    out.mkdir()
+
+    def refuse(self, data):
+        raise PermissionError(13, "Permission denied")
+    monkeypatch.setattr(type(out), "write_bytes", refuse)
+    line = refused(["run", scenario_file(tmp_path), "--out", out])
+    assert "cannot write into the folder (Permission denied)" in line
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")

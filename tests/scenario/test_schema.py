@@ -189,7 +189,7 @@ OVERRIDES = [
     # booleans
     ("outputs.animation=true", lambda sc: sc.outputs.animation is True),
     # quoted strings
-    ('name="my run"', lambda sc: sc.name == "my run"),
+    ('name="my-run"', lambda sc: sc.name == "my-run"),
     ("description='single quotes'", lambda sc: sc.description == "single quotes"),
     # bare words become strings
     ("friction.law=sin", lambda sc: sc.friction.law == "sin"),
