@@ -113,6 +113,12 @@ def name_problem(text) -> str | None:
     return None
 
 
+def derived_name(base: str, suffix: str) -> str:
+    """``base + suffix`` cut to a name's length (`NAME_MAX`): a scenario smcarm writes
+    from another (``physical-tuned``), which must load back."""
+    return (base[:max(1, NAME_MAX - len(suffix))] + suffix)[:NAME_MAX]
+
+
 def default_name(stem: str) -> str:
     """A name (`NAME_RULE`) made of a file's stem: what a scenario without ``name`` gets."""
     name = re.sub(r"[^A-Za-z0-9_+.\-]+", "-", stem).lstrip(".").replace("..", "-")[:NAME_MAX]

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from smcarm._io import atomic_text
-from smcarm.scenario.schema import Scenario, to_toml
+from smcarm.scenario.schema import Scenario, derived_name, to_toml
 from smcarm.study import runner
 from smcarm.study.spec import SweepSpec
 from smcarm.study.store import metric_columns
@@ -95,7 +95,7 @@ def sample_scenario(sc: Scenario, sp: SweepSpec, row) -> Scenario:
     values = {p.target: _python(row[p.path]) for p in sp.parameters}
     one = runner.build(raw, values, resolved, sc.source)
     label = row["controller"]
-    return dataclasses.replace(one, name=f"{sc.name}-s{int(row['sample'])}-{label}",
+    return dataclasses.replace(one, name=derived_name(sc.name, f"-s{int(row['sample'])}-{label}"),
                                controllers={label: one.controllers[label]})
 
 

@@ -43,7 +43,7 @@ from typing import Any, Callable
 import numpy as np
 
 from smcarm._io import atomic_text
-from smcarm.scenario.schema import Scenario, load, to_toml
+from smcarm.scenario.schema import Scenario, derived_name, load, to_toml
 from smcarm.store import OutputFolder, listed_files, remove_listed
 from smcarm.study import runner, spec as specs
 from smcarm.study.montecarlo import folder_identity
@@ -494,8 +494,10 @@ def tune(scenario, *, controller: str, trials: int | None = None, objective: str
     try:
         # the folder checked and locked before the nominal run that checks the objectives
         with OutputFolder(root, folder_identity("tune", sc)):
-            _open(sc, ts, root, resume)
+            manifest = _open(sc, ts, root, resume)
             check_objectives(sc, ts)
+            if not (root / "tune.json").exists():  # a new study
+                atomic_text(root / "tune.json", json.dumps(manifest, indent=1, sort_keys=True))
             result = _tune(sc, ts, root, workers=workers, scheduler=scheduler,
                            tls_config=tls_config, retries=retries, progress=progress,
                            write=not temporary)
@@ -511,9 +513,9 @@ def tune(scenario, *, controller: str, trials: int | None = None, objective: str
     return table
 
 
-def _open(sc, ts: TuneSpec, root: Path, resume: bool) -> None:
+def _open(sc, ts: TuneSpec, root: Path, resume: bool) -> dict:
     """Check ``root``'s ``tune.json`` against this study (``resume`` to continue it);
-    write it for a new one."""
+    return this study's manifest (what ``tune.json`` holds)."""
     from smcarm.study.store import StoreError, scenario_hash
 
     manifest = {"format": 1, "scenario": sc.name,
@@ -532,9 +534,7 @@ def _open(sc, ts: TuneSpec, root: Path, resume: bool) -> None:
             raise StoreError(f"cannot resume {root}: it holds a different tuning study "
                              f"({', '.join(differ)} differ); use the same scenario and options, "
                              f"or another --out")
-    root.mkdir(parents=True, exist_ok=True)
-    if not path.exists():
-        atomic_text(path, json.dumps(manifest, indent=1, sort_keys=True))
+    return manifest
 
 
 def _tune(sc, ts: TuneSpec, root: Path, *, workers, scheduler, tls_config, retries, progress,
@@ -669,7 +669,7 @@ def _write(sc, ts, result: Tuning, root: Path):
     extra = {k: sc.raw[k] for k in ("sweep",) if isinstance(sc.raw.get(k), dict)}
 
     def toml(params, number, note):
-        tuned = dataclasses.replace(tuned_scenario(sc, ts, params), name=f"{sc.name}-tuned")
+        tuned = dataclasses.replace(tuned_scenario(sc, ts, params), name=derived_name(sc.name, "-tuned"))
         gains = ", ".join(f"{k} = {v:.6g} (preset {result.preset_params[k]:.6g})"
                           for k, v in params.items())
         head = (f"# {ts.label} tuned by smcarm tune, trial {number} ({note}): "
