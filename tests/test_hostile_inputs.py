@@ -419,6 +419,14 @@ def test_a_urdf_error_names_the_field_and_the_file(tmp_path):
     assert "arm./" not in line
 
 
+@pytest.mark.parametrize("target", ["/dev/zero", "."])
+def test_a_urdf_that_is_no_regular_file_is_refused_at_once(tmp_path, target):
+    path = scenario_file(tmp_path, f'[arm]\nurdf = "{target}"\n[controllers.smc]\n', "dev")
+    start = time.perf_counter()
+    refused(["show", path], "arm.urdf (", "not a regular file")
+    assert time.perf_counter() - start < 1.0
+
+
 @pytest.mark.slow
 def test_a_urdf_sweep_is_the_same_from_any_working_directory(tmp_path, monkeypatch):
     import pandas as pd

@@ -43,6 +43,7 @@ import hashlib
 import math
 import os
 import re
+import stat
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -81,6 +82,8 @@ BASIS_NAMES = {"text": FuzzyBasis.text, "code": FuzzyBasis.code}
 #: A scenario's ``name`` and a controller's label become file and folder names
 #: (``smcarm-out/NAME``, ``runs/LABEL.npz``): they are names, never paths.
 NAME_MAX = 64
+#: The largest URDF file a scenario may name (bytes).
+URDF_MAX_BYTES = 64 * 2**20
 NAME_RULE = (f"letters, digits, '-', '_', '.' and '+', not starting with '.', at most "
              f"{NAME_MAX} characters")
 _NAME = re.compile(r"[A-Za-z0-9_+\-][A-Za-z0-9_+.\-]*")
@@ -448,6 +451,15 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
         here = Path(base_dir) if base_dir is not None else Path.cwd()
         arm_raw["urdf"] = os.path.abspath(here / Path(arm_raw["urdf"]).expanduser())
         data = {**data, "arm": {**data["arm"], "urdf": arm_raw["urdf"]}}
+        try:
+            st = os.stat(arm_raw["urdf"])
+        except OSError:
+            st = None  # the arm says why ("no such file")
+        if st is not None and not stat.S_ISREG(st.st_mode):
+            raise ctx.error("arm.urdf", f"arm.urdf ({arm_raw['urdf']}): not a regular file")
+        if st is not None and st.st_size > URDF_MAX_BYTES:
+            raise ctx.error("arm.urdf", f"arm.urdf ({arm_raw['urdf']}): {st.st_size:,} bytes; a "
+                            f"URDF read by smcarm is at most {URDF_MAX_BYTES:,}")
     planar = not ({"urdf", "robot"} & set(arm_raw))
     arm = ctx.build(Arm, arm_raw, "arm", raw=ctx.section(data, "arm"),
                     defaults=dict(masses=(1.0, 1.5), lengths=(1.0, 0.8)) if planar else None)
