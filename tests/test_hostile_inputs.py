@@ -108,8 +108,9 @@ def test_a_file_without_a_name_gets_one_made_of_its_stem(tmp_path):
     path = tmp_path / "my scenario (v2).toml"
     path.write_text(SMC_ONLY.split("\n", 1)[1])
     sc = load(str(path))
-    assert sc.name == "my-scenario-v2-" and name_problem(sc.name) is None
+    assert sc.name == "my-scenario-v2" and name_problem(sc.name) is None
     assert default_name("..hidden") == "hidden" and default_name("") == "scenario"
+    assert default_name("<dict>") == "dict" and default_name("a..b") == "a-b"
 
 
 def test_the_default_output_folder_is_under_smcarm_out():

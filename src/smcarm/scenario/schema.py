@@ -124,8 +124,8 @@ def derived_name(base: str, suffix: str) -> str:
 
 def default_name(stem: str) -> str:
     """A name (`NAME_RULE`) made of a file's stem: what a scenario without ``name`` gets."""
-    name = re.sub(r"[^A-Za-z0-9_+.\-]+", "-", stem).lstrip(".").replace("..", "-")[:NAME_MAX]
-    return name or "scenario"
+    name = re.sub(r"[^A-Za-z0-9_+.\-]+", "-", stem).replace("..", "-").strip(".-")
+    return name[:NAME_MAX] or "scenario"
 
 
 @dataclass(frozen=True, kw_only=True)
