@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from smcarm._io import atomic_text
-from smcarm.scenario.schema import Scenario, to_toml
+from smcarm.scenario.schema import Scenario, derived_name, to_toml
 from smcarm.study import runner
 from smcarm.study.spec import SweepSpec
 from smcarm.study.store import metric_columns
@@ -96,7 +96,7 @@ def sample_scenario(sc: Scenario, sp: SweepSpec, row) -> Scenario:
     values = {p.target: _python(row[p.path]) for p in sp.parameters}
     one = runner.build(raw, values, resolved, sc.source)
     label = row["controller"]
-    return dataclasses.replace(one, name=f"{sc.name}-s{int(row['sample'])}-{label}",
+    return dataclasses.replace(one, name=derived_name(sc.name, f"-s{int(row['sample'])}-{label}"),
                                controllers={label: one.controllers[label]})
 
 
@@ -123,8 +123,9 @@ def write_report(sc: Scenario, sp: SweepSpec, table, root) -> dict[str, Path]:
     stats = summary(table, sp)
     atomic_text(root / "summary.csv", stats.to_csv(index=False, float_format="%.10g"))
     worst = worst_samples(table, sp)
-    for old in (root / "worst").glob("*.toml"):
-        old.unlink()
+    from smcarm.store import listed_files, remove_listed
+    # an earlier session's worst samples (smcarm's: the folder's manifest lists them)
+    remove_listed([p for p in listed_files(root) if p.parent == root / "worst"], root)
     files = write_worst(sc, sp, worst, root)
     return render.sweep_report(sc, sp, table, stats, worst, files, root)
 
