@@ -16,8 +16,9 @@ plugin or an entry point registered. Every class of a plugin module that sets it
 that does not compile is one error line naming the plugin and the class
 (`PluginError`) before anything runs.
 
-The plugins loaded in this process are remembered (`loaded`), so that a sweep's or a
-tune's workers load the same ones before they build a scenario (`load_all`).
+The plugins loaded in this process are remembered (`loaded`), with the controllers
+each defines, so that a sweep's or a tune's workers load those a scenario needs
+(`needed`) before they build it (`load_all`).
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ from pathlib import Path
 #: The plugins loaded in this process, as `load_plugin` was given them (a path made
 #: absolute), in order.
 _LOADED: list[str] = []
+#: controller name → the plugin (as in `_LOADED`) that registered it
+_PROVIDES: dict[str, str] = {}
 _ENTRY_POINTS: list[bool] = []
 GROUP = "smcarm.controllers"
 
@@ -86,7 +89,17 @@ def load_plugin(spec: str | Path) -> list[type]:
             raise PluginError(str(exc)) from None
     if key not in _LOADED:
         _LOADED.append(key)
+    for cls in classes:
+        _PROVIDES[cls.name] = key
     return classes
+
+
+def needed(scenario) -> tuple[str, ...]:
+    """The loaded plugins that define ``scenario``'s controllers (what a worker must
+    load to build it), in load order; entry points are found by the worker itself."""
+    names = {c.name for c in scenario.controllers.values()}
+    keys = {_PROVIDES[name] for name in names if name in _PROVIDES}
+    return tuple(k for k in _LOADED if k in keys)
 
 
 def load_all(specs) -> None:

@@ -156,7 +156,7 @@ def test_validate_refuses_to_call_two_falling_arms_agreeing():
 @pytest.mark.parametrize("args,match", [
     (("thesis-code",), "arm.model is 'thesis-code'"),
     (("physical", "--set", "plant.integrator=RK5"), "plant.integrator must be one of"),
-    (("physical", "--set", "plant.timestep=-1"), "plant.timestep must be a finite number > 0"),
+    (("physical", "--set", "plant.timestep=-1"), "plant.timestep must be a finite number >= 1e-08 and <= 1"),
     (("physical", "--set", "plant.timestep=3e-5"), "plant.timestep must divide the controller period"),
     (("physical", "--set", "simulation.mode=continuous"), "needs simulation.mode"),
     (("physical", "--controller", "pid"), "--controller must be one of"),

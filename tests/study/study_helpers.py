@@ -28,3 +28,19 @@ def one_line_error(err: str) -> str:
     assert len(lines) == 1, err
     assert lines[0].startswith("smcarm"), err
     return lines[0]
+
+
+def scheduler_args(client, folder) -> list:
+    """``--scheduler ADDRESS --tls-config FILE`` for the session's local cluster, which
+    speaks TLS with credentials made for it (`smcarm.study.cluster.local_cluster`): its
+    certificate and key written to ``folder`` as a TLS file names them."""
+    from pathlib import Path
+
+    sec = client.security
+    folder = Path(folder) / "tls"
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, text in (("ca.pem", sec.tls_ca_file), ("cert.pem", sec.tls_client_cert),
+                       ("key.pem", sec.tls_client_key)):
+        (folder / name).write_text(text)
+    (folder / "tls.toml").write_text('ca_file = "ca.pem"\ncert = "cert.pem"\nkey = "key.pem"\n')
+    return ["--scheduler", client.scheduler.address, "--tls-config", folder / "tls.toml"]

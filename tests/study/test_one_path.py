@@ -21,9 +21,10 @@ from study_helpers import SHORT, call
 
 import smcarm
 from smcarm.scenario.schema import preset_names
+from smcarm.simulation.result import COMPLETED
 from smcarm.study import runner
 from smcarm.study.montecarlo import sweep
-from smcarm.study.tuning import tune
+from smcarm.study.tuning import PENALTY, tune
 
 MUJOCO = ["plant.engine=\"mujoco\""]
 CASES = [(name, SHORT) for name in preset_names()] + [("physical", SHORT + MUJOCO)]
@@ -37,7 +38,7 @@ def _compare(name, overrides, tmp_path) -> dict:
     for o in overrides:
         argv += ["--set", o]
     rc, _, err = call(argv)
-    assert rc == 0, err
+    assert rc in (0, 1), err  # 1: a run lost tracking (thesis-code's quirks), metrics kept
     records = json.loads((out / "metrics.json").read_text())
     return {(r["label"], f"{r['metric']}_{r['joint']}"
              + ("" if r["grid"] == "dense" else f"@{r['grid']}")): r["value"] for r in records}
@@ -64,8 +65,9 @@ def test_run_sweep_and_tune_compute_the_same_run(name, overrides, tmp_path, clie
     table = sweep(sc, vary=[f"mismatch.payload=choice({payload!r})"], samples=1,
                   scheduler=client, progress=False, report=False)
     assert sorted(table["controller"]) == sorted(labels)
+    status = dict(zip(table["controller"], table["status"]))
     for _, row in table.iterrows():
-        assert row["status"] == "ok", row["message"]
+        assert row["status"] in COMPLETED, row["message"]
         mine = {col: value for (label, col), value in ran.items() if label == row["controller"]}
         assert mine, row["controller"]
         for col, value in mine.items():
@@ -78,4 +80,6 @@ def test_run_sweep_and_tune_compute_the_same_run(name, overrides, tmp_path, clie
         trials = tune(sc, controller=label, trials=1, objective=objective, scheduler=client,
                       progress=False)
         expected = [ran[(label, f"IAE_{j + 1}")] for j in range(n)]
+        if status[label] != "ok":  # a lost run scores as a failed trial, not by its indices
+            expected = [PENALTY] * n
         assert all(map(_same, trials.attrs["preset_values"], expected)), label

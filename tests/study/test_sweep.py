@@ -22,7 +22,7 @@ import pytest
 
 import smcarm
 from smcarm.study.store import metric_columns
-from study_helpers import SHORT, call, one_line_error
+from study_helpers import SHORT, call, one_line_error, scheduler_args
 
 SRC = Path(smcarm.__file__).resolve().parent.parent
 VARY = ["arm.masses[1]=uniform(1.2,1.8)", "friction.coulomb=uniform(4,8)",
@@ -194,8 +194,8 @@ def test_worst_sample_reproduces_exactly_with_smcarm_run(client, tmp_path):
 def test_preset_sweeps_out_of_the_box(client, tmp_path):
     """`smcarm sweep physical`: its [sweep] table (here 2 samples, short runs)."""
     out = tmp_path / "phys"
-    rc, stdout, err = call(["sweep", "physical", "--samples", 2, "--out", out, "--scheduler",
-                            client.scheduler.address, *sum((["--set", s] for s in SHORT), [])])
+    rc, stdout, err = call(["sweep", "physical", "--samples", 2, "--out", out,
+                            *scheduler_args(client, tmp_path), *sum((["--set", s] for s in SHORT), [])])
     assert rc == 0, err
     table = pd.read_parquet(out / "samples.parquet")
     assert {"friction.viscous[0]", "friction.coulomb[1]", "mismatch.payload",
@@ -210,7 +210,7 @@ def test_resume_redoes_nothing_and_refuses_another_spec(client, tmp_path):
     out = tmp_path / "r"
     args = ["sweep", "thesis-corrected", "--samples", 4, "--seed", 7, "--controller", "smc",
             *sum((["--vary", v] for v in VARY), []), *sum((["--set", s] for s in SHORT), []),
-            "--out", out, "--scheduler", client.scheduler.address]
+            "--out", out, *scheduler_args(client, tmp_path)]
     rc, stdout, err = call(args)
     assert rc == 0, err
     assert "sweep done: 4/4 runs" in err  # the final line when stderr is not a terminal

@@ -15,7 +15,7 @@ import pytest
 
 import smcarm
 from smcarm.study import tuning
-from study_helpers import SHORT, call, one_line_error
+from study_helpers import SHORT, call, one_line_error, scheduler_args
 
 
 def _result(values, constraint=-1.0):
@@ -71,8 +71,8 @@ def test_objectives(text, value):
 def test_tuning_afstsmc_beats_the_preset_and_best_toml_reproduces_it(client, tmp_path):
     out = tmp_path / "tune"
     rc, stdout, err = call(["tune", "thesis-corrected", "--controller", "afstsmc", "--trials", 30,
-                            "--objective", "IAE", "--out", out, "--scheduler",
-                            client.scheduler.address, *sum((["--set", s] for s in SHORT), [])])
+                            "--objective", "IAE", "--out", out,
+                            *scheduler_args(client, tmp_path), *sum((["--set", s] for s in SHORT), [])])
     assert rc == 0, err
     trials = pd.read_csv(out / "trials.csv")
     assert len(trials) == 30 and bool(trials.loc[0, "preset"])

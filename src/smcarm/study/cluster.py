@@ -163,5 +163,5 @@ def ship_plugins(client) -> None:
     from smcarm.plugins import loaded
 
     for spec in loaded():
-        if spec.endswith(".py"):
+        if spec.endswith(".py") and Path(spec).is_file():
             client.upload_file(spec)

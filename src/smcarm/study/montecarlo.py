@@ -126,12 +126,15 @@ def chunks(sc, sp, design, todo, size: int) -> list[tuple[int, runner.Chunk]]:
     raw = runner.apply(sc.raw, sp.fixed, sc.resolved(per_joint_lists=True))
     resolved = sc.resolved(per_joint_lists=True)
     per_label = []
+    from smcarm.plugins import needed
+    plugins = needed(sc)
     for index, label in enumerate(sp.controllers):
         samples = todo[label]
         per_label.append([(index, runner.Chunk(raw=raw, resolved=resolved, source=sc.source,
                                                label=label, targets=targets,
                                                samples=tuple((s, design[s]) for s in
-                                                             samples[i:i + size])))
+                                                             samples[i:i + size]),
+                                               plugins=plugins))
                           for i in range(0, len(samples), size)])
     out = []
     for k in range(max(map(len, per_label), default=0)):

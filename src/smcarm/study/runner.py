@@ -29,7 +29,7 @@ import copy
 import re
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -139,8 +139,8 @@ class Chunk:
 
     ``raw``/``resolved``/``source``: the base scenario, as `apply` needs it;
     ``targets``: the varied paths, parsed once in the client; ``plugins``: the plugins
-    the client had loaded (`smcarm.plugins.loaded`), which the worker loads before it
-    builds a scenario."""
+    that define the scenario's controllers (`smcarm.plugins.needed`), which the worker
+    loads before it builds a scenario."""
 
     raw: dict
     resolved: dict
@@ -148,16 +148,11 @@ class Chunk:
     label: str
     targets: tuple[Target, ...]
     samples: tuple[tuple[int, tuple], ...]
-    plugins: tuple[str, ...] = field(default_factory=lambda: _plugins())
+    plugins: tuple[str, ...] = ()
 
     @property
     def first(self) -> int:
         return self.samples[0][0]
-
-
-def _plugins() -> tuple[str, ...]:
-    from smcarm.plugins import loaded
-    return loaded()
 
 
 def run_chunk(chunk: Chunk) -> tuple[list[dict], dict]:

@@ -366,8 +366,9 @@ def _evaluation(sc, ts: TuneSpec, params: dict[str, Any]) -> Evaluation:
                         for i, values in enumerate(ts.sweep.design()))
     else:
         raw, targets, samples = sc.raw, tuple(gains), ((0, tuple(gains.values())),)
+    from smcarm.plugins import needed
     chunk = runner.Chunk(raw=raw, resolved=resolved, source=sc.source, label=ts.label,
-                         targets=targets, samples=samples)
+                         targets=targets, samples=samples, plugins=needed(sc))
     return Evaluation(chunk=chunk, objectives=ts.objectives, max_torque=ts.max_torque,
                       robust=ts.sweep is not None)
 
