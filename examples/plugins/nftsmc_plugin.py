@@ -1,5 +1,7 @@
-"""Nonsingular fast terminal sliding-mode control (NFTSMC), a law smcarm does not ship,
-written as a plugin against smcarm's public controller interface (`smcarm.control.api`).
+"""Nonsingular fast terminal sliding-mode control (NFTSMC) written as a plugin against
+smcarm's public controller interface (`smcarm.control.api`). smcarm now ships the same
+law as the built-in ``nftsmc`` (`smcarm.control.nftsmc`); this example registers as
+``nftsmc-plugin`` so that the two can run side by side.
 
 Surface (Yang & Yang 2011, eq. 7), per joint, with e = q − q_d:
 
@@ -21,10 +23,10 @@ Source: L. Yang and J. Yang, "Nonsingular fast terminal sliding-mode control for
 nonlinear dynamical systems", Int. J. Robust Nonlinear Control 21 (16), 1865–1879,
 2011, doi:10.1002/rnc.1666. Run it with
 
-    smcarm run physical --plugin examples/plugins/nftsmc_plugin.py --controller nftsmc \
-        --set controllers.nftsmc.preset=physical
-    smcarm run panda --plugin examples/plugins/nftsmc_plugin.py --controller nftsmc \
-        --set controllers.nftsmc.preset=panda
+    smcarm run physical --plugin examples/plugins/nftsmc_plugin.py --controller nftsmc-plugin \
+        --set controllers.nftsmc-plugin.preset=physical
+    smcarm run panda --plugin examples/plugins/nftsmc_plugin.py --controller nftsmc-plugin \
+        --set controllers.nftsmc-plugin.preset=panda
 """
 
 import math
@@ -59,9 +61,8 @@ class NFTSMC(api.Controller):
     (rad/s², switching) and ``kappa`` (1/s², proportional) per joint; boundary layer
     ``phi`` (rad, >= 0; 0 = sgn)."""
 
-    name: ClassVar[str] = "nftsmc"
-    label: ClassVar[str] = "NFTSMC"
-    colour: ClassVar[str] = "C8"
+    name: ClassVar[str] = "nftsmc-plugin"
+    label: ClassVar[str] = "NFTSMC (plugin)"
     # rho covers the friction the model lacks, over the joint's inertia: 2 x the Coulomb +
     # viscous bound at 0.3 rad/s over M_jj at the home pose, plus 5 rad/s^2
     presets: ClassVar[dict] = {

@@ -203,7 +203,9 @@ class DiscreteController:
         n = self.n_joints
         q0 = None if q0 is None else v.vector("q0", q0, n)
         self._buf[:] = 0.0
-        self._z[:] = self.controller.initial_state(n)
+        # the arm is taken to start at rest, at q0 where it is given
+        self._z[:] = self.controller.initial_state_at(
+            n, np.zeros(n) if q0 is None else q0.copy(), np.zeros(n))
         if self.reference is None and q0 is not None:
             self._ref[0:n] = q0
         if self.estimator is not None:

@@ -3,7 +3,8 @@
 The shipped example ``examples/plugins/smc_plugin.py`` is the built-in SMC written
 only against the public interface: every mode must give the built-in's torques to the
 bit (the simulator, a batch, `DiscreteController`, MuJoCo's plant, the CLI). The
-second example, a nonsingular fast terminal SMC, must track. Bad plugins are one
+second example, a nonsingular fast terminal SMC (registered as ``nftsmc-plugin``: smcarm
+ships the same law as the built-in ``nftsmc``), must track. Bad plugins are one
 error line, exit 2, before anything runs.
 """
 
@@ -126,14 +127,14 @@ def test_the_shipped_scenario_compares_equal_rows(plugin, tmp_path):
 def test_the_terminal_sliding_mode_plugin_tracks(name):
     smcarm.load_plugin(NFTSMC)
     sc, added = load_adding(name, [*SHORT, "simulation.t_final=4",
-                                   f"controllers.nftsmc.preset={name!r}".replace("'", '"')],
-                            ["nftsmc"])
-    r = sc.simulate("nftsmc")
+                                   f"controllers.nftsmc-plugin.preset={name!r}".replace("'", '"')],
+                            ["nftsmc-plugin"])
+    r = sc.simulate("nftsmc-plugin")
     assert r.ok, r.message
     late = r.t >= 2.0
     assert np.abs(r.e[late]).max() < 2e-3  # rad, every joint
     # its surface is the published one: s = e + k1 |e|^l1 sgn e + k2 |de|^l2 sgn de
-    c = sc.controllers["nftsmc"]
+    c = sc.controllers["nftsmc-plugin"]
     k = 500
     e, de = r.e[k], r.de[k]
     s = (e + np.asarray(c.k1) * np.abs(e) ** c.lambda1 * np.sign(e)
@@ -147,11 +148,12 @@ def test_the_terminal_sliding_mode_plugin_tracks(name):
     ("k1", -1.0, "k1"),
 ])
 def test_a_plugins_gain_conditions_are_checked_before_anything_runs(field, value, match, tmp_path):
-    rc, _, err = call(["run", "physical", "--plugin", NFTSMC, "--controller", "nftsmc",
-                       "--set", f"controllers.nftsmc.{field}={value}", "--out", tmp_path / "o"])
+    rc, _, err = call(["run", "physical", "--plugin", NFTSMC, "--controller", "nftsmc-plugin",
+                       "--set", f"controllers.nftsmc-plugin.{field}={value}", "--out",
+                       tmp_path / "o"])
     assert rc == 2
     line = one_line(err)
-    assert match in line and "controllers.nftsmc" in line, line
+    assert match in line and "controllers.nftsmc-plugin" in line, line
     assert not (tmp_path / "o" / "runs").exists()
 
 

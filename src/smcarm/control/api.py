@@ -10,7 +10,8 @@ A controller is a frozen, keyword-only dataclass subclassing `Controller`, with
 * ``_gains(n)``: the gains as a flat list of numbers, which the step reads from
   ``cp[gains_at(cp):]`` in the same order;
 * ``state_size(n)``, ``state_labels(n)``, ``initial_state(n)`` for a law with
-  internal dynamics (integrated with the plant);
+  internal dynamics (integrated with the plant); ``initial_state_at(n, q0, dq0)``
+  where that state depends on where the arm starts (integral sliding mode);
 * ``law``: its step ``step(cp, t, q, dq, ref, z, dz, u, w)``, plain Python in numba's
   subset, compiled when the class is made (see `smcarm.control.base` for the
   contract: torque into ``u[0:n]``, F̂ into ``u[n:2n]``, s into ``u[2n:3n]``, the state
@@ -22,11 +23,20 @@ law computes what a built-in computes, to the bit.
 
 from smcarm._validate import finite, nonnegative, per_joint, per_joint_field, positive
 from smcarm.control.base import Controller, gains_at, model_of, work_size
-from smcarm.control.registry import register
 from smcarm.control.surface import equivalent_control, sat, sliding_variable, sqrt_sgn, surface
 from smcarm.model.arm_dynamics import (forward_dynamics, gravity, inverse_dynamics, mass_matrix,
                                        slotine_li)
 from smcarm.model.friction import sgn
+
+
+
+def register(cls, source: str = "the Python API") -> type:
+    """`smcarm.control.registry.register`: add controller class ``cls`` under its name
+    (imported when called, since the registry's own built-ins are written with this
+    module)."""
+    from smcarm.control import registry
+    return registry.register(cls, source)
+
 
 __all__ = ["Controller", "equivalent_control", "finite", "forward_dynamics", "gains_at", "gravity",
            "inverse_dynamics", "mass_matrix", "model_of", "nonnegative", "per_joint",

@@ -169,6 +169,13 @@ class Controller:
     def initial_state(self, n: int = 2) -> np.ndarray:
         return np.zeros(self.state_size(n))
 
+    def initial_state_at(self, n: int, q0: np.ndarray, dq0: np.ndarray) -> np.ndarray:
+        """The state at the start of a run whose arm starts at ``q0``, ``dq0`` (shape
+        (n,) each): what the simulator and `smcarm.DiscreteController` use. A law whose
+        state depends on where the arm starts overrides it (integral sliding mode: its
+        integral starts at −σ0(x(0)), so that s(0) = 0); default `initial_state`."""
+        return self.initial_state(n)
+
     def _gains(self, n: int) -> list[float]:
         return []
 

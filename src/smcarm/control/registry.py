@@ -12,12 +12,18 @@ import re
 
 from smcarm.control.afsmc import AFSMC
 from smcarm.control.afstsmc import AFSTSMC
+from smcarm.control.agsta import AGSTA
 from smcarm.control.ctc import CTC
+from smcarm.control.ismc import ISMC
+from smcarm.control.nftsmc import NFTSMC
 from smcarm.control.pid import PID
 from smcarm.control.smc import SMC
 from smcarm.control.stsmc import STSMC
 
-CONTROLLERS = {cls.name: cls for cls in (SMC, STSMC, AFSMC, AFSTSMC, PID, CTC)}
+#: the thesis's laws and the baselines are branches of the compiled dispatch; the wider
+#: sliding-mode family (ISMC, NFTSMC, AG-STA) is written through `smcarm.control.api`
+CONTROLLERS = {cls.name: cls for cls in (SMC, STSMC, AFSMC, AFSTSMC, PID, CTC, ISMC, NFTSMC,
+                                         AGSTA)}
 BUILT_IN = tuple(CONTROLLERS)
 
 #: The thesis's four controllers, in its order.

@@ -133,7 +133,8 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
     for b in range(size):
         if x0s[b] is not None:
             X0[b, :2 * n] = v.vector("x0", x0s[b], 2 * n)
-        X0[b, layout["controller"]] = controllers[b].initial_state(n)
+        X0[b, layout["controller"]] = controllers[b].initial_state_at(
+            n, X0[b, :n].copy(), X0[b, n:2 * n].copy())
     plants = arms if motors is None else [m.with_rotors(a) for m, a in zip(motors, arms)]
     pp = np.array([a.pack() for a in plants])
     fp = np.array([f.pack(n) for f in frics])
