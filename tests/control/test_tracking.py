@@ -15,10 +15,20 @@ premise |dq_i| <= V_MAX (checked on the run), so that |F_i| <= F_MAX:
   d = M ddq_d + C dq_d + F (+ G for PID without gravity compensation); the loop's
   natural frequency (Kp/λmax)^½ >= 2.8 rad/s sits above the reference's 1 rad/s, and
   a factor 2 covers the dynamic amplification and the coupling.
+* ISMC (rho > sup Σ_j |M⁻¹_ij| F_MAX, checked): s(0) = 0 and ṡ = −ρ sat(s/φ) − M⁻¹F keep
+  |s| <= φ sup|M⁻¹F| / ρ; ṡ = ë + Kd ė + Kp e, so e is s filtered by p / (p + ω)²
+  (critically damped), whose impulse response (1 − ωt) e^(−ωt) has L1 norm 2 / (e ω):
+  |e| <= transient + 2 sup|s| / (e ω).
 * ST-SMC, AF-STSMC: no theoretical bound applies — the super-twisting robustness
   condition needs a Lipschitz perturbation, and Coulomb friction jumps by 12 N·m at
   each velocity reversal. For these the test states a practical requirement instead:
   after the 2 s transient the error stays below 10 % of the reference amplitude.
+* NFTSMC, AG-STA: the reaching law of each holds the surface, but the error's bound
+  goes through a nonlinear surface (NFTSMC) or, again, needs a Lipschitz perturbation
+  (AG-STA's super-twisting); the practical requirement is tighter, 1 % of the amplitude.
+
+Presets named after another arm (``ur5``, ``panda``: one gain per joint of that arm)
+do not fit the two-link arm and are left out.
 
 The 1 kHz zero-order hold adds an O(period) perturbation to each argument; the
 theory-derived bounds carry a factor 1.5 for it.
@@ -49,11 +59,20 @@ LAMBDA_MIN = np.linalg.eigvalsh(_MASS)[:, 0].min()
 LAMBDA_MAX = np.linalg.eigvalsh(_MASS)[:, 1].max()
 
 
+def _fits_two_joints(cls, preset):
+    try:
+        cls.preset(preset)._gains(2)
+    except ValueError:  # one number per joint of another arm
+        return False
+    return True
+
+
 def _cases():
     out = []
     for name, cls in smcarm.CONTROLLERS.items():
         out.append(pytest.param(name, None, id=f"{name}-default"))
-        out += [pytest.param(name, p, id=f"{name}-{p}") for p in cls.presets]
+        out += [pytest.param(name, p, id=f"{name}-{p}") for p in cls.presets
+                if _fits_two_joints(cls, p)]
     return out
 
 
@@ -102,12 +121,28 @@ def _pid_bound(ctrl):
     return 2.0 * d / Kp
 
 
+def _ismc_bound(ctrl):
+    Kp, Kd, rho = _joint(ctrl, "Kp"), _joint(ctrl, "Kd"), _joint(ctrl, "rho")
+    assert np.allclose(Kd ** 2, 4 * Kp), "critically damped gains assumed"
+    row = np.max(np.abs(np.linalg.inv(_MASS)) @ F_MAX, axis=0)   # sup_q Σ_j |M⁻¹_ij| F_MAX
+    assert np.all(rho > row), "the invariance needs rho > sup |M⁻¹F|"
+    w = np.sqrt(Kp)
+    s_max = ctrl.phi * row / rho
+    transient = DQD0 * T_TRANSIENT * np.exp(-w * T_TRANSIENT)
+    return ZOH * 2 * s_max / (math.e * w) + transient
+
+
 def _requirement(ctrl):
     return 0.1 * AMPLITUDE
 
 
+def _tight_requirement(ctrl):
+    return 0.01 * AMPLITUDE
+
+
 BOUNDS = {"smc": _sliding_energy_bound, "afsmc": _sliding_energy_bound, "ctc": _ctc_bound,
-          "pid": _pid_bound, "stsmc": _requirement, "afstsmc": _requirement}
+          "pid": _pid_bound, "stsmc": _requirement, "afstsmc": _requirement,
+          "ismc": _ismc_bound, "nftsmc": _tight_requirement, "agsta": _tight_requirement}
 
 
 def test_every_registered_controller_has_a_stated_bound():
