@@ -69,7 +69,7 @@ def _fits_two_joints(cls, preset):
 
 def _cases():
     out = []
-    for name, cls in smcarm.CONTROLLERS.items():
+    for name, cls in smcarm.CONTROLLERS.items():  # collected before any plugin loads
         out.append(pytest.param(name, None, id=f"{name}-default"))
         out += [pytest.param(name, p, id=f"{name}-{p}") for p in cls.presets
                 if _fits_two_joints(cls, p)]
@@ -146,7 +146,9 @@ BOUNDS = {"smc": _sliding_energy_bound, "afsmc": _sliding_energy_bound, "ctc": _
 
 
 def test_every_registered_controller_has_a_stated_bound():
-    assert set(BOUNDS) == set(smcarm.CONTROLLERS)
+    # the built-ins: plugins other tests load (smc-plugin, nftsmc-plugin) are not ours
+    from smcarm.control.registry import BUILT_IN
+    assert set(BOUNDS) == set(BUILT_IN)
 
 
 @pytest.mark.parametrize("name, preset", _cases())
