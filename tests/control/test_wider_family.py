@@ -229,7 +229,6 @@ def call(argv):
     ("ismc", "Kp", -1.0, "Kp must be a finite number > 0"),
     ("ismc", "rho", -1.0, "rho must be a finite number >= 0"),
     ("agsta", "mu", 0.0, "mu must be a finite number > 0"),
-    ("agsta", "alpha0", 1.0, "alpha0 must be >= alpha_min"),
     ("agsta", "eta", -1.0, "eta must be a finite number > 0"),
 ])
 def test_gains_outside_the_published_conditions_exit_2_naming_the_field(law, field, value, match,

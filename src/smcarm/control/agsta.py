@@ -69,8 +69,8 @@ def agsta_step(cp, t, q, dq, ref, z, dz, u, w):
 class AGSTA(api.Controller):
     """Per joint: surface slope ``c`` (1/s, > 0); adaptation rate constants ``omega1``
     and ``gamma1`` (> 0; α changes at ω1 √(γ1/2), rad^½/s^(5/2)); band ``mu`` (rad/s,
-    > 0) of the real sliding mode; floor ``alpha_min`` and start ``alpha0`` >=
-    ``alpha_min`` of α (rad^½/s^(3/2), > 0); ``epsilon`` and ``lam`` (> 0, the ε and
+    > 0) of the real sliding mode; floor ``alpha_min`` and start ``alpha0`` of α
+    (rad^½/s^(3/2), > 0; a start below the floor acts as the floor); ``epsilon`` and ``lam`` (> 0, the ε and
     λ of β = 2εα + λ + 4ε²). Scalars: the regrowth rate ``eta`` (> 0); boundary layer ``phi``
     (rad/s, >= 0; 0 = sgn, as published). State: v (n), then α (n)."""
 
@@ -107,13 +107,8 @@ class AGSTA(api.Controller):
             object.__setattr__(self, name, api.per_joint(name, getattr(self, name), api.positive))
         object.__setattr__(self, "eta", api.positive("eta", self.eta))
         object.__setattr__(self, "phi", api.nonnegative("phi", self.phi))
-        try:
-            below = np.any(np.asarray(self.alpha0) < np.asarray(self.alpha_min))
-        except ValueError:  # one list per joint of two lengths: refused when packed
-            below = False
-        if below:
-            raise ValueError(f"alpha0 must be >= alpha_min ({self.alpha_min!r}), got "
-                             f"{self.alpha0!r}")
+        # alpha0 below alpha_min is no error: the law uses max(α, alpha_min), and α rises
+        # at eta until it reaches the floor (so a tune may vary the two independently)
 
     def state_size(self, n=2):
         return 2 * n

@@ -240,8 +240,10 @@ class Controller:
         """Per-joint gain ``name`` as n numbers (its length checked against the arm)."""
         return v.broadcast(name, getattr(self, name), n)
 
-    def pack(self, plant: Arm) -> np.ndarray:
-        """Packed parameters ``cp`` for the compiled kernels; ``plant`` if no own model."""
+    def pack(self, plant: Arm, *, law: bool = True) -> np.ndarray:
+        """Packed parameters ``cp`` for the compiled kernels; ``plant`` if no own model.
+        ``law=False`` leaves a plugin law's address 0 (a check of the gains' packing that
+        compiles nothing, as the scenario schema makes)."""
         model = self.model if self.model is not None else plant
         n = plant.n_joints
         if model.n_joints != n:
@@ -260,7 +262,7 @@ class Controller:
         g0 = l0 + n
         bits = sum(QUIRKS[q] for q in self.quirks)
         address = 0.0
-        if self.code == PLUGIN_CODE:
+        if self.code == PLUGIN_CODE and law:
             from smcarm.control.law import law_address
             address = float(law_address(type(self).compiled_law()))  # < 2**47: exact
         return np.array([n, bits, m0, l0, g0, address, *mp, *limits, *gains], dtype=float)

@@ -614,7 +614,7 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
     for label, c in controllers.items():
         ctx.joint_lengths(c, f"controllers.{label}", n)
         try:
-            c.pack(plant)
+            c.in_torque_units(plant).pack(plant, law=False)  # compiles nothing
         except ValueError as exc:
             raise ctx.error(f"controllers.{label}", f"controllers.{label}: {exc}") from None
     scenario = Scenario(name=name, description=description, arm=arm, plant=plant, model=model,
