@@ -693,7 +693,7 @@ def test_cold_kernel_cache_is_announced_before_the_first_simulation(tmp_path, mo
     assert rc == 0, err
     lines = err.splitlines()
     assert lines[0].startswith("smcarm: compiling the simulation kernels")
-    assert "about 30 s" in lines[0]
+    assert "about a minute" in lines[0]
     assert lines[1].startswith("[1/1] ")
     rc, _, err = call(["run", scenario_file(tmp_path), "--set", "simulation.t_final=0.2",
                        "--no-figures", "--quiet", "--out", tmp_path / "out2"])

@@ -225,7 +225,7 @@ def _compile_note(progress: _Progress, jobs):
     from smcarm.experiment import needs_compiling
     if progress.on and jobs and needs_compiling(jobs):
         progress.note("smcarm: compiling the simulation kernels (first run of this version; "
-                      "about 30 s on 2 cores, cached for later runs)")
+                      "about a minute on 2 cores, cached for later runs)")
 
 
 def _figure_progress(progress: _Progress, started: float):
