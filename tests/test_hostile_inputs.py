@@ -543,3 +543,20 @@ def test_limits_are_refused_at_once(tmp_path, no_simulation, argv, field, limit)
     refused([*argv, "--out", tmp_path / "o"], field, limit)
     assert time.perf_counter() - start < 1.0
     assert not (tmp_path / "o").exists()
+
+
+def test_a_scenario_nested_too_deep_is_one_line(tmp_path):
+    path = tmp_path / "deep.toml"
+    path.write_text("name = \"deep\"\nx = " + "[" * 100_000 + "]" * 100_000 + "\n")
+    refused(["show", path], "deep.toml", "nested too deep")
+    refused(["show", "physical", "--set", "x=" + "[" * 100_000 + "]" * 100_000],
+            "--set x", "nested too deep")
+
+
+@pytest.mark.parametrize("port", ["99999", "0"])
+def test_a_scheduler_port_out_of_range_is_refused_at_once(tmp_path, no_simulation, port):
+    start = time.perf_counter()
+    refused(["sweep", "physical", "--scheduler", f"tcp://127.0.0.1:{port}", "--out",
+             tmp_path / "o"], "--scheduler", "a port is 1-65535")
+    assert time.perf_counter() - start < 2.0
+    assert not (tmp_path / "o").exists()

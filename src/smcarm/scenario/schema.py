@@ -426,6 +426,9 @@ def load(name_or_path: str, overrides: list[str] = (), *, plugins=()) -> Scenari
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path.name}: invalid TOML: {exc}") from None
+    except RecursionError:  # tomllib parses nested lists and tables recursively
+        raise ScenarioError(f"{path.name}: lists or tables nested too deep to read (a scenario "
+                            f"nests a few levels)") from None
     for item in overrides:
         apply_override(data, item)
     keys = {item.partition("=")[0].strip() for item in overrides}
@@ -442,6 +445,8 @@ def apply_override(data: dict, item: str) -> None:
                             f"got {item!r}")
     try:
         parsed = tomllib.loads(f"v = {value}")["v"]
+    except RecursionError:
+        raise ScenarioError(f"--set {key}: value nested too deep to read") from None
     except tomllib.TOMLDecodeError:
         if not re.fullmatch(r"[A-Za-z0-9_.\-+]+", value.strip()):
             raise ScenarioError(f"--set {key}: value {value!r} is not valid TOML "

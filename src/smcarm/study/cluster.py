@@ -45,6 +45,8 @@ def check_address(address: str, tls_config=None) -> None:
         raise ClusterError(f"--scheduler must be tcp://HOST:PORT or tls://HOST:PORT, got "
                            f"{address!r}")
     scheme, host = m.group(1), m.group(2).strip("[]")
+    if not 1 <= int(m.group(3)) <= 65535:
+        raise ClusterError(f"--scheduler {address}: a port is 1-65535, got {int(m.group(3))}")
     if scheme == "tcp" and not _loopback(host):
         raise ClusterError(f"--scheduler {address}: plain tcp:// is unencrypted and "
                            f"unauthenticated, allowed on 127.0.0.1/::1/localhost only; use "
