@@ -58,6 +58,9 @@ def grid_indices(t, dt: float) -> np.ndarray:
     Raises ValueError if the output times do not contain that grid."""
     t = np.asarray(t)
     n = int(np.floor(t[-1] / dt + 1e-9))
+    if n + 1 > t.size:  # more grid points than output times: it cannot be contained
+        raise ValueError(f"grid {dt:g} s is finer than the output times; choose an output "
+                         f"spacing that divides {dt:g} s")
     want = np.arange(n + 1) * dt
     idx = np.searchsorted(t, want - 1e-9 * max(dt, 1.0))
     idx = np.minimum(idx, t.size - 1)

@@ -392,3 +392,20 @@ def test_result_chatter_is_per_joint():
     for j in range(2):
         assert (freq[j], amp[j]) == mx.chatter(r.t, r.tau[:, j], 2.0)
         assert 10.0 < freq[j] <= 500.0 and amp[j] > 0  # SMC's sgn(s) chatters
+
+
+def test_a_grid_finer_than_the_output_is_refused_without_allocating_it():
+    """metrics.grid = 1e-4 s on a 10 000 s run would be 1e8 grid points (the reported
+    4.8 GB peak): refused from the sizes alone."""
+    import tracemalloc
+
+    from smcarm.metrics import grid_indices
+
+    t = np.linspace(0.0, 10_000.0, 10_001)
+    tracemalloc.start()
+    with pytest.raises(ValueError, match="finer than the output times"):
+        grid_indices(t, 1e-4)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 10_000_000  # bytes
+    np.testing.assert_array_equal(grid_indices(t, 2.0), np.arange(0, 10_001, 2))
