@@ -556,7 +556,16 @@ def test_a_scenario_nested_too_deep_is_one_line(tmp_path):
 @pytest.mark.parametrize("port", ["99999", "0"])
 def test_a_scheduler_port_out_of_range_is_refused_at_once(tmp_path, no_simulation, port):
     start = time.perf_counter()
-    refused(["sweep", "physical", "--scheduler", f"tcp://127.0.0.1:{port}", "--out",
-             tmp_path / "o"], "--scheduler", "a port is 1-65535")
+    refused(["sweep", "physical", "--scheduler", f"tcp://127.0.0.1:{port}", "--plain-tcp",
+             "--out", tmp_path / "o"], "--scheduler", "a port is 1-65535")
     assert time.perf_counter() - start < 2.0
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("command", [["sweep", "physical"],
+                                     ["tune", "physical", "--controller", "smc"]])
+def test_plain_tcp_on_the_loopback_needs_the_flag(tmp_path, no_simulation, command):
+    """Nothing authenticates a tcp:// scheduler's clients: refused unless asked for."""
+    refused([*command, "--scheduler", "tcp://127.0.0.1:8786", "--out", tmp_path / "o"],
+            "--scheduler", "--plain-tcp")
     assert not (tmp_path / "o").exists()

@@ -75,7 +75,8 @@ def test_the_command_line_sweeps_a_plugin_on_external_workers(tmp_path):
             time.sleep(0.1)
         out = tmp_path / "sweep"
         argv = ["sweep", "physical", "--plugin", SMC_PLUGIN, "--controller", "smc-plugin",
-                "--controller", "smc", "--samples", "3", "--scheduler", address, "--out", out,
+                "--controller", "smc", "--samples", "3", "--scheduler", address, "--plain-tcp",
+                "--out", out,
                 "--quiet"]
         for v in VARY:
             argv += ["--vary", v]

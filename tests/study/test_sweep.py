@@ -288,7 +288,8 @@ def test_external_scheduler_and_a_killed_worker(client, tmp_path):
         out = tmp_path / "ext"
         box = {}
         runner = threading.Thread(target=lambda: box.setdefault("table", sweep(
-            out, overrides=overrides, samples=20, scheduler=address, chunk_size=2)))
+            out, overrides=overrides, samples=20, scheduler=address, chunk_size=2,
+            plain_tcp=True)))
         runner.start()
         log = out / "sweep.log"
         wait_for(lambda: log.exists() and '"event": "chunk"' in log.read_text(), 180,
@@ -357,7 +358,7 @@ def test_tls_scheduler_with_a_tls_config(client, tmp_path):
         reference = sweep(tmp_path / "ref", samples=4, controllers=["smc"], scheduler=client)
         pd.testing.assert_frame_equal(pd.read_parquet(out / "samples.parquet"), reference)
         rc, _, err = call(["sweep", "thesis-corrected", "--vary", VARY[0], "--samples", 2,
-                           "--out", tmp_path / "plain", "--scheduler",
+                           "--out", tmp_path / "plain", "--plain-tcp", "--scheduler",
                            f"tcp://127.0.0.1:{port}"])
         assert rc == 2 and "cannot connect" in one_line_error(err)
     finally:

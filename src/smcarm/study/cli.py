@@ -69,6 +69,9 @@ def _cluster(p):
                    help="an existing Dask scheduler: tcp://127.0.0.1:PORT, or tls://HOST:PORT")
     p.add_argument("--tls-config", type=Path, metavar="FILE",
                    help="TOML with ca_file, cert, key for a tls:// scheduler")
+    p.add_argument("--plain-tcp", action="store_true",
+                   help="accept a tcp:// scheduler on the loopback, which authenticates "
+                        "nobody (any process of this machine can use it)")
 
 
 def out_dir(text: str) -> Path:
@@ -122,7 +125,8 @@ def cmd_sweep(args) -> int:
     try:
         table = sweep(sc, vary=args.vary, samples=args.samples, seed=args.seed,
                       controllers=args.controller or None, workers=args.workers,
-                      scheduler=args.scheduler, tls_config=args.tls_config, out=out,
+                      scheduler=args.scheduler, tls_config=args.tls_config,
+                      plain_tcp=args.plain_tcp, out=out,
                       resume=args.resume, chunk_size=args.chunk_size,
                       progress=False if args.quiet else None)
     except KeyboardInterrupt:
@@ -151,7 +155,8 @@ def cmd_tune(args) -> int:
         table = tune(sc, controller=args.controller, trials=args.trials,
                      objective=args.objective, robust=args.robust, seed=args.seed,
                      workers=args.workers, scheduler=args.scheduler,
-                     tls_config=args.tls_config, out=out, resume=args.resume,
+                     tls_config=args.tls_config, plain_tcp=args.plain_tcp, out=out,
+                     resume=args.resume,
                      progress=False if args.quiet else None)
     except KeyboardInterrupt:
         print(f"smcarm: interrupted; the study is kept in {out}: continue with --resume",

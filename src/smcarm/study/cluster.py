@@ -6,8 +6,9 @@
   process can connect), and no dashboard (the scheduler's health-check HTTP server on a
   free loopback port). Each worker's compiled kernels run single-threaded
   (``NUMBA_NUM_THREADS=1``): the parallelism is the workers'.
-* ``tcp://HOST:PORT``: an existing scheduler, allowed on a loopback address only
-  (plain TCP is neither encrypted nor authenticated).
+* ``tcp://HOST:PORT``: an existing scheduler, allowed on a loopback address only, and
+  there only when asked for (``--plain-tcp``): plain TCP is neither encrypted nor
+  authenticated, so any process of the machine could use that scheduler.
 * ``tls://HOST:PORT``: an existing scheduler over TLS, with Dask's `Security` built from
   a TLS file (``--tls-config``: TOML with ``ca_file``, ``cert``, ``key``, paths relative
   to the file) or, without one, from Dask's configuration (``distributed.comm.tls``).
@@ -37,8 +38,9 @@ class ClusterError(ScenarioError):
     """A cluster address or TLS file that cannot be used; one line for the user."""
 
 
-def check_address(address: str, tls_config=None) -> None:
-    """Refuse a malformed address, plain TCP off the loopback, or a bad TLS file (before
+def check_address(address: str, tls_config=None, plain_tcp: bool = False) -> None:
+    """Refuse a malformed address, plain TCP off the loopback (and on it unless
+    ``plain_tcp``: nothing authenticates its clients), or a bad TLS file (before
     anything runs)."""
     m = _ADDRESS.match(address)
     if not m:
@@ -51,6 +53,10 @@ def check_address(address: str, tls_config=None) -> None:
         raise ClusterError(f"--scheduler {address}: plain tcp:// is unencrypted and "
                            f"unauthenticated, allowed on 127.0.0.1/::1/localhost only; use "
                            f"tls://{m.group(2)}:{m.group(3)} with --tls-config FILE")
+    if scheme == "tcp" and not plain_tcp:
+        raise ClusterError(f"--scheduler {address}: plain tcp:// authenticates nobody (any "
+                           f"process on this machine can connect and run code in the workers); "
+                           f"pass --plain-tcp to accept that, or use tls:// with --tls-config")
     if tls_config is not None:
         if scheme != "tls":
             raise ClusterError("--tls-config needs a tls:// scheduler address")
@@ -143,7 +149,7 @@ def connect(workers: int | None = None, scheduler=None, tls_config=None):
         yield scheduler  # the caller's client: theirs to close
         return
     if scheduler is not None:
-        check_address(scheduler, tls_config)
+        check_address(scheduler, tls_config, plain_tcp=True)  # the caller checked the flag
         sec = security(tls_config) if scheduler.startswith("tls://") else None
         try:
             client = Client(scheduler, security=sec, timeout="10s")

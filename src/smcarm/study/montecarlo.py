@@ -27,7 +27,8 @@ from smcarm.study.store import FORMAT, Store, scenario_hash
 def sweep(scenario, *, vary: Sequence[str] = (), samples: int | None = None,
           seed: int | None = None, controllers: Sequence[str] | None = None,
           overrides: Sequence[str] = (), workers: int | None = None, scheduler=None,
-          tls_config=None, out=None, resume: bool = False, chunk_size: int | None = None,
+          tls_config=None, plain_tcp: bool = False, out=None, resume: bool = False,
+          chunk_size: int | None = None,
           retries: int = 2, progress: bool | None = None, report: bool = True):
     """Run a Monte Carlo sweep; return its table (one row per sample and controller).
 
@@ -42,8 +43,9 @@ def sweep(scenario, *, vary: Sequence[str] = (), samples: int | None = None,
     workers : int, optional
         Processes of the local cluster (default: the machine's cores).
     scheduler : str or distributed.Client, optional
-        An existing cluster instead: ``tcp://127.0.0.1:PORT``, ``tls://HOST:PORT`` (with
-        ``tls_config``) or a connected client (left open).
+        An existing cluster instead: ``tcp://127.0.0.1:PORT`` (with ``plain_tcp=True``:
+        plain TCP authenticates nobody), ``tls://HOST:PORT`` (with ``tls_config``) or a
+        connected client (left open).
     out : path, optional
         The sweep's folder (default: a temporary one, removed afterwards).
     resume : bool
@@ -68,7 +70,7 @@ def sweep(scenario, *, vary: Sequence[str] = (), samples: int | None = None,
     sp = specs.resolve(sc, vary=vary, samples=samples, seed=seed, controllers=controllers)
     if scheduler is not None and isinstance(scheduler, str):
         from smcarm.study.cluster import check_address
-        check_address(scheduler, tls_config)
+        check_address(scheduler, tls_config, plain_tcp)
     specs.check_workers(workers)
     if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, int)
                                    or chunk_size < 1):

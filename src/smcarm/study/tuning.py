@@ -466,7 +466,8 @@ class Tuning:
 
 def tune(scenario, *, controller: str, trials: int | None = None, objective: str | None = None,
          robust: int | None = None, seed: int | None = None, overrides=(),
-         workers: int | None = None, scheduler=None, tls_config=None, out=None,
+         workers: int | None = None, scheduler=None, tls_config=None, plain_tcp: bool = False,
+         out=None,
          resume: bool = False, retries: int = 2, progress: bool | None = None):
     """Tune ``controller``'s gains on ``scenario``; return the trials as a DataFrame.
 
@@ -491,7 +492,7 @@ def tune(scenario, *, controller: str, trials: int | None = None, objective: str
                  seed=seed)
     if isinstance(scheduler, str):
         from smcarm.study.cluster import check_address
-        check_address(scheduler, tls_config)
+        check_address(scheduler, tls_config, plain_tcp)
     specs.check_workers(workers)
     temporary = out is None
     root = Path(tempfile.mkdtemp(prefix="smcarm-tune-")) if temporary else Path(out)
