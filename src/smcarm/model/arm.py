@@ -44,9 +44,14 @@ class Arm:
         Planar arm: link lengths.
     inertias : float or n floats, kg·m², >= 0
         Planar arm: rotational inertia of link i about its mass point.
-    gravity : float, m/s², >= 0
-        Planar arm: acts along −y, q1 measured from the horizontal. URDF arm: acts
-        along −z of the base frame.
+    gravity : float (m/s², >= 0) or 3 floats (m/s²)
+        Planar arm: a magnitude acting along −y, q1 measured from the horizontal.
+        URDF or shipped arm: a magnitude acting along −z of the world, or the gravity
+        vector in the world frame.
+    mount : 3 floats, rad
+        URDF or shipped arm: the base's orientation in the world as URDF roll, pitch,
+        yaw (R = Rz(yaw) Ry(pitch) Rx(roll)): a wall- or ceiling-mounted arm. Gravity
+        in the base frame is Rᵀ g; kinematics stay in the base frame. Default: upright.
     model : {"physical", "thesis-printed", "thesis-code"}
         Equations of motion of a planar two-link arm (see `smcarm.model.dynamics`);
         other arms are always "physical".
@@ -71,7 +76,8 @@ class Arm:
     masses: tuple[float, ...] | None = None
     lengths: tuple[float, ...] | None = None
     inertias: float | tuple[float, ...] = v.per_joint_field(0.0)
-    gravity: float = 9.81
+    gravity: float | tuple[float, float, float] = 9.81
+    mount: tuple[float, float, float] = (0.0, 0.0, 0.0)
     model: str = "physical"
     robot: str | None = None
     urdf: str | None = None
@@ -103,7 +109,14 @@ class Arm:
             object.__setattr__(self, "masses", masses)
             object.__setattr__(self, "lengths", lengths)
             object.__setattr__(self, "inertias", inertias)
-        object.__setattr__(self, "gravity", v.nonnegative("gravity", self.gravity))
+        if isinstance(self.gravity, (list, tuple, np.ndarray)):
+            object.__setattr__(self, "gravity", tuple(map(float, v.vector("gravity", self.gravity, 3))))
+        else:
+            object.__setattr__(self, "gravity", v.nonnegative("gravity", self.gravity))
+        object.__setattr__(self, "mount", tuple(map(float, v.vector("mount", self.mount, 3))))
+        if not sources and self.chain is None and self._oriented:
+            raise ValueError("arm: gravity as a vector and mount apply to a URDF or shipped "
+                             "arm; a planar arm's gravity is a magnitude along its −y")
         v.choice("model", self.model, tuple(dyn.MODELS))
         armature = v.per_joint("armature", self.armature, v.nonnegative)
         object.__setattr__(self, "armature", armature)
@@ -158,6 +171,17 @@ class Arm:
             return cls.thesis()
         return cls(robot=name)
 
+    @property
+    def _oriented(self) -> bool:
+        """Gravity given as a vector, or the base mounted other than upright."""
+        return isinstance(self.gravity, tuple) or any(self.mount)
+
+    def gravity_in_base(self) -> np.ndarray:
+        """The gravity vector in the base frame, m/s²: Rᵀ g_world (`mount`)."""
+        g = (np.asarray(self.gravity, dtype=float) if isinstance(self.gravity, tuple)
+             else np.array([0.0, 0.0, -self.gravity]))
+        return rpy_matrix(self.mount).T @ g
+
     def _load_chain(self):
         from smcarm.model import robots
         from smcarm.model.urdf import chain_from_urdf
@@ -165,13 +189,17 @@ class Arm:
         if self.robot is not None:
             v.choice("robot", self.robot, tuple(robots.SHIPPED))
             chain = robots.shipped(self.robot)
+            if self._oriented:
+                return chain._replace(gravity=self.gravity_in_base())
             if self.gravity != 9.81:  # the shipped model's own gravity otherwise
                 chain = chain._replace(gravity=chain.gravity / np.linalg.norm(chain.gravity)
                                        * self.gravity)
             return chain
         path = Path(self.urdf)
         try:
-            return chain_from_urdf(path, base=self.base, tip=self.tip, gravity=self.gravity)
+            return chain_from_urdf(path, base=self.base, tip=self.tip,
+                                   gravity=self.gravity_in_base() if self._oriented
+                                   else self.gravity)
         except ValueError as exc:  # "PATH: why" -> "urdf (PATH): why", the field first
             message = str(exc)
             if message.startswith(f"{path}:"):
@@ -424,3 +452,11 @@ class Arm:
         if not self.is_two_link_planar:
             raise ValueError(f"{what} is defined for the planar two-link arm; this arm has "
                              f"{self.n_joints} joints")
+
+
+
+def rpy_matrix(rpy) -> np.ndarray:
+    """The rotation of URDF roll, pitch, yaw (rad): Rz(yaw) Ry(pitch) Rx(roll), i.e.
+    extrinsic x-y-z angles (scipy's ``Rotation.from_euler("xyz", ...)``)."""
+    from scipy.spatial.transform import Rotation
+    return Rotation.from_euler("xyz", [float(x) for x in rpy]).as_matrix()

@@ -760,6 +760,17 @@ class _Context:
                 raise self.error(dotted, f"{dotted} must be a number or a list of numbers "
                                  f"(one per joint), got {value!r}")
             return float(value)
+        if kind == "float|tuple[float,float,float]":  # a magnitude, or a vector of 3
+            if isinstance(value, (list, tuple)):
+                if len(value) != 3 or any(isinstance(x, bool) or not isinstance(x, (int, float))
+                                          for x in value):
+                    raise self.error(dotted, f"{dotted} must be a number or a list of 3 numbers "
+                                     f"(a vector), got {value!r}")
+                return tuple(float(x) for x in value)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise self.error(dotted, f"{dotted} must be a number or a list of 3 numbers, "
+                                 f"got {value!r}")
+            return float(value)
         if kind == "str|None":
             if not isinstance(value, str):
                 raise self.error(dotted, f"{dotted} must be a string, got {value!r}")
