@@ -738,3 +738,34 @@ def test_output_cut_short_by_a_pipe_is_not_an_error():
     err = p.stderr.read()
     assert p.wait(timeout=120) == 141
     assert err == ""
+
+
+def test_plot_draws_saved_runs_and_touches_no_other_folder(tmp_path):
+    """`smcarm plot RUN.npz`: one figure per quantity, every run one line; a run folder
+    (another command's) is refused as --out; bad files and names are one line."""
+    from matplotlib.image import imread
+
+    out = tmp_path / "run"
+    rc, _, err = call(["compare", "physical", "--set", "simulation.preset=hardware-1k",
+                       "--set", "simulation.t_final=1", "--no-figures", "--out", out, "--quiet"])
+    assert rc == 0, err
+    runs = [out / "runs" / "smc.npz", out / "runs" / "afstsmc.npz"]
+    figures = tmp_path / "figs"
+    rc, stdout, err = call(["plot", *runs, "--out", figures])
+    assert rc == 0, err
+    names = {p.stem for p in figures.glob("*.png")}
+    assert {"tracking", "error", "torque", "friction_estimate", "sliding_surface"} <= names
+    assert sorted(stdout.split()) == sorted(str(p) for p in figures.glob("*.png"))
+    image = imread(figures / "error.png")
+    assert image[..., :3].std() > 0.05  # drawn
+    rc, _, err = call(["plot", runs[0], "--quantity", "error", "--format", "svg", "--out",
+                       tmp_path / "one"])
+    assert rc == 0 and [p.name for p in (tmp_path / "one").iterdir()
+                        if not p.name.startswith(".")] == ["error.svg"]
+    before = sorted(p.name for p in out.rglob("*"))
+    for argv, words in ((["plot", runs[0], "--out", out], "not a plot folder"),
+                        (["plot", tmp_path / "nothing.npz"], "no saved run there"),
+                        (["plot", runs[0], "--quantity", "torqe"], "did you mean 'torque'")):
+        rc, _, err = call(argv)
+        assert rc == 2 and words in err and len(err.strip().splitlines()) == 1, err
+    assert sorted(p.name for p in out.rglob("*")) == before

@@ -115,6 +115,19 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("scenario", metavar="SCENARIO")
     common(s, out=False)
     sub.add_parser("presets", help="list the shipped scenario presets")
+    pl = sub.add_parser("plot", help="draw saved runs (RUN.npz) as figures", epilog=EPILOG)
+    pl.add_argument("runs", nargs="+", type=Path, metavar="RUN.npz",
+                    help="runs saved by run/compare (DIR/runs/LABEL.npz); several are drawn "
+                         "together, one line each")
+    pl.add_argument("--quantity", dest="quantities", action="append", metavar="NAME",
+                    help="what to draw (repeatable): tracking, error, torque, ... (an unknown "
+                         "name lists them); default every one the runs have")
+    pl.add_argument("--out", type=Path, metavar="DIR",
+                    help="output folder (default ./smcarm-out/plot-<first run's name>)")
+    pl.add_argument("--format", dest="formats", type=_choices("--format", FORMATS),
+                    metavar="png,svg,pdf", help="figure formats (default png)")
+    pl.add_argument("--overwrite", action="store_true",
+                    help="replace the figures of other runs that smcarm plot wrote in --out")
     from smcarm.cli_hardware import register; register(sub)  # noqa: E702  validate, estimate
     from smcarm.study.cli import register as register_study
     register_study(sub)  # sweep, tune: each sets its own handler
@@ -503,8 +516,51 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def cmd_plot(args) -> int:
+    """Draw saved runs: one figure per quantity, one panel per joint, one line per run."""
+    from smcarm import __version__, store
+    from smcarm.simulation.result import Result
+
+    results = {}
+    for path in args.runs:
+        if path.suffix != ".npz" or not path.is_file():
+            raise UsageError(f"{path}: no saved run there (a RUN.npz that smcarm run or compare "
+                             f"wrote, DIR/runs/LABEL.npz)")
+        try:
+            result = Result.load(path)
+        except (OSError, ValueError, KeyError) as exc:
+            raise UsageError(f"{path}: not a run smcarm saved ({_one_line(exc)})") from None
+        label = path.stem if path.stem not in results else f"{path.parent.parent.name}/{path.stem}"
+        results[label] = result
+    first = next(iter(results.values()))
+    if any(r.n_joints != first.n_joints for r in results.values()):
+        raise UsageError("runs drawn together must have one joint count, got "
+                         f"{sorted({r.n_joints for r in results.values()})}")
+    from smcarm.report.figures import (QUANTITIES, joint_figure_quantities, plot_joints,
+                                       save_figure)
+    for q in args.quantities or ():
+        if q not in QUANTITIES:
+            import difflib
+            close = difflib.get_close_matches(q, list(QUANTITIES), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise UsageError(f"--quantity must be one of {', '.join(QUANTITIES)}, got {q!r}{hint}")
+    quantities = list(dict.fromkeys(args.quantities)) if args.quantities else \
+        joint_figure_quantities(results)
+    out = args.out or store.default_out(f"plot-{args.runs[0].stem}")
+    identity = {"command": "plot", "runs": [str(p.resolve()) for p in args.runs],
+                "version": __version__}
+    with store.OutputFolder(out, identity, overwrite=args.overwrite) as folder:
+        written = []
+        for q in quantities:
+            axes = plot_joints(results, q)
+            written += save_figure(axes[0].figure, folder.path / q, args.formats or ("png",))
+    for path in written:
+        print(path)
+    return 0
+
+
 COMMANDS = {"run": cmd_run, "compare": cmd_compare, "reproduce": cmd_reproduce, "show": cmd_show,
-            "presets": cmd_presets}
+            "presets": cmd_presets, "plot": cmd_plot}
 from smcarm.cli_hardware import COMMANDS as _HARDWARE; COMMANDS.update(_HARDWARE)  # noqa: E402,E702,I001
 
 
