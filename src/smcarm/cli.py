@@ -56,18 +56,11 @@ def _choices(name: str, allowed):
     return parse
 
 
-def out_dir(text: str) -> Path:
-    """``--out DIR``: a folder path; an empty one would be the working directory."""
-    if not text.strip() or "\0" in text:
-        raise argparse.ArgumentTypeError(f"must be a folder path, got {text!r} (an empty "
-                                         f"--out would write into the working directory)")
-    return Path(text)
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="smcarm", description="Design, simulate and compare robust controllers "
                 "for uncertain robot arms; reproduce the 2022 AF-STSMC thesis.", epilog=EPILOG)
     from smcarm import __version__
+    from smcarm.store import out_dir
     p.add_argument("--version", action="version", version=f"smcarm {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
@@ -287,29 +280,19 @@ def cmd_presets(args) -> int:
 
 def _scenario_for_run(args):
     """The scenario, with ``--controller NAME`` added from the registry if it lacks it."""
-    from smcarm.control.registry import known
-    from smcarm.scenario.schema import load_adding
+    from smcarm.plugins import known
+    from smcarm.scenario.schema import adding_note, load_adding
 
     name = getattr(args, "controller", None)
     sc, added = load_adding(args.scenario, args.overrides, [name] if name else [])
     if not name:
         return sc, list(sc.controllers), None
     if name in sc.controllers:
-        return sc, [name], added_note(sc, added, args.scenario)
+        return sc, [name], adding_note(sc, added, args.scenario)
     controllers = known()
     raise UsageError(f"--controller must be one of {', '.join(sc.controllers)} (the scenario's "
                      f"controllers) or {', '.join(c for c in controllers if c not in sc.controllers)}"
                      f" (added with default gains), got {name!r}")
-
-
-def added_note(sc, added, scenario) -> str | None:
-    """The note that ``--controller`` added registered controllers to the scenario."""
-    if not added:
-        return None
-    sets = " ".join(f"--set controllers.{c}.type={c}" for c in added)
-    return (f"smcarm: note: scenario {sc.name} has no controller {', '.join(map(repr, added))}; "
-            f"added the registry's {', '.join(added)} with its default gains (smcarm show "
-            f"{scenario} {sets} shows them)")
 
 
 def cmd_run(args, compare: bool = False) -> int:

@@ -162,3 +162,22 @@ def load_entry_points() -> None:
                 registry.register(cls, source=where)
             except registry.RegistryError as exc:
                 raise PluginError(str(exc)) from None
+
+
+def known() -> dict:
+    """Every registered controller, after loading the installed entry points (once)."""
+    from smcarm.control.registry import CONTROLLERS
+    load_entry_points()
+    return CONTROLLERS
+
+
+def get(name: str):
+    """The controller class registered under ``name``."""
+    controllers = known()
+    if name not in controllers:
+        import difflib
+        close = difflib.get_close_matches(name, controllers, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ValueError(f"controller must be one of {', '.join(controllers)}, got {name!r}{hint}"
+                         f"; a controller of your own joins with --plugin MODULE")
+    return controllers[name]

@@ -40,6 +40,16 @@ from smcarm._io import atomic_text
 MANIFEST = ".smcarm-folder.json"
 LOCK = ".smcarm.lock"
 
+def out_dir(text: str) -> Path:
+    """``--out DIR`` as argparse reads it: a folder path; an empty one would be the working
+    directory (argparse.ArgumentTypeError)."""
+    import argparse
+    if not text.strip() or "\0" in text:
+        raise argparse.ArgumentTypeError(f"must be a folder path, got {text!r} (an empty "
+                                         f"--out would write into the working directory)")
+    return Path(text)
+
+
 class OutputError(ValueError):
     """The output folder cannot be used; the message is one line for the user."""
 

@@ -15,6 +15,7 @@ import numpy as np
 from smcarm.model import rbda
 from smcarm.model.chain import Chain
 from smcarm.model.robots import DATA, shipped
+from smcarm.model.urdf import chain_from_urdf
 
 RTOL = 1e-9
 N_STATES = 64
@@ -228,5 +229,5 @@ class Ours:
 def chain_named(name: str, folder: Path | None = None) -> Chain:
     """A shipped chain, or "mixed" (needs a folder to write its URDF into)."""
     if name == "mixed":
-        return Chain.from_urdf(write_mixed(folder), base=MIXED["base"], tip=MIXED["tip"])
+        return chain_from_urdf(write_mixed(folder), base=MIXED["base"], tip=MIXED["tip"])
     return shipped(name)

@@ -15,7 +15,6 @@ import pytest
 
 from _rigid_body import URDF_ARMS, write_mixed
 
-from smcarm.model.chain import Chain
 from smcarm.model.robots import DATA, shipped
 from smcarm.model.urdf import chain_from_urdf
 
@@ -74,7 +73,7 @@ def test_panda_keeps_the_hand_and_fingers_in_the_last_body():
 
 
 def test_meshes_need_not_exist(tmp_path):
-    chain = Chain.from_urdf(write_mixed(tmp_path), base="base", tip="tool")
+    chain = chain_from_urdf(write_mixed(tmp_path), base="base", tip="tool")
     assert chain.joint_types == ("revolute", "prismatic", "revolute", "revolute", "revolute")
     # continuous j3: no limits; prismatic j2 keeps its own
     assert chain.limits[2].tolist() == [-math.inf, math.inf]

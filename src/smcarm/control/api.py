@@ -30,15 +30,8 @@ from smcarm.model.friction import sgn
 
 
 
-def register(cls, source: str = "the Python API") -> type:
-    """`smcarm.control.registry.register`: add controller class ``cls`` under its name
-    (imported when called, since the registry's own built-ins are written with this
-    module)."""
-    from smcarm.control import registry
-    return registry.register(cls, source)
-
 
 __all__ = ["Controller", "equivalent_control", "finite", "forward_dynamics", "gains_at", "gravity",
            "inverse_dynamics", "mass_matrix", "model_of", "nonnegative", "per_joint",
-           "per_joint_field", "positive", "register", "sat", "sgn", "sliding_variable",
+           "per_joint_field", "positive", "sat", "sgn", "sliding_variable",
            "slotine_li", "sqrt_sgn", "surface", "work_size"]

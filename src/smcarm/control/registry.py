@@ -3,7 +3,8 @@ the docs read.
 
 The built-in controllers are here from the start; controllers written outside the
 package join through `register` (`smcarm.plugins` calls it for ``--plugin`` modules and
-for the entry points of the group ``smcarm.controllers``, loaded on first use).
+for the entry points of the group ``smcarm.controllers``; `smcarm.plugins.known` and
+`smcarm.plugins.get` look names up after loading those).
 """
 
 from __future__ import annotations
@@ -90,25 +91,6 @@ def _file(cls) -> str | None:
         return os.path.realpath(inspect.getfile(cls))
     except (TypeError, OSError):
         return None
-
-
-def known() -> dict:
-    """Every registered controller, after loading the installed entry points (once)."""
-    from smcarm import plugins
-    plugins.load_entry_points()
-    return CONTROLLERS
-
-
-def get(name: str):
-    """The controller class registered under ``name``."""
-    controllers = known()
-    if name not in controllers:
-        import difflib
-        close = difflib.get_close_matches(name, controllers, n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise ValueError(f"controller must be one of {', '.join(controllers)}, got {name!r}{hint}"
-                         f"; a controller of your own joins with --plugin MODULE")
-    return controllers[name]
 
 
 def label(name: str) -> str:

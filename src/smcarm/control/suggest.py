@@ -20,9 +20,9 @@ def suggest_gains(arm: Arm, controller, *, bandwidth: float = 10.0,
     disturbance bound ``disturbance`` (rad/s², default 0.1 ω²), in acceleration units,
     mapped at ``pose`` (default q = 0; give the pose the arm works about). ``fields``
     add or override fields (``torque_limit``, ``phi``, ``model``, ...)."""
-    from smcarm.control import registry
+    from smcarm.plugins import get
 
-    cls = registry.get(controller) if isinstance(controller, str) else controller
+    cls = get(controller) if isinstance(controller, str) else controller
     if not isinstance(arm, Arm):
         raise ValueError(f"arm must be an smcarm.Arm, got {type(arm).__name__}")
     gains = cls.suggested_gains(bandwidth=bandwidth, disturbance=disturbance)

@@ -357,14 +357,6 @@ class Chain:
                    gravity=np.array([0.0, -g, 0.0]), base="base", tip="tip",
                    armature=None if armature is None else v.vector("armature", armature, n))
 
-    @classmethod
-    def from_urdf(cls, path, base: str | None = None, tip: str | None = None,
-                  gravity: float = 9.81) -> "Chain":
-        """The chain from link ``base`` to link ``tip`` of a URDF (`smcarm.model.urdf`)."""
-        from smcarm.model.urdf import chain_from_urdf  # the parser builds on this module
-
-        return chain_from_urdf(path, base=base, tip=tip, gravity=gravity)
-
     # -- model mismatch -----------------------------------------------------------------
 
     def with_payload(self, mass: float, offset=(0.0, 0.0, 0.0)) -> "Chain":

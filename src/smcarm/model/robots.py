@@ -22,6 +22,7 @@ from functools import cache
 from pathlib import Path
 
 from smcarm.model.chain import Chain
+from smcarm.model.urdf import chain_from_urdf
 
 DATA = Path(__file__).parent / "data"
 
@@ -34,8 +35,8 @@ _BUILDERS = {
     "thesis": lambda: Chain.planar(masses=(1.0, 1.5), lengths=(1.0, 0.8), inertias=(12.0, 26.0),
                                    gravity=9.8),
     "planar3": lambda: Chain.planar(**PLANAR3),
-    "ur5": lambda: Chain.from_urdf(DATA / "ur5.urdf", base="base_link", tip="tool0"),
-    "panda": lambda: Chain.from_urdf(DATA / "panda.urdf", base="panda_link0", tip="panda_link8"),
+    "ur5": lambda: chain_from_urdf(DATA / "ur5.urdf", base="base_link", tip="tool0"),
+    "panda": lambda: chain_from_urdf(DATA / "panda.urdf", base="panda_link0", tip="panda_link8"),
 }
 
 #: Names `shipped` accepts.

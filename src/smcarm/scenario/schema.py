@@ -54,7 +54,7 @@ from smcarm.backends.plant import PlantOptions
 from smcarm.control.base import QUIRKS, Controller
 from smcarm.control.fuzzy import FuzzyBasis
 from smcarm.control.references import REFERENCES, Reference
-from smcarm.control import registry
+from smcarm import plugins
 from smcarm.control.registry import CONTROLLERS
 from smcarm.model.arm import Arm
 from smcarm.model.disturbance import Disturbance
@@ -382,11 +382,21 @@ def load_adding(name_or_path: str, overrides: list[str] = (),
     ``--controller NAME`` does on every command); returns the scenario and the names
     added. A name that is neither is left for the command to refuse."""
     sc = load(name_or_path, overrides)
-    known = registry.known()
+    known = plugins.known()
     added = [c for c in dict.fromkeys(controllers or ()) if c not in sc.controllers and c in known]
     if added:
         sc = load(name_or_path, [*overrides, *(f"controllers.{c}.type={c}" for c in added)])
     return sc, added
+
+
+def adding_note(sc, added, scenario) -> str | None:
+    """The note that ``--controller`` added registered controllers to the scenario."""
+    if not added:
+        return None
+    sets = " ".join(f"--set controllers.{c}.type={c}" for c in added)
+    return (f"smcarm: note: scenario {sc.name} has no controller {', '.join(map(repr, added))}; "
+            f"added the registry's {', '.join(added)} with its default gains (smcarm show "
+            f"{scenario} {sets} shows them)")
 
 
 def locate(name_or_path: str) -> Path:
@@ -823,7 +833,7 @@ class _Context:
         body = dict(body)
         has_type = "type" in body
         kind = body.pop("type", label)
-        controllers = registry.known()
+        controllers = plugins.known()
         if not isinstance(kind, str) or kind not in controllers:
             close = _suggest(kind, controllers) if isinstance(kind, str) else []
             hint = f" (did you mean {close[0]!r}?)" if close else ""

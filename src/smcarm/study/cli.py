@@ -9,6 +9,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from smcarm.store import out_dir
+
 SWEEP_EPILOG = ("LAW is uniform(a,b), log_uniform(a,b), normal(mu,sigma), "
                 "truncnormal(mu,sigma,lo,hi), lognormal(mu,sigma), choice(v1,v2,...) or "
                 "grid(a,b,n); PATH any scenario field, one element as arm.masses[1]; a "
@@ -74,11 +76,6 @@ def _cluster(p):
                         "nobody (any process of this machine can use it)")
 
 
-def out_dir(text: str) -> Path:
-    from smcarm.cli import out_dir
-    return out_dir(text)
-
-
 def _count(text: str) -> int:
     return _whole(text, 1)
 
@@ -113,14 +110,13 @@ def _whole(text: str, low: int) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from smcarm.cli import added_note
-    from smcarm.scenario.schema import load_adding
+    from smcarm.scenario.schema import adding_note, load_adding
     from smcarm.store import default_out
     from smcarm.study.montecarlo import sweep
 
     sc, added = load_adding(args.scenario, args.overrides, args.controller or ())
     if added:
-        print(added_note(sc, added, args.scenario), file=sys.stderr)
+        print(adding_note(sc, added, args.scenario), file=sys.stderr)
     out = args.out or default_out(f"{sc.name}-sweep")
     try:
         table = sweep(sc, vary=args.vary, samples=args.samples, seed=args.seed,
@@ -142,14 +138,13 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_tune(args) -> int:
-    from smcarm.cli import added_note
-    from smcarm.scenario.schema import load_adding
+    from smcarm.scenario.schema import adding_note, load_adding
     from smcarm.store import default_out
     from smcarm.study.tuning import tune
 
     sc, added = load_adding(args.scenario, args.overrides, [args.controller])
     if added:
-        print(added_note(sc, added, args.scenario), file=sys.stderr)
+        print(adding_note(sc, added, args.scenario), file=sys.stderr)
     out = args.out or default_out(f"{sc.name}-tune-{args.controller}")
     try:
         table = tune(sc, controller=args.controller, trials=args.trials,
