@@ -211,10 +211,10 @@ class Progress:
     def close(self, interrupted: bool = False):
         if self.bar is not None:
             self.bar.close()
-        elif not self.quiet:
+        elif not self.quiet and not interrupted:  # an interrupt is the caller's one line
             elapsed = time.perf_counter() - self.start
             ran = self.done - self.initial
-            what = "interrupted after" if interrupted else "done:"
+            what = "done:"
             print(f"sweep {what} {self.done}/{self.total} runs ({ran} in {elapsed:.1f} s, "
                   f"{ran / max(elapsed, 1e-9):.1f} runs/s; {self.failed} not ok)",
                   file=sys.stderr, flush=True)
