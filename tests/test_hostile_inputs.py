@@ -569,3 +569,11 @@ def test_plain_tcp_on_the_loopback_needs_the_flag(tmp_path, no_simulation, comma
     refused([*command, "--scheduler", "tcp://127.0.0.1:8786", "--out", tmp_path / "o"],
             "--scheduler", "--plain-tcp")
     assert not (tmp_path / "o").exists()
+
+
+def test_too_many_trials_are_refused_at_once(tmp_path, no_simulation):
+    start = time.perf_counter()
+    refused(["tune", "physical", "--controller", "smc", "--trials", "100000000", "--out",
+             tmp_path / "o"], "--trials", "100,000")
+    assert time.perf_counter() - start < 1.0
+    assert not (tmp_path / "o").exists()

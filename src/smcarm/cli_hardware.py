@@ -80,6 +80,11 @@ def cmd_estimate(args) -> int:
     from smcarm.scenario import load
 
     sc = load(args.scenario, args.overrides)
+    if not sc.sensors.quantised and "sensors" not in sc.raw:
+        # a scenario with no measurement chain (every preset): a common 12-bit encoder
+        sc = load(args.scenario, [*args.overrides, "sensors.encoder_counts=4096"])
+        print(f"smcarm: note: scenario {sc.name} has no encoder; estimating with 4096 counts/rev "
+              f"on every joint (--set sensors.encoder_counts=N for yours)", file=sys.stderr)
     check(sc)
     labels = _labels(sc, args.controller)
     progress = None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))

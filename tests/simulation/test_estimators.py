@@ -166,13 +166,22 @@ def test_estimate_command_prints_the_three_sources(tmp_path):
     assert "| afstsmc | ekf |" in md.read_text()
 
 
-def test_estimate_needs_an_encoder():
+def test_estimate_takes_an_encoder_where_the_scenario_has_no_chain():
+    """Bare `smcarm estimate physical` works (no preset has [sensors]): a 4096-count
+    encoder, said in one note; a chain the user gave without an encoder is refused."""
     import contextlib
     import io
 
     from smcarm.cli import main
 
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = main(["estimate", "physical", "--controller", "smc", "--quiet", "--set",
+                   "simulation.preset=hardware-1k", "--set", "simulation.t_final=0.5"])
+    assert rc == 0, err.getvalue()
+    assert "no encoder; estimating with 4096 counts/rev" in err.getvalue()
+    assert "encoder 4096" in out.getvalue()
     err = io.StringIO()
-    with contextlib.redirect_stderr(err):
-        assert main(["estimate", "physical", "--quiet"]) == 2
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        assert main(["estimate", "physical", "--quiet", "--set", "sensors.delay=1"]) == 2
     assert "sensors.encoder_counts" in err.getvalue()

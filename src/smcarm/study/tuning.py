@@ -52,6 +52,8 @@ from smcarm.study.montecarlo import folder_identity
 from smcarm.study.spec import Parameter, SpecError
 
 PENALTY = 1e12  # the value told for an objective no run could compute
+#: Trials per study at most: each is a row of study.db and of trials.csv.
+MAX_TRIALS = 100_000
 def _divide(a: float, b: float) -> float:
     """a / b; NaN (no score) where b is 0 -- a metric that came out zero."""
     return a / b if b != 0 else math.nan
@@ -196,8 +198,11 @@ def resolve(sc: Scenario, *, controller: str, trials=None, objective=None, robus
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         raise SpecError(f"--controller {controller!r} is not a controller of the scenario{hint}; "
                         f"it has {', '.join(sc.controllers)}")
-    n = _whole(trials if trials is not None else table.get("trials", 50),
-               "--trials" if trials is not None else f"{src}: tune.trials", 1)
+    where = "--trials" if trials is not None else f"{src}: tune.trials"
+    n = _whole(trials if trials is not None else table.get("trials", 50), where, 1)
+    if n > MAX_TRIALS:
+        raise SpecError(f"{where} = {n:,} is more than a study holds (at most {MAX_TRIALS:,}; "
+                        f"every trial is kept in study.db): ask for fewer, and --resume to add")
     r = _whole(robust if robust is not None else table.get("robust", 0),
                "--robust" if robust is not None else f"{src}: tune.robust", 0)
     if r > specs.MAX_DESIGN:
