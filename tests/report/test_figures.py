@@ -449,7 +449,7 @@ def test_two_labels_of_one_controller_get_two_colours():
     lines = labelled_lines(F.plot_joints(results, "error")[0])
     colours = [line.get_color() for line in lines]
     assert len(set(colours)) == 3
-    assert colours[0] == F.CONTROLLER_COLOURS["afstsmc"] and colours[2] == F.CONTROLLER_COLOURS["smc"]
+    assert colours[0] == F.controller_colour("afstsmc") and colours[2] == F.controller_colour("smc")
 
 
 # -- display labels and joint names ---------------------------------------------------------

@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 
 from smcarm import _validate as v
 from smcarm.model.kinematics import fk_kernel
-from smcarm.report.figures import CONTROLLER_COLOURS, atomic_target, controller_label
+from smcarm.report.figures import atomic_target, controller_colour, controller_label
 
 
 class _BlitPillowWriter(PillowWriter):
@@ -108,7 +108,7 @@ def animate(result, arm_lengths, path, fps: float = 25, duration: float | None =
     ax.set_title(f"Two-link arm — {label}")
     ax.grid(True, linewidth=0.4, alpha=0.6)
     ax.plot([0.0], [0.0], "ks", markersize=6)
-    colour = CONTROLLER_COLOURS.get(result.controller, "C0")
+    colour = controller_colour(result.controller, "C0")
     (ref_line,) = ax.plot([], [], "o--", color="0.25", alpha=0.6, linewidth=1.5, markersize=3,
                           label="reference pose ($q_d$)", animated=True)
     (trace_line,) = ax.plot([], [], "-", color=colour, alpha=0.5, linewidth=0.8,

@@ -48,14 +48,6 @@ DPI = 100
 LW = 1.0
 LW_THIN = 0.6
 
-#: Controller registry name → the label the thesis uses.
-CONTROLLER_LABELS = {"smc": "SMC", "stsmc": "ST-SMC", "afsmc": "AF-SMC",
-                     "afstsmc": "AF-STSMC", "pid": "PID", "ctc": "CTC"}
-
-#: One colour per controller, the same in every figure.
-CONTROLLER_COLOURS = {"smc": "C0", "stsmc": "C1", "afsmc": "C2", "afstsmc": "C3",
-                      "pid": "C4", "ctc": "C5"}
-
 #: The reference: dashed black, drawn above the tracking lines so it stays visible.
 REFERENCE_STYLE = {"color": "k", "linestyle": "--", "linewidth": LW, "zorder": 3}
 
@@ -67,6 +59,13 @@ def controller_label(name: str) -> str:
     """A controller's display name, as its class gives it (``"afstsmc"`` → ``"AF-STSMC"``)."""
     from smcarm.control.registry import label
     return label(name)
+
+
+def controller_colour(name: str, default: str | None = None) -> str | None:
+    """A controller's colour, the same in every figure, as its class gives it (``default``
+    for a name no registered class has, or a class without one)."""
+    from smcarm.control.registry import colour
+    return colour(name) or default
 
 
 def display_label(label: str, controller: str | None = None) -> str:
@@ -81,7 +80,8 @@ def display_label(label: str, controller: str | None = None) -> str:
       parentheses (``"PID (pd)"``); as written when the type is not known.
     """
     if controller is None:
-        return controller_label(label) if label in CONTROLLER_LABELS else label
+        from smcarm.control.registry import CONTROLLERS
+        return controller_label(label) if label in CONTROLLERS else label
     if label == controller:
         return controller_label(controller)
     if label.startswith(controller) and label[len(controller)] in "-_ .":
@@ -299,7 +299,7 @@ def position_tracking(result, joint: int, *, ax=None, reduce: bool = True) -> Fi
     j = _joint(joint, result.n_joints)
     fig, ax = _axes(ax)
     _plot(ax, result.t, result.qd[:, j - 1], reduce, label=f"$q_{{d{j}}}$ reference", **REFERENCE_STYLE)
-    _plot(ax, result.t, result.q[:, j - 1], reduce, color=CONTROLLER_COLOURS.get(result.controller, "C0"),
+    _plot(ax, result.t, result.q[:, j - 1], reduce, color=controller_colour(result.controller, "C0"),
             linewidth=LW, label=f"$q_{j}$ {controller_label(result.controller)}")
     return _finish(ax, _title("Position tracking", j, result), f"position $q_{j}$ (rad)", result.t)
 
@@ -309,7 +309,7 @@ def position_error(result, joint: int, *, ax=None, reduce: bool = True) -> Figur
     j = _joint(joint, result.n_joints)
     fig, ax = _axes(ax)
     _zero_line(ax)
-    _plot(ax, result.t, result.e[:, j - 1], reduce, color=CONTROLLER_COLOURS.get(result.controller, "C0"),
+    _plot(ax, result.t, result.e[:, j - 1], reduce, color=controller_colour(result.controller, "C0"),
             linewidth=LW, label=f"$e_{j} = q_{j} - q_{{d{j}}}$")
     return _finish(ax, _title("Position tracking error", j, result), f"error $e_{j}$ (rad)", result.t)
 
@@ -319,7 +319,7 @@ def velocity_tracking(result, joint: int, *, ax=None, reduce: bool = True) -> Fi
     j = _joint(joint, result.n_joints)
     fig, ax = _axes(ax)
     _plot(ax, result.t, result.dqd[:, j - 1], reduce, label=f"$\\dot q_{{d{j}}}$ reference", **REFERENCE_STYLE)
-    _plot(ax, result.t, result.dq[:, j - 1], reduce, color=CONTROLLER_COLOURS.get(result.controller, "C0"),
+    _plot(ax, result.t, result.dq[:, j - 1], reduce, color=controller_colour(result.controller, "C0"),
             linewidth=LW, label=f"$\\dot q_{j}$ {controller_label(result.controller)}")
     return _finish(ax, _title("Angular velocity tracking", j, result),
                    f"velocity $\\dot q_{j}$ (rad/s)", result.t)
@@ -330,7 +330,7 @@ def velocity_error(result, joint: int, *, ax=None, reduce: bool = True) -> Figur
     j = _joint(joint, result.n_joints)
     fig, ax = _axes(ax)
     _zero_line(ax)
-    _plot(ax, result.t, result.de[:, j - 1], reduce, color=CONTROLLER_COLOURS.get(result.controller, "C0"),
+    _plot(ax, result.t, result.de[:, j - 1], reduce, color=controller_colour(result.controller, "C0"),
             linewidth=LW, label=f"$\\dot e_{j} = \\dot q_{j} - \\dot q_{{d{j}}}$")
     return _finish(ax, _title("Angular velocity tracking error", j, result),
                    f"velocity error $\\dot e_{j}$ (rad/s)", result.t)
@@ -340,7 +340,7 @@ def control_input(result, joint: int, *, ax=None, reduce: bool = True) -> Figure
     """Applied torque tau_i against t (thesis Figs 5.12, 5.13); thin line for chattering."""
     j = _joint(joint, result.n_joints)
     fig, ax = _axes(ax)
-    _plot(ax, result.t, result.tau[:, j - 1], reduce, color=CONTROLLER_COLOURS.get(result.controller, "C0"),
+    _plot(ax, result.t, result.tau[:, j - 1], reduce, color=controller_colour(result.controller, "C0"),
             linewidth=LW_THIN, label=f"$\\tau_{j}$ {controller_label(result.controller)}")
     return _finish(ax, _title("Control input", j, result), f"torque $\\tau_{j}$ (N·m)", result.t)
 
@@ -351,7 +351,7 @@ def friction_estimate(result, joint: int, *, ax=None, reduce: bool = True) -> Fi
     fig, ax = _axes(ax)
     _plot(ax, result.t, result.friction[:, j - 1], reduce, color="k", linewidth=LW_THIN,
             label=f"$F_{j}$ actual")
-    _plot(ax, result.t, result.fhat[:, j - 1], reduce, color=CONTROLLER_COLOURS.get(result.controller, "C3"),
+    _plot(ax, result.t, result.fhat[:, j - 1], reduce, color=controller_colour(result.controller, "C3"),
             linewidth=LW_THIN + 0.2, linestyle="--",
             label=f"$\\hat F_{j}$ estimate ({controller_label(result.controller)})")
     return _finish(ax, _title("Friction estimation", j, result), f"friction $F_{j}$ (N·m)", result.t)
@@ -363,7 +363,7 @@ def friction_estimation_error(result, joint: int, *, ax=None, reduce: bool = Tru
     fig, ax = _axes(ax)
     _zero_line(ax)
     _plot(ax, result.t, result.friction_error[:, j - 1], reduce,
-            color=CONTROLLER_COLOURS.get(result.controller, "C0"), linewidth=LW_THIN,
+            color=controller_colour(result.controller, "C0"), linewidth=LW_THIN,
             label=f"$F_{j} - \\hat F_{j}$")
     return _finish(ax, _title("Friction estimation error", j, result),
                    f"estimation error $F_{j} - \\hat F_{j}$ (N·m)", result.t)
@@ -382,7 +382,7 @@ def compare_tracking(results, joint: int, *, ax=None,
     """q_i of every controller and the reference q_di against t (Figs 5.18, 5.20).
 
     ``results``: a sequence of `Result` or a name → `Result` mapping; the reference is
-    taken from the first. ``labels`` overrides `CONTROLLER_LABELS` per controller name.
+    taken from the first. ``labels`` overrides `controller_label` per controller name.
     """
     items = _results(results)
     j = _joint(joint, items[0].n_joints)
@@ -391,7 +391,7 @@ def compare_tracking(results, joint: int, *, ax=None,
     ref = items[0]
     _plot(ax, ref.t, ref.qd[:, j - 1], reduce, label=f"$q_{{d{j}}}$ reference", **REFERENCE_STYLE)
     for r in items:
-        _plot(ax, r.t, r.q[:, j - 1], reduce, color=CONTROLLER_COLOURS.get(r.controller), linewidth=LW,
+        _plot(ax, r.t, r.q[:, j - 1], reduce, color=controller_colour(r.controller), linewidth=LW,
                 label=labels.get(r.controller, controller_label(r.controller)))
     return _finish(ax, _compare_title("Position tracking", j, items), f"position $q_{j}$ (rad)",
                    ref.t)
@@ -406,7 +406,7 @@ def compare_errors(results, joint: int, *, ax=None,
     fig, ax = _axes(ax)
     ax.axhline(0.0, label="reference $e = 0$", **REFERENCE_STYLE)
     for r in items:
-        _plot(ax, r.t, r.e[:, j - 1], reduce, color=CONTROLLER_COLOURS.get(r.controller), linewidth=LW,
+        _plot(ax, r.t, r.e[:, j - 1], reduce, color=controller_colour(r.controller), linewidth=LW,
                 label=labels.get(r.controller, controller_label(r.controller)))
     return _finish(ax, _compare_title("Position tracking error", j, items),
                    f"error $e_{j} = q_{j} - q_{{d{j}}}$ (rad)", items[0].t)
@@ -566,11 +566,11 @@ def plot_joints(results, quantity: str = "tracking", *, axes=None, reduce: bool 
 
 def line_colours(items) -> dict[str, str]:
     """label → colour for ``(label, result)`` pairs: the controller's own colour
-    (`CONTROLLER_COLOURS`), or the first unused one where two labels share a
+    (`controller_colour`), or the first unused one where two labels share a
     controller (e.g. afstsmc and afstsmc-retuned)."""
     out: dict[str, str] = {}
     for label, r in items:  # first: each controller's first label keeps its colour
-        colour = CONTROLLER_COLOURS.get(r.controller)
+        colour = controller_colour(r.controller)
         if colour is not None and colour not in out.values():
             out[label] = colour
     palette = [f"C{k}" for k in range(10)]
