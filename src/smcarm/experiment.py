@@ -260,6 +260,8 @@ class RunInputs:
     sensors: object | None = None
     motors: object | None = None
     engine: object | None = None  # PlantOptions when MuJoCo integrates the plant
+    tracking_bound: object = None  # metrics.tracking_bound: what makes a run lost
+    transient: float = 2.0         # metrics.transient: when the bound starts to apply
 
     def batches_with(self, other: "RunInputs") -> bool:
         """Whether ``other`` can share one compiled `simulate_batch` call with this run."""
@@ -267,6 +269,8 @@ class RunInputs:
                 and self.settings == other.settings and self.t_final == other.t_final
                 and self.sensors == other.sensors
                 and (self.motors is None) == (other.motors is None)
+                and self.tracking_bound == other.tracking_bound
+                and self.transient == other.transient
                 and type(self.controller) is type(other.controller)
                 and self.arm.n_joints == other.arm.n_joints)
 
@@ -287,7 +291,8 @@ def inputs(job: Job) -> RunInputs:
         x0=tuple(sc.initial.state(sc.n_joints)),
         sensors=sc.sensors if sampled and sc.sensors.active else None,
         motors=sc.motors if sampled and not sc.engine.mujoco else None,
-        engine=sc.engine if sc.engine.mujoco else None)
+        engine=sc.engine if sc.engine.mujoco else None,
+        tracking_bound=sc.metrics.tracking_bound, transient=sc.metrics.transient)
 
 
 def simulate_inputs(runs: list[RunInputs]) -> list[Result]:
@@ -307,7 +312,8 @@ def simulate_inputs(runs: list[RunInputs]) -> list[Result]:
                 results[pending.pop(0)] = _simulate_mujoco(first)
                 continue
             group = [i for i in pending if first.batches_with(runs[i])]
-            pending = [i for i in pending if i not in set(group)]
+            grouped = set(group)
+            pending = [i for i in pending if i not in grouped]
             batch = [runs[i] for i in group]
             motors = None if first.motors is None else [r.motors for r in batch]
             out = simulate_batch(
@@ -316,7 +322,8 @@ def simulate_inputs(runs: list[RunInputs]) -> list[Result]:
                 disturbance=[r.disturbance for r in batch],
                 noise=[r.noise for r in batch] if first.noise is not None else None,
                 settings=first.settings, t_final=first.t_final, x0=[r.x0 for r in batch],
-                sensors=first.sensors, motors=motors)
+                sensors=first.sensors, motors=motors, tracking_bound=first.tracking_bound,
+                transient=first.transient)
             for i, result in zip(group, out):
                 results[i] = result
     return results
@@ -348,7 +355,8 @@ def _simulate_mujoco(run: RunInputs) -> Result:
                            friction=run.friction, disturbance=run.disturbance, noise=run.noise,
                            settings=run.settings, t_final=run.t_final, x0=run.x0,
                            timestep=run.engine.timestep, integrator=run.engine.integrator,
-                           sensors=run.sensors)
+                           sensors=run.sensors, tracking_bound=run.tracking_bound,
+                           transient=run.transient)
 
 
 # -- running ---------------------------------------------------------------------------------

@@ -55,7 +55,6 @@ def load_plugin(spec: str | Path) -> list[type]:
     controllers; returns their classes. Loading the same plugin again returns them
     without importing it twice."""
     from smcarm.control import registry
-    from smcarm.control.law import LawError
 
     text = str(spec)
     if not text.strip():
@@ -68,7 +67,7 @@ def load_plugin(spec: str | Path) -> list[type]:
         else:
             key = text
             module = importlib.import_module(text)
-    except (PluginError, LawError, registry.RegistryError) as exc:
+    except (PluginError, registry.RegistryError) as exc:  # the module's own register()
         raise PluginError(f"--plugin {text}: {exc}") from None
     except ModuleNotFoundError as exc:
         if exc.name == text or text.startswith(f"{exc.name}."):
