@@ -3,8 +3,6 @@ bad input (one line on stderr, exit 2, no traceback, nothing written)."""
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import re
 import shutil
@@ -17,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_helpers import call, one_line_error
 
 from smcarm import cli
 from smcarm.control.registry import CONTROLLERS
@@ -43,26 +42,6 @@ formats = ["png"]
 [controllers.smc]
 preset = "table-5.4"
 """
-
-
-def call(argv) -> tuple[int, str, str]:
-    """Run ``main(argv)`` in-process: (exit code, stdout, stderr); argparse's own
-    exits (--help, --version) count as return codes."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            rc = cli.main(list(map(str, argv)))
-        except SystemExit as exc:
-            rc = exc.code
-    return rc, out.getvalue(), err.getvalue()
-
-
-def one_line_error(err: str) -> str:
-    assert "Traceback" not in err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith("smcarm"), err
-    return lines[0]
 
 
 def scenario_file(tmp_path, text=SMC_ONLY, name="smc-only") -> Path:

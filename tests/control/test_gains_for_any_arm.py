@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_helpers import call
 
 import smcarm
 from smcarm.control.registry import THESIS_CONTROLLERS
@@ -108,28 +109,17 @@ t_final = 4.0
     return path
 
 
-def _call(argv):
-    import contextlib
-    import io
-
-    from smcarm import cli
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        rc = cli.main(list(map(str, argv)))
-    return rc, out.getvalue(), err.getvalue()
-
-
 def test_gains_auto_scenario(tmp_path):
     path = _scenario(tmp_path, '[controllers.afstsmc]\ngains = "auto"\nbandwidth = 10.0\n'
                                '[controllers.smc]\ngains = "auto"\n')
     sc = smcarm.load_scenario(path)
     c = sc.controllers["afstsmc"]
     assert c.units == "acceleration" and c.c == 10.0 and c.pose == tuple(POSE[:7])
-    rc, shown, err = _call(["show", path])
+    rc, shown, err = call(["show", path])
     assert rc == 0, err
     assert 'units = "acceleration"' in shown and 'gains = "auto"' not in shown  # the numbers
     out = tmp_path / "out"
-    rc, _, err = _call(["compare", path, "--no-figures", "--out", out])
+    rc, _, err = call(["compare", path, "--no-figures", "--out", out])
     assert rc == 0, err
     records = json.loads((out / "metrics.json").read_text())
     worst = max(r["value"] for r in records if r["metric"] == "max_error_after_transient")
@@ -145,7 +135,7 @@ def test_gains_auto_scenario(tmp_path):
 ])
 def test_bad_auto_gains_name_the_field(tmp_path, table, field, words):
     path = _scenario(tmp_path, f'[controllers.x]\ntype = "smc"\n{table}\n')
-    rc, _, err = _call(["run", path, "--out", tmp_path / "o"])
+    rc, _, err = call(["run", path, "--out", tmp_path / "o"])
     assert rc == 2
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
     assert field in err and words in err, err
@@ -154,5 +144,5 @@ def test_bad_auto_gains_name_the_field(tmp_path, table, field, words):
 
 def test_units_on_a_law_without_torque_gains_is_refused(tmp_path):
     path = _scenario(tmp_path, '[controllers.x]\ntype = "ctc"\nunits = "acceleration"\n')
-    rc, _, err = _call(["run", path, "--out", tmp_path / "o"])
+    rc, _, err = call(["run", path, "--out", tmp_path / "o"])
     assert rc == 2 and "controllers.x" in err and "no torque-unit gains" in err, err

@@ -10,8 +10,6 @@ error line, exit 2, before anything runs.
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import subprocess
 import sys
@@ -20,9 +18,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_helpers import call, one_line_error
 
 import smcarm
-from smcarm import cli
 from smcarm.scenario.schema import load_adding
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -30,23 +28,6 @@ EXAMPLES = ROOT / "examples" / "plugins"
 SMC_PLUGIN = EXAMPLES / "smc_plugin.py"
 NFTSMC = EXAMPLES / "nftsmc_plugin.py"
 SHORT = ["simulation.preset=hardware-1k", "simulation.t_final=1"]
-
-
-def call(argv) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            rc = cli.main(list(map(str, argv)))
-        except SystemExit as exc:
-            rc = exc.code
-    return rc, out.getvalue(), err.getvalue()
-
-
-def one_line(err: str) -> str:
-    assert "Traceback" not in err, err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    return lines[0]
 
 
 @pytest.fixture(scope="module")
@@ -152,7 +133,7 @@ def test_a_plugins_gain_conditions_are_checked_before_anything_runs(field, value
                        "--set", f"controllers.nftsmc-plugin.{field}={value}", "--out",
                        tmp_path / "o"])
     assert rc == 2
-    line = one_line(err)
+    line = one_line_error(err)
     assert match in line and "controllers.nftsmc-plugin" in line, line
     assert not (tmp_path / "o" / "runs").exists()
 
@@ -169,7 +150,7 @@ def test_a_scenario_alone_cannot_name_a_plugin_controller(tmp_path):
     p = subprocess.run([sys.executable, "-c", env_code], capture_output=True, text=True,
                        timeout=300)
     assert p.returncode == 2, p.stderr
-    line = one_line(p.stderr)
+    line = one_line_error(p.stderr)
     assert "controllers.smc-plugin" in line and "--plugin" in line
     assert "smc, stsmc, afsmc, afstsmc, pid, ctc" in line
 
@@ -221,7 +202,7 @@ def test_a_bad_plugin_is_one_line_naming_it(source, match, tmp_path):
     path.write_text(source)
     rc, _, err = call(["run", "physical", "--plugin", path, "--out", tmp_path / "o"])
     assert rc == 2
-    line = one_line(err)
+    line = one_line_error(err)
     assert line.startswith(f"smcarm: error: --plugin {path}"), line
     assert match in line, line
     assert not (tmp_path / "o").exists()
@@ -231,10 +212,10 @@ def test_a_bad_plugin_is_one_line_naming_it(source, match, tmp_path):
     ("no_such_module_xyz", "no module of that name"),
     ("/nonexistent/laws.py", "no such file"),
 ])
-def test_a_missing_plugin_is_one_line(spec, match, tmp_path):
+def test_a_missing_plugin_is_one_line_error(spec, match, tmp_path):
     rc, _, err = call(["show", "physical", "--plugin", spec])
     assert rc == 2
-    assert match in one_line(err)
+    assert match in one_line_error(err)
 
 
 def test_an_installed_entry_point_adds_its_controllers(tmp_path):

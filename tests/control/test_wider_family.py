@@ -10,16 +10,14 @@ conditions refused before anything runs.
 
 from __future__ import annotations
 
-import contextlib
-import io
 import math
 
 import numpy as np
 import pytest
+from cli_helpers import call
 from scipy.integrate import quad
 
 import smcarm
-from smcarm import cli
 from smcarm.control.agsta import AGSTA
 from smcarm.control.ctc import CTC
 from smcarm.control.ismc import ISMC
@@ -210,16 +208,6 @@ def test_ur5_and_panda_compare_the_family_and_reproduce_keeps_the_thesis_set():
 
 
 # -- the published conditions, refused before anything runs -----------------------------------
-
-def call(argv):
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            rc = cli.main(list(map(str, argv)))
-        except SystemExit as exc:
-            rc = exc.code
-    return rc, out.getvalue(), err.getvalue()
-
 
 @pytest.mark.parametrize("law, field, value, match", [
     ("nftsmc", "lambda2", 2.5, "lambda2 must be a finite number > 1 and < 2, got 2.5"),
