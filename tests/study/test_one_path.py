@@ -83,3 +83,52 @@ def test_run_sweep_and_tune_compute_the_same_run(name, overrides, tmp_path, clie
         if status[label] != "ok":  # a lost run scores as a failed trial, not by its indices
             expected = [PENALTY] * n
         assert all(map(_same, trials.attrs["preset_values"], expected)), label
+
+
+AUTO = """\
+name = "ur3-auto"
+[arm]
+urdf = "arm.urdf"
+[initial]
+q = [0.3, -1.0, 1.2, -0.8, 0.6, 0.4]
+[reference]
+kind = "sinusoid"
+offset = [0.3, -1.0, 1.2, -0.8, 0.6, 0.4]
+amplitude = 0.2
+[simulation]
+preset = "hardware-1k"
+t_final = 2.0
+[controllers.afstsmc]
+gains = "auto"
+"""
+
+
+@pytest.mark.slow
+def test_automatic_gains_sweep_and_tune_as_they_run(tmp_path, client, monkeypatch):
+    """A controller with ``gains = "auto"`` on a URDF arm, from another working
+    directory: a sweep that sets one of its gains to the picked value, and a tune (whose
+    space starts from the picked gains) at its preset, give the run's metrics."""
+    from pathlib import Path
+
+    folder = tmp_path / "scenario"
+    folder.mkdir()
+    arms = Path(__file__).resolve().parents[1] / "data" / "arms"
+    (folder / "arm.urdf").write_text((arms / "ur3_robot.urdf").read_text())
+    (folder / "ur3.toml").write_text(AUTO)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    path = "../scenario/ur3.toml"
+    ran = _compare(path, [], tmp_path)
+    sc = smcarm.load_scenario(path)
+    picked = sc.controllers["afstsmc"].k_int
+    table = sweep(sc, vary=[f"controllers.afstsmc.k_int[0]=choice({picked!r})"], samples=1,
+                  scheduler=client, progress=False, report=False)
+    row = table.iloc[0]
+    assert row["status"] == "ok", row["message"]
+    for (_label, col), value in ran.items():
+        assert _same(row[col], value), col
+    trials = tune(sc, controller="afstsmc", trials=1, objective="IAE_1,IAE_6", scheduler=client,
+                  progress=False)
+    assert all(map(_same, trials.attrs["preset_values"],
+                   [ran[("afstsmc", "IAE_1")], ran[("afstsmc", "IAE_6")]]))

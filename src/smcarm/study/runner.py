@@ -106,13 +106,16 @@ def apply(raw: dict, values: dict[Target, Any], resolved: dict) -> dict:
     """A copy of ``raw`` with each target set to its value.
 
     A table that ``raw`` lacks, or holds as a name (``basis = "code"``), is first filled
-    from the resolved scenario, so that setting one entry keeps the rest."""
+    from the resolved scenario, so that setting one entry keeps the rest; so is a
+    controller table whose gains the schema picks (``gains = "auto"``): a value set in it
+    joins the numbers it picked, which the resolved table holds."""
     data = copy.deepcopy(raw)
     for tgt, value in values.items():
         node, res = data, resolved
         for key in tgt.keys[:-1]:
             res = res.get(key, {}) if isinstance(res, dict) else {}
-            if not isinstance(node.get(key), dict):
+            if not isinstance(node.get(key), dict) or (node[key].get("gains") == "auto"
+                                                       and isinstance(res, dict) and res):
                 node[key] = copy.deepcopy(res) if isinstance(res, dict) else {}
             node = node[key]
         leaf = tgt.keys[-1]
