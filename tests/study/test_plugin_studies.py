@@ -73,6 +73,9 @@ def test_the_command_line_sweeps_a_plugin_on_external_workers(tmp_path):
         while socket.socket().connect_ex(("127.0.0.1", port)) != 0:
             assert time.monotonic() < end, "the scheduler did not start"
             time.sleep(0.1)
+        from distributed import Client
+        with Client(address, timeout="30s") as probe:  # the worker is there before the sweep
+            probe.wait_for_workers(1, timeout=120)
         out = tmp_path / "sweep"
         argv = ["sweep", "physical", "--plugin", SMC_PLUGIN, "--controller", "smc-plugin",
                 "--controller", "smc", "--samples", "3", "--scheduler", address, "--plain-tcp",
