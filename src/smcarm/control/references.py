@@ -25,7 +25,7 @@ from smcarm._jit import kernel
 from smcarm.model.kinematics import ELBOWS, SINGULAR_TOL, cartesian_to_joint, cartesian_to_joint_kernel
 
 P = 2  # parameters start after (kind, n)
-SINUSOID, STEP, QUINTIC, CIRCLE, LINE = range(5)
+SINUSOID, STEP, QUINTIC, CIRCLE, LINE, PIECEWISE = range(6)
 
 
 @kernel
@@ -75,9 +75,51 @@ def reference(rp, t, ref):
             ref[j] = rp[P + j] + d * s
             ref[n + j] = d * ds
             ref[2 * n + j] = d * dds
+    elif kind == PIECEWISE:
+        piecewise_reference(rp, t, n, ref)
     else:
         r = cartesian_reference(rp, t)
         ref[0], ref[1], ref[n], ref[n + 1], ref[2 * n], ref[2 * n + 1] = r
+
+
+@kernel
+def piecewise_reference(rp, t, n, ref):
+    """A `JointTrajectory`: m segments of degree d, breaks at rp[P+2 : P+3+m], then
+    segment i's coefficients of joint j (ascending powers of t - breaks[i]) at
+    rp[c + (i n + j)(d + 1)]. Before the first break it holds the first point, after
+    the last the last, at rest; the segment is found by bisection."""
+    m = int(rp[P])
+    d = int(rp[P + 1])
+    b = P + 2
+    c = b + m + 1
+    rest = t < rp[b] or t > rp[b + m]
+    if t < rp[b]:
+        i, tau = 0, 0.0
+    elif t >= rp[b + m]:
+        i, tau = m - 1, rp[b + m] - rp[b + m - 1]
+    else:
+        lo, hi = 0, m - 1
+        while lo < hi:  # the last segment whose break is <= t
+            mid = (lo + hi + 1) // 2
+            if rp[b + mid] <= t:
+                lo = mid
+            else:
+                hi = mid - 1
+        i, tau = lo, t - rp[b + lo]
+    for j in range(n):
+        k0 = c + (i * n + j) * (d + 1)
+        q = rp[k0 + d]
+        dq = d * rp[k0 + d] if d >= 1 else 0.0
+        ddq = d * (d - 1) * rp[k0 + d] if d >= 2 else 0.0
+        for k in range(d - 1, -1, -1):
+            q = q * tau + rp[k0 + k]
+            if k >= 1:
+                dq = dq * tau + k * rp[k0 + k]
+            if k >= 2:
+                ddq = ddq * tau + k * (k - 1) * rp[k0 + k]
+        ref[j] = q
+        ref[n + j] = 0.0 if rest else dq
+        ref[2 * n + j] = 0.0 if rest else ddq
 
 
 @kernel
@@ -280,6 +322,24 @@ class CartesianLine(Cartesian):
 
     def _check_span(self):
         return self.t0 + self.duration
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Trajectory(Reference):
+    """A joint trajectory given as piecewise polynomials in time
+    (`smcarm.task.trajectory.JointTrajectory`): a task's waypoints after inverse
+    kinematics and timing, or a recorded trajectory. Evaluated exactly in the
+    compiled loop; at rest at its first point before it starts and at its last
+    after it ends."""
+
+    kind: ClassVar[int] = PIECEWISE
+    trajectory: object
+
+    def _params(self, arm, n):
+        tr = self.trajectory
+        if tr.n_joints != n:
+            raise ValueError(f"reference: the trajectory has {tr.n_joints} joints, the arm {n}")
+        return [tr.segments, tr.degree, *tr.breaks, *tr.coefficients.ravel()]
 
 
 REFERENCES = {"sinusoid": Sinusoid, "step": Step, "quintic": Quintic,

@@ -241,6 +241,24 @@ class Arm:
         """The armature as n numbers, one per joint."""
         return v.broadcast("armature", self.armature, self.n_joints)
 
+    @property
+    def position_limits(self) -> np.ndarray:
+        """Lower and upper position limit of each joint, shape (n, 2) (rad or m; a
+        URDF's ``<limit lower upper>``, ±inf where none: planar arms have none)."""
+        return self.as_chain().limits
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        """Each joint's speed limit, shape (n,) (rad/s or m/s; a URDF's ``<limit
+        velocity>``, inf where none)."""
+        return self.as_chain().velocity_limits
+
+    @property
+    def effort_limits(self) -> np.ndarray:
+        """Each joint's torque or force limit, shape (n,) (N m or N; a URDF's ``<limit
+        effort>``, inf where none)."""
+        return self.as_chain().effort_limits
+
     def _planar_chain(self):
         from smcarm.model.chain import Chain
         return Chain.planar(masses=self.masses, lengths=self.lengths, inertias=self.inertias,
@@ -271,15 +289,22 @@ class Arm:
 
     # -- variants (model mismatch) --------------------------------------------------------
 
-    def with_payload(self, mass: float) -> "Arm":
-        """The arm carrying an extra point mass (kg) at its tip."""
+    def with_payload(self, mass: float, com=(0.0, 0.0, 0.0), inertia=None) -> "Arm":
+        """The arm carrying a payload at its tip: ``mass`` (kg) with its centre of mass
+        at ``com`` in the tip frame (m) and rotational inertia ``inertia`` about it
+        (3 x 3, kg m², tip-frame axes; default zero: a point mass). A planar arm's
+        closed form carries point masses at the tip only."""
         mass = v.nonnegative("payload", mass)
-        if mass == 0.0:
+        com = v.vector("payload com", com, 3)
+        if mass == 0.0 and inertia is None:
             return self
         if self.chain is None:
+            if com.any() or (inertia is not None and np.any(inertia)):
+                raise ValueError("payload com and inertia need a URDF or shipped arm: a "
+                                 "planar arm carries a point mass at its tip")
             masses = (*self.masses[:-1], self.masses[-1] + mass)
             return dataclasses.replace(self, masses=masses)
-        return dataclasses.replace(self, chain=self.chain.with_payload(mass))
+        return dataclasses.replace(self, chain=self.chain.with_payload(mass, com, inertia))
 
     def scaled(self, *, mass=1.0, length=1.0, inertia=1.0) -> "Arm":
         """The arm with per-joint factors on masses, lengths and inertias (planar arms;

@@ -9,6 +9,12 @@ entries say what it is::
             `smcarm.model.rbda` (its own layout after mp[1])
     mp[1]   n, the number of joints
 
+A plant whose parameters change during a run (a payload picked up and released)
+packs as a schedule, kind SCHEDULED (2): ``(2, n, k, L, t_1 .. t_{k-1}, pack_0, ...,
+pack_{k-1})``, k packs of one length L, pack_i in force from t_i on (t_0 = -inf).
+Only the simulator's plant reads it (`plant_at`); every function below takes one
+arm's pack.
+
 Every function takes joint vectors as 1-D arrays of length n (views of the
 simulator's state are fine) and a scratch ``work`` of at least `work_size(n)`
 entries, writes its result into the output array it is given, and never
@@ -22,7 +28,7 @@ from smcarm._jit import kernel
 from smcarm.model import dynamics as tl
 from smcarm.model import rbda
 
-TWO_LINK, CHAIN = 0, 1
+TWO_LINK, CHAIN, SCHEDULED = 0, 1, 2
 HEAD = 2  # kind, n
 
 
@@ -35,6 +41,21 @@ def work_size(n: int) -> int:
 def work_size_k(n):
     """`work_size` inside compiled code."""
     return rbda.work_size_k(n)
+
+
+@kernel(inline="always")
+def plant_at(pp, t):
+    """The arm's pack in force at time t: ``pp`` itself, or of a schedule the pack
+    whose time has come (module docstring)."""
+    if pp[0] != SCHEDULED:
+        return pp[0:pp.shape[0]]
+    k = int(pp[2])
+    size = int(pp[3])
+    i = 0
+    while i < k - 1 and t >= pp[4 + i]:
+        i += 1
+    start = 4 + (k - 1) + i * size
+    return pp[start:start + size]
 
 
 @kernel(inline="always")

@@ -167,8 +167,13 @@ class Chain:
     base, tip : str
         Names of the base and tip frames (URDF link names where built from one).
     limits : (n, 2) array
-        Lower and upper position limit per joint (rad or m), informational only;
-        -inf and +inf where none is given.
+        Lower and upper position limit per joint (rad or m): the dynamics do not
+        enforce them; inverse kinematics and task planning honour them. -inf and
+        +inf where none is given.
+    velocity_limits, effort_limits : (n,) arrays, > 0
+        Each joint's largest speed (rad/s or m/s) and force or torque (N m or N), a
+        URDF's ``<limit velocity effort>``: what task planning's time-optimal timing
+        respects unless a scenario overrides them. inf where none is given.
     armature : (n,) array, kg m^2 (kg for a prismatic joint), >= 0
         Rotor inertia reflected through each joint's gear, N^2 J_rotor, added to
         M_ii (default zeros: no motor modelled).
@@ -190,6 +195,8 @@ class Chain:
     tip: str = "tip"
     limits: np.ndarray | None = None
     armature: np.ndarray | None = None
+    velocity_limits: np.ndarray | None = None
+    effort_limits: np.ndarray | None = None
 
     def __post_init__(self):
         names = self.joint_names
@@ -237,6 +244,18 @@ class Chain:
             if limits.shape != (n, 2) or np.any(np.isnan(limits)) or np.any(limits[:, 0] > limits[:, 1]):
                 raise ValueError(f"limits must have shape ({n}, 2) with lower <= upper and no NaN, "
                                  f"got {limits.tolist()}")
+        bounds = {}
+        for key in ("velocity_limits", "effort_limits"):
+            value = getattr(self, key)
+            try:
+                bounds[key] = np.full(n, np.inf) if value is None else np.array(value, dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError(f"{key} must be {n} numbers, got {value!r}") from None
+            if bounds[key].shape != (n,):
+                raise ValueError(f"{key} must have shape ({n},), got shape {bounds[key].shape}")
+            for i, x in enumerate(bounds[key]):
+                if not x > 0.0:
+                    raise ValueError(f"{key}[{i}] must be > 0 (inf for none), got {x!r}")
         if self.armature is None:
             armature = np.zeros(n)
         else:
@@ -246,7 +265,7 @@ class Chain:
         fields = dict(joint_names=names, joint_types=types, rotations=rotations,
                       translations=translations, masses=masses, coms=coms, inertias=inertias,
                       tip_rotation=tip_rotation, tip_translation=tip_translation,
-                      gravity=gravity, limits=limits, armature=armature)
+                      gravity=gravity, limits=limits, armature=armature, **bounds)
         for key, value in fields.items():
             object.__setattr__(self, key, _readonly(value) if isinstance(value, np.ndarray) else value)
         object.__setattr__(self, "_packed", self._pack())
@@ -288,6 +307,8 @@ class Chain:
             return NotImplemented
         return (self.joint_names == other.joint_names and self.base == other.base
                 and self.tip == other.tip and np.array_equal(self.limits, other.limits)
+                and np.array_equal(self.velocity_limits, other.velocity_limits)
+                and np.array_equal(self.effort_limits, other.effort_limits)
                 and np.array_equal(self._packed, other._packed))
 
     __hash__ = None
@@ -302,7 +323,8 @@ class Chain:
                       masses=self.masses, coms=self.coms, inertias=self.inertias,
                       tip_rotation=self.tip_rotation, tip_translation=self.tip_translation,
                       gravity=self.gravity, base=self.base, tip=self.tip, limits=self.limits,
-                      armature=self.armature)
+                      armature=self.armature, velocity_limits=self.velocity_limits,
+                      effort_limits=self.effort_limits)
         fields.update(changes)
         return Chain(**fields)
 
@@ -359,8 +381,10 @@ class Chain:
 
     # -- model mismatch -----------------------------------------------------------------
 
-    def with_payload(self, mass: float, offset=(0.0, 0.0, 0.0)) -> "Chain":
-        """This chain carrying a point mass ``mass`` at ``offset`` in the tip frame.
+    def with_payload(self, mass: float, offset=(0.0, 0.0, 0.0), inertia=None) -> "Chain":
+        """This chain carrying a payload of ``mass`` whose centre of mass is at
+        ``offset`` in the tip frame, with rotational inertia ``inertia`` (3 x 3, about
+        that centre, in the tip frame's axes; default zero: a point mass).
 
         The payload is lumped into the last body: masses add, the centre of mass is
         the mass-weighted mean, and both parts' inertias move to it by the
@@ -368,11 +392,14 @@ class Chain:
         """
         mass = v.nonnegative("mass", mass)
         offset = v.vector("offset", offset, 3)
-        if mass == 0.0:
+        spin = np.zeros((3, 3)) if inertia is None else _array("inertia", inertia, (3, 3))
+        _check_inertia("inertia", spin)
+        if mass == 0.0 and not spin.any():
             return self
         point = self.tip_translation + self.tip_rotation @ offset
+        spin = self.tip_rotation @ spin @ self.tip_rotation.T
         total, com, inertia = lump([(self.masses[-1], self.coms[-1], self.inertias[-1]),
-                                    (mass, point, np.zeros((3, 3)))])
+                                    (mass, point, spin)])
         masses, coms, inertias = self.masses.copy(), self.coms.copy(), self.inertias.copy()
         masses[-1], coms[-1], inertias[-1] = total, com, inertia
         return self._replace(masses=masses, coms=coms, inertias=inertias)

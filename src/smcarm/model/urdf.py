@@ -242,13 +242,22 @@ def _assemble(robot, links, below, base, tip, chain_joints, gravity) -> Chain:
             for side, value in enumerate((joint.limit.lower, joint.limit.upper)):
                 if value is not None:
                     limits[k, side] = float(value)
+    # <limit velocity effort>: required by the URDF spec on revolute and prismatic
+    # joints, optional on continuous ones; 0 or absent means none given
+    speed, effort = np.full(n, np.inf), np.full(n, np.inf)
+    for k, joint in enumerate(chain_joints):
+        if joint.limit is not None:
+            for out, value in ((speed, joint.limit.velocity), (effort, joint.limit.effort)):
+                if value is not None and float(value) > 0.0:
+                    out[k] = float(value)
     return Chain(joint_names=tuple(j.name for j in chain_joints),
                  joint_types=tuple(MOVING[j.type] for j in chain_joints),
                  rotations=rotations, translations=translations,
                  masses=masses, coms=coms, inertias=inertias,
                  tip_rotation=axes[-1].T @ tip_pose[:3, :3],
                  tip_translation=axes[-1].T @ tip_pose[:3, 3],
-                 gravity=_gravity(gravity), base=base, tip=tip, limits=limits)
+                 gravity=_gravity(gravity), base=base, tip=tip, limits=limits,
+                 velocity_limits=speed, effort_limits=effort)
 
 
 def _inertial(link: str, inertial, pose: np.ndarray):

@@ -131,7 +131,8 @@ def rhs(t, x, dx, n, nc, pp, fp, dp, code, cp, sw):
     tau = u[0:n]
     for j in range(n):
         dx[j] = dq[j]
-    plant_acceleration(t, q, dq, tau, pp, fp, dp, dx[n:2 * n], net, aw)
+    plant_acceleration(t, q, dq, tau, arm_dynamics.plant_at(pp, t), fp, dp, dx[n:2 * n], net,
+                       aw)
     oi = oz + nc
     ints = dx[oi:oi + NQ * n]
     for i in range(NQ * n):
@@ -146,9 +147,12 @@ def held_step(t, t_end, t_ref, x, h, n, nc, C, A, B, tau, pp, fp, dp, rp, K, xs,
     """One explicit RK step of length h of the plant with the torque held (sampled
     loop): the stages cover the plant's 2n entries only, and the index integrands
     are summed with the weights as they come (into ``acc``). ``ref`` holds the
-    reference at ``t_ref``; returns the time of the reference it holds after."""
+    reference at ``t_ref``; returns the time of the reference it holds after. The
+    plant is the one in force at the step's start (a payload event on the step grid
+    changes the plant between steps)."""
     m = 2 * n
     ns = B.shape[0]
+    mp = arm_dynamics.plant_at(pp, t)
     for i in range(NQ * n):
         acc[i] = 0.0
     for s in range(ns):
@@ -167,7 +171,7 @@ def held_step(t, t_end, t_ref, x, h, n, nc, C, A, B, tau, pp, fp, dp, rp, K, xs,
         k = K[s * m:(s + 1) * m]
         for j in range(n):
             k[j] = v[j]
-        plant_acceleration(ts, q, v, tau, pp, fp, dp, k[n:m], net, aw)
+        plant_acceleration(ts, q, v, tau, mp, fp, dp, k[n:m], net, aw)
         add_integrands(ts, q, v, ref, tau, B[s], acc)
     for i in range(m):
         a = 0.0
@@ -189,6 +193,7 @@ def held_step_motors(t, t_end, t_ref, x, ds, h, n, nc, C, A, B, dv, pp, fp, dp, 
     joints, and the supply and copper integrals are summed beside the indices.
     ``dw``: scratch of 4n."""
     m = 3 * n
+    mp = arm_dynamics.plant_at(pp, t)
     ns = B.shape[0]
     cur0 = drive.I_CUR * n
     em, tq, eacc = dw[0:n], dw[n:2 * n], dw[2 * n:4 * n]
@@ -210,7 +215,7 @@ def held_step_motors(t, t_end, t_ref, x, ds, h, n, nc, C, A, B, dv, pp, fp, dp, 
         for j in range(n):
             k[j] = v[j]
         drive.joint_torques(dv, cur, v, em, tq)
-        plant_acceleration(ts, q, v, tq, pp, fp, dp, k[n:2 * n], net, aw)
+        plant_acceleration(ts, q, v, tq, mp, fp, dp, k[n:2 * n], net, aw)
         drive.add_stage(dv, ds, cur, v, k[2 * n:m], B[s], eacc)
         add_integrands(ts, q, v, ref, em, B[s], acc)
     for i in range(m):

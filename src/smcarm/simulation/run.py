@@ -53,19 +53,22 @@ def simulate(arm: Arm, controller: Controller, *, reference: Reference | None = 
              noise: MeasurementNoise | None = None,
              settings: Continuous | Sampled | None = None, t_final: float = 10.0,
              x0=None, sensors: Sensors | None = None, motors: Motors | None = None,
-             tracking_bound=None, transient: float = 2.0) -> Result:
+             tracking_bound=None, transient: float = 2.0, payloads=None) -> Result:
     """Simulate one closed loop from ``x0`` (q then dq, 2n entries; default rest at 0).
 
     Defaults: the thesis reference, no friction, no disturbance, no measurement
     noise, no motors, sampled-data at 1 kHz. A completed run whose |e_j| exceeds
     ``tracking_bound`` (one number or one per joint; default 1 rad for a revolute
     joint, 0.5 m for a prismatic one; ``math.inf``: no bound) at some t >=
-    ``transient`` has status "lost-tracking" (`Result.check_tracking`).
+    ``transient`` has status "lost-tracking" (`Result.check_tracking`). ``payloads``:
+    a `smcarm.task.payload.PayloadSchedule` of picks and places (the plant changes,
+    the controller's model does not).
     """
     return simulate_batch([arm], [controller], reference=reference, friction=friction,
                           disturbance=disturbance, noise=noise, settings=settings,
                           t_final=t_final, x0=None if x0 is None else [x0], sensors=sensors,
-                          motors=motors, tracking_bound=tracking_bound, transient=transient)[0]
+                          motors=motors, tracking_bound=tracking_bound, transient=transient,
+                          payloads=payloads)[0]
 
 
 def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] | Controller, *,
@@ -73,7 +76,7 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
                    settings: Continuous | Sampled | None = None, t_final: float = 10.0,
                    x0=None, sensors: Sensors | None = None,
                    motors: Motors | None = None, tracking_bound=None,
-                   transient: float = 2.0) -> list[Result]:
+                   transient: float = 2.0, payloads=None) -> list[Result]:
     """Run a batch in one compiled call; each argument is one value or a sequence of
     length B (one per run). All arms must have one joint count, all controllers one
     class and state size. ``sensors`` (one for the whole batch; sampled-data mode):
@@ -82,7 +85,8 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
     `smcarm.simulation.drive.Motors`; the plant arms get the rotors' reflected
     inertia. A controller without a model of its own knows the plant exactly, rotors
     included; one with a model knows what it is given (`Motors.with_rotors` adds
-    them). ``tracking_bound`` (one for the batch) and ``transient``: as `simulate`."""
+    them). ``tracking_bound`` (one for the batch), ``transient`` and ``payloads`` (one
+    schedule, or one per run): as `simulate`."""
     settings = Sampled() if settings is None else settings
     if not isinstance(settings, (Continuous, Sampled)):
         raise ValueError("settings must be smcarm.Continuous or smcarm.Sampled, "
@@ -138,7 +142,13 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
             X0[b, :2 * n] = v.vector("x0", x0s[b], 2 * n)
         X0[b, layout["controller"]] = controllers[b].initial_state_at(
             n, X0[b, :n].copy(), X0[b, n:2 * n].copy())
-    pp = np.array([a.pack() for a in plants])
+    if payloads is None:
+        pp = np.array([a.pack() for a in plants])
+    else:
+        schedules = _broadcast(_as_list(payloads, "payloads"), size, "payloads")
+        for sc in schedules:
+            sc.check(t_final, settings.period if isinstance(settings, Sampled) else None)
+        pp = np.array([sc.pack(a) for sc, a in zip(schedules, plants)])
     fp = np.array([f.pack(n) for f in frics])
     dp = np.array([d.pack(n) for d in dists])
     cp = np.array([c.pack(p) for c, p in zip(controllers, plants)])
