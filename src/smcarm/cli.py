@@ -124,6 +124,8 @@ def build_parser() -> argparse.ArgumentParser:
     from smcarm.cli_hardware import register; register(sub)  # noqa: E702  validate, estimate
     from smcarm.study.cli import register as register_study
     register_study(sub)  # sweep, tune: each sets its own handler
+    from smcarm.task.cli import register as register_plan
+    register_plan(sub)  # plan: a task's timing for energy against cycle time
     for sp in sub.choices.values():  # every command may use controllers of a plugin
         sp.add_argument("--plugin", dest="plugins", action="append", default=[],
                         metavar="MODULE",

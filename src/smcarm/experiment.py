@@ -69,7 +69,9 @@ class Run:
             return []
         m = self.scenario.metrics
         out = []
-        for r in self.result.metrics(grid=m.grid, transient=m.transient, threshold=m.threshold):
+        from smcarm.task.metrics import task_records
+        for r in [*self.result.metrics(grid=m.grid, transient=m.transient, threshold=m.threshold),
+                  *task_records(self.scenario, self.result)]:
             out.append({"scenario": self.scenario.name, "controller": self.controller,
                         "label": self.label, "setting": self.setting, "joint": r["joint"],
                         "metric": r["metric"], "grid": r["grid"], "value": r["value"]})
@@ -262,6 +264,7 @@ class RunInputs:
     engine: object | None = None  # PlantOptions when MuJoCo integrates the plant
     tracking_bound: object = None  # metrics.tracking_bound: what makes a run lost
     transient: float = 2.0         # metrics.transient: when the bound starts to apply
+    payloads: object | None = None  # the task's picks and places (PayloadSchedule)
 
     def batches_with(self, other: "RunInputs") -> bool:
         """Whether ``other`` can share one compiled `simulate_batch` call with this run."""
@@ -271,6 +274,7 @@ class RunInputs:
                 and (self.motors is None) == (other.motors is None)
                 and self.tracking_bound == other.tracking_bound
                 and self.transient == other.transient
+                and (self.payloads is None) == (other.payloads is None)
                 and type(self.controller) is type(other.controller)
                 and self.arm.n_joints == other.arm.n_joints)
 
@@ -292,7 +296,8 @@ def inputs(job: Job) -> RunInputs:
         sensors=sc.sensors if sampled and sc.sensors.active else None,
         motors=sc.motors if sampled and not sc.engine.mujoco else None,
         engine=sc.engine if sc.engine.mujoco else None,
-        tracking_bound=sc.metrics.tracking_bound, transient=sc.metrics.transient)
+        tracking_bound=sc.metrics.tracking_bound, transient=sc.metrics.transient,
+        payloads=sc.plan.schedule if sc.plan is not None and sc.plan.schedule.active else None)
 
 
 def simulate_inputs(runs: list[RunInputs]) -> list[Result]:
@@ -323,7 +328,8 @@ def simulate_inputs(runs: list[RunInputs]) -> list[Result]:
                 noise=[r.noise for r in batch] if first.noise is not None else None,
                 settings=first.settings, t_final=first.t_final, x0=[r.x0 for r in batch],
                 sensors=first.sensors, motors=motors, tracking_bound=first.tracking_bound,
-                transient=first.transient)
+                transient=first.transient,
+                payloads=None if first.payloads is None else [r.payloads for r in batch])
             for i, result in zip(group, out):
                 results[i] = result
     return results

@@ -231,6 +231,8 @@ class Scenario:
     engine: PlantOptions = field(default_factory=PlantOptions)  # the [plant] table
     sensors: Sensors = field(default_factory=Sensors)
     motors: Motors | None = None  # the [motors] table; None: torque applied directly
+    task: object | None = None    # the [task] table (smcarm.task.spec.Task), or None
+    plan: object | None = None    # the planned task (smcarm.task.plan.Plan): its reference
     source: str = "<dict>"
     raw: dict = field(default_factory=dict, repr=False)
     #: SHA-256 of each file the scenario reads, by field (``{"arm.urdf": ...}``)
@@ -272,7 +274,8 @@ class Scenario:
             "arm": _fields(self.arm, skip=("chain",)), "friction": _fields(self.friction),
             "disturbance": _fields(self.disturbance), "noise": _fields(self.noise),
             "mismatch": _fields(self.mismatch), "initial": _fields(self.initial),
-            "reference": {"kind": _reference_kind(self.reference), **_fields(self.reference)},
+            **({"task": self.raw["task"]} if self.task is not None else
+               {"reference": {"kind": _reference_kind(self.reference), **_fields(self.reference)}}),
             "simulation": sim, "metrics": _fields(self.metrics), "outputs": _fields(self.outputs),
             "plant": _fields(self.engine), "sensors": _fields(self.sensors),
             **({"motors": _fields(self.motors)} if self.motors is not None else {}),
@@ -483,7 +486,7 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
     ctx = _Context(source, text, overridden)
     top = {"name", "description", "arm", "friction", "disturbance", "noise", "mismatch",
            "initial", "reference", "simulation", "metrics", "outputs", "controllers", "plant",
-           "sensors", "motors", *STUDY_TABLES}
+           "sensors", "motors", "task", *STUDY_TABLES}
     ctx.unknown(data, top, "")
     name = ctx.typed(data, "name", str, "", default=default_name(Path(source).stem))
     problem = name_problem(name)
@@ -546,14 +549,29 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
         if motors.model_rotors:
             model = motors.with_rotors(model)
 
-    ref_raw = dict(ctx.section(data, "reference"))
-    kind = ctx.choice(ref_raw.pop("kind", "sinusoid"), tuple(REFERENCES), "reference.kind")
-    reference = ctx.build(REFERENCES[kind], ref_raw, "reference", extra={"kind"})
-    ctx.joint_lengths(reference, "reference", n)
-    try:
-        reference.pack(plant)
-    except ValueError as exc:
-        raise ctx.error("reference", f"reference: {exc}") from None
+    task = None
+    if "task" in data:
+        if "reference" in data:
+            raise ctx.error("task", "task: a task is the reference: give [task] or [reference], "
+                            "not both")
+        task = _task(ctx, data, n, base_dir)
+        if task.csv is not None:
+            data = {**data, "task": {**data["task"], "csv": task.csv}}
+            try:
+                files["task.csv"] = hashlib.sha256(Path(task.csv).read_bytes()).hexdigest()
+            except OSError as exc:
+                raise ctx.error("task.csv", f"task.csv ({task.csv}): cannot be read "
+                                f"({exc.strerror or exc})") from None
+        reference = None
+    else:
+        ref_raw = dict(ctx.section(data, "reference"))
+        kind = ctx.choice(ref_raw.pop("kind", "sinusoid"), tuple(REFERENCES), "reference.kind")
+        reference = ctx.build(REFERENCES[kind], ref_raw, "reference", extra={"kind"})
+        ctx.joint_lengths(reference, "reference", n)
+        try:
+            reference.pack(plant)
+        except ValueError as exc:
+            raise ctx.error("reference", f"reference: {exc}") from None
 
     sim = dict(ctx.section(data, "simulation"))
     setting_name = ctx.choice(sim.pop("preset", "converged"), tuple(SETTINGS) + ("custom",),
@@ -569,12 +587,19 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
     if setting_name != "custom" and changed:
         setting_name = f"{setting_name}+overrides"
 
+    plan = None
+    if task is not None:
+        plan, reference, initial, t_final = _plan_task(ctx, task, plant, initial, settings,
+                                                       t_final, "t_final" in sim)
     metrics = ctx.build(MetricsOptions, ctx.section(data, "metrics"), "metrics")
     ctx.joint_lengths(metrics, "metrics", n)
     engine = ctx.build(PlantOptions, ctx.section(data, "plant"), "plant")
     if engine.mujoco and mode != "sampled":
         raise ctx.error("plant.engine", "plant.engine = \"mujoco\" runs the sampled-data loop: "
                         "it needs simulation.mode = \"sampled\"")
+    if engine.mujoco and plan is not None and plan.schedule.active:
+        raise ctx.error("plant.engine", "plant.engine = \"mujoco\": the task's payload picks and "
+                        "places change smcarm's plant only; set plant.engine = \"smcarm\"")
     if engine.mujoco and plant.model != "physical":
         raise ctx.error("plant.engine", f"plant.engine = \"mujoco\" integrates rigid bodies: it "
                         f"needs arm.model = \"physical\", got {plant.model!r}")
@@ -637,7 +662,7 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
                         reference=reference, controllers=controllers, settings=settings,
                         setting_name=setting_name, t_final=t_final, metrics=metrics,
                         outputs=outputs, initial=initial, engine=engine, sensors=sensors, motors=motors,
-                        source=source, raw=data, files=files)
+                        task=task, plan=plan, source=source, raw=data, files=files)
     if isinstance(settings, Continuous) and noise.active:
         raise ctx.error("noise", "measurement noise needs simulation.mode = \"sampled\"")
     if isinstance(settings, Sampled) and not math.isclose(round(t_final * settings.rate),
@@ -648,6 +673,48 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
         raise ctx.error("simulation.output_every", f"simulation.output_every must divide the number "
                         f"of samples ({round(t_final * settings.rate)}), got {settings.output_every}")
     return scenario
+
+
+# -- the task ---------------------------------------------------------------------------
+
+def _task(ctx, data, n, base_dir):
+    from smcarm.task.spec import TaskError, from_table
+    try:
+        return from_table(ctx.section(data, "task"), n, base_dir=base_dir)
+    except TaskError as exc:
+        raise ctx.error(exc.field, str(exc)) from None
+
+
+def _plan_task(ctx, task, plant, initial, settings, t_final, t_final_given):
+    """The planned task, its reference, the initial state at rest on its first
+    waypoint (``initial.q`` seeds the first waypoint's inverse kinematics) and the
+    run's length (the task's plus ``task.settle`` unless the scenario gives one)."""
+    from smcarm.control.references import Trajectory
+    from smcarm.task.plan import plan as plan_task
+    from smcarm.task.spec import TaskError
+
+    n = plant.n_joints
+    if any(v.broadcast("initial.dq", initial.dq, n)):
+        raise ctx.error("initial.dq", "initial.dq: a task starts at rest on its first waypoint")
+    period = settings.period if isinstance(settings, Sampled) else 1e-3
+    try:
+        planned = plan_task(task, plant, v.broadcast("initial.q", initial.q, n), period)
+    except TaskError as exc:
+        raise ctx.error(exc.field, str(exc)) from None
+    end = planned.duration + task.settle
+    if not t_final_given:  # on the output grid
+        step = period * (settings.output_every if isinstance(settings, Sampled) else 1)
+        t_final = round(math.ceil(end / step - 1e-9) * step, 12)
+    elif t_final < planned.duration:
+        raise ctx.error("simulation.t_final", f"simulation.t_final ({v.number(t_final)} s) ends "
+                        f"before the task ({v.number(planned.duration)} s): leave it out to take "
+                        f"the task's length plus task.settle")
+    try:
+        planned.schedule.check(t_final, settings.period if isinstance(settings, Sampled) else None)
+    except ValueError as exc:
+        raise ctx.error("task.waypoints", f"task.waypoints: {exc}") from None
+    q0 = tuple(float(x) for x in planned.joint_waypoints[0])
+    return planned, Trajectory(trajectory=planned.trajectory), Initial(q=q0, dq=0.0), t_final
 
 
 # -- validation helpers -----------------------------------------------------------------

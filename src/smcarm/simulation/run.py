@@ -143,16 +143,16 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
         X0[b, layout["controller"]] = controllers[b].initial_state_at(
             n, X0[b, :n].copy(), X0[b, n:2 * n].copy())
     if payloads is None:
-        pp = np.array([a.pack() for a in plants])
+        pp = _stack([a.pack() for a in plants])
     else:
         schedules = _broadcast(_as_list(payloads, "payloads"), size, "payloads")
         for sc in schedules:
             sc.check(t_final, settings.period if isinstance(settings, Sampled) else None)
-        pp = np.array([sc.pack(a) for sc, a in zip(schedules, plants)])
+        pp = _stack([sc.pack(a) for sc, a in zip(schedules, plants)])
     fp = np.array([f.pack(n) for f in frics])
     dp = np.array([d.pack(n) for d in dists])
     cp = np.array([c.pack(p) for c, p in zip(controllers, plants)])
-    rp = np.array([r.pack(a) for r, a in zip(refs, arms)])
+    rp = _stack([r.pack(a) for r, a in zip(refs, arms)])
     stats = np.zeros((size, len(k.STATS)))
     code = first.code
     # the measurement chain's and the motors' signals after the row (sampled mode only)
@@ -250,6 +250,19 @@ def _message(st, settings, n, labels) -> str:
                 f"{where}): the loop slides or chatters on a switching surface (sgn(s) or "
                 f"Coulomb friction at dq = 0)")
     return "completed"
+
+
+def _stack(vectors) -> np.ndarray:
+    """Packed vectors of the runs of a batch as the rows of one array, each padded
+    with zeros to the longest (kernels read a pack by its own header): a task's
+    trajectories and payload schedules differ in length between runs."""
+    size = max(p.size for p in vectors)
+    if all(p.size == size for p in vectors):
+        return np.array(vectors)
+    out = np.zeros((len(vectors), size))
+    for row, p in zip(out, vectors):
+        row[:p.size] = p
+    return out
 
 
 def _as_list(x, name):

@@ -218,9 +218,12 @@ def result_columns(result, scenario: Scenario) -> dict:
     out = {"status": result.status, "message": result.message}
     if not result.completed:
         return out
-    for r in result.metrics(grid=m.grid, transient=m.transient, threshold=m.threshold):
+    from smcarm.task.metrics import task_records
+    for r in [*result.metrics(grid=m.grid, transient=m.transient, threshold=m.threshold),
+              *task_records(scenario, result)]:
         suffix = "" if r["grid"] == "dense" else f"@{r['grid']}"
-        out[f"{r['metric']}_{r['joint']}{suffix}"] = r["value"]
+        joint = f"_{r['joint']}" if r["joint"] else ""  # joint 0: the tool, the whole arm
+        out[f"{r['metric']}{joint}{suffix}"] = r["value"]
     tau = np.asarray(result.tau)
     for j in range(tau.shape[1]):
         out[f"max_torque_{j + 1}"] = float(np.max(np.abs(tau[:, j])))

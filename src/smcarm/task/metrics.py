@@ -1,0 +1,163 @@
+"""A task's measures of a run: the tool's error, each payload event's disturbance and
+recovery, and each cycle's time and energy.
+
+Tool error: the tool pose reached, T(q), against the one asked for, T(q_d), at every
+output sample -- the position error |p(q) − p(q_d)| (mm) and the orientation error,
+the angle of R(q_d)ᵀ R(q) (deg). Their IAE (mm s, deg s; trapezoid on the output
+samples), RMS and maximum after the transient.
+
+Events: for each pick and place, the peak tool position error from the event to the
+next event (or the run's end), and the settling time: from the event to the first
+sample after which the error stays within `SETTLE_BAND_MM` of the tool-position
+error's level before the event (its maximum over the `PRE_WINDOW` s before).
+
+Cycles: per cycle (`smcarm.task.plan.Plan.cycle_starts`), the mechanical work
+∫ τ·dq dt, and with motors the energy drawn from the supply ∫ V i dt and the copper
+loss ∫ R i² dt, summed over joints -- from the solver's running integrals, read at
+the cycle boundaries by linear interpolation between output samples -- and the peak
+mechanical power max Σ τ_j dq_j (and peak supply power Σ V_j i_j with motors).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from smcarm._jit import kernel
+from smcarm.model import rbda
+from smcarm.simulation.layout import QUAD
+
+SETTLE_BAND_MM = 1.0
+PRE_WINDOW = 0.1
+
+
+@kernel
+def _tool_poses(mp, Q, out, work):
+    for k in range(Q.shape[0]):
+        rbda.tip_pose(mp, Q[k], out[k], work)
+
+
+def tool_poses(arm, Q) -> np.ndarray:
+    """Tool (tip-frame) poses (N, 4, 4) in the base frame at the joint vectors Q (N, n)."""
+    Q = np.ascontiguousarray(Q, dtype=float)
+    out = np.empty((Q.shape[0], 4, 4))
+    _tool_poses(arm._chain_pack(), Q, out, np.empty(rbda.work_size(arm.n_joints)))
+    return out
+
+
+def tool_errors(arm, result) -> tuple[np.ndarray, np.ndarray]:
+    """Tool position error (mm) and orientation error (deg) at each output sample."""
+    T = tool_poses(arm, result.q)
+    Td = tool_poses(arm, result.qd)
+    position = 1e3 * np.linalg.norm(T[:, :3, 3] - Td[:, :3, 3], axis=1)
+    R = np.einsum("nji,njk->nik", Td[:, :3, :3], T[:, :3, :3])
+    c = np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+    return position, np.degrees(np.arccos(c))
+
+
+def _at(t, y, times) -> np.ndarray:
+    """Running integrals y (N, ...) at ``times`` by linear interpolation."""
+    y = np.asarray(y).reshape(len(t), -1)
+    return np.stack([np.interp(times, t, y[:, k]) for k in range(y.shape[1])], axis=1)
+
+
+def cycle_table(plan, result) -> list[dict]:
+    """One row per completed cycle: cycle, start, duration (s), work, supply_energy,
+    copper_loss (J; None without motors), peak_power, peak_supply_power (W)."""
+    t = result.t
+    n = result.n_joints
+    k = QUAD.index("work")
+    work = result.integrals[:, k * n:(k + 1) * n].sum(axis=1)
+    starts = plan.cycle_starts
+    done = starts[starts <= t[-1] + 1e-9]
+    W = _at(t, work, done)[:, 0]
+    E = C = None
+    if result.supply_energy is not None:
+        E = _at(t, result.supply_energy.sum(axis=1), done)[:, 0]
+        C = _at(t, result.copper_loss.sum(axis=1), done)[:, 0]
+    power = np.sum(result.tau * result.dq, axis=1)
+    supply = None if result.voltage is None else np.sum(result.voltage * result.current, axis=1)
+    rows = []
+    for c in range(len(done) - 1):
+        sel = (t >= done[c]) & (t <= done[c + 1])
+        rows.append({"cycle": c + 1, "start": float(done[c]),
+                     "duration": float(done[c + 1] - done[c]),
+                     "work": float(W[c + 1] - W[c]),
+                     "supply_energy": None if E is None else float(E[c + 1] - E[c]),
+                     "copper_loss": None if C is None else float(C[c + 1] - C[c]),
+                     "peak_power": float(np.max(np.abs(power[sel]))),
+                     "peak_supply_power": None if supply is None else float(np.max(supply[sel]))})
+    return rows
+
+
+def event_table(arm, plan, result, position_mm=None) -> list[dict]:
+    """One row per payload event inside the run: label, action, time, the tool error
+    before it, peak tool error (mm) until the next event, settling time (s; NaN if it
+    never settles)."""
+    t = result.t
+    if position_mm is None:
+        position_mm = tool_errors(arm, result)[0]
+    events = plan.schedule.events
+    rows = []
+    for i, e in enumerate(events):
+        if e.time > t[-1]:
+            break
+        end = events[i + 1].time if i + 1 < len(events) else t[-1] + 1.0
+        window = (t >= e.time) & (t < end)
+        before = (t >= e.time - PRE_WINDOW) & (t < e.time)
+        level = float(np.max(position_mm[before])) if np.any(before) else 0.0
+        err = position_mm[window]
+        tw = t[window]
+        outside = np.nonzero(err > level + SETTLE_BAND_MM)[0]
+        if outside.size == 0:
+            settle = 0.0
+        elif outside[-1] == err.size - 1:
+            settle = math.nan
+        else:
+            settle = float(tw[outside[-1] + 1] - e.time)
+        rows.append({"event": e.label, "action": e.action, "time": float(e.time),
+                     "error_before": level, "peak_error": float(np.max(err)) if err.size else math.nan,
+                     "settling_time": settle})
+    return rows
+
+
+def task_records(scenario, result) -> list[dict]:
+    """Task metrics of a completed run as {"joint", "metric", "grid", "value"}
+    records (joint 0: the tool or the whole arm), beside the joint metrics."""
+    plan = scenario.plan
+    if plan is None:
+        return []
+    transient = scenario.metrics.transient
+    position, orientation = tool_errors(scenario.plant, result)
+    t = result.t
+    late = t >= transient
+    out = []
+
+    def add(metric, value):
+        out.append({"joint": 0, "metric": metric, "grid": "dense",
+                    "value": float("nan") if value is None else float(value)})
+
+    add("tool_position_IAE", np.trapezoid(position, t))
+    add("tool_position_rms", np.sqrt(np.mean(position ** 2)))
+    add("tool_position_max", np.max(position))
+    add("tool_position_max_after_transient", np.max(position[late]) if np.any(late) else None)
+    add("tool_orientation_IAE", np.trapezoid(orientation, t))
+    add("tool_orientation_max_after_transient",
+        np.max(orientation[late]) if np.any(late) else None)
+    cycles = cycle_table(plan, result)
+    if cycles:
+        add("cycle_time", np.mean([c["duration"] for c in cycles]))
+        add("work_per_cycle", np.mean([c["work"] for c in cycles]))
+        add("peak_power", max(c["peak_power"] for c in cycles))
+        if cycles[0]["supply_energy"] is not None:
+            add("supply_energy_per_cycle", np.mean([c["supply_energy"] for c in cycles]))
+            add("copper_loss_per_cycle", np.mean([c["copper_loss"] for c in cycles]))
+            add("peak_supply_power", max(c["peak_supply_power"] for c in cycles))
+    events = event_table(scenario.plant, plan, result, position)
+    for action in ("pick", "place"):
+        rows = [e for e in events if e["action"] == action]
+        if rows:
+            add(f"{action}_peak_error", max(e["peak_error"] for e in rows))
+            add(f"{action}_settling_time", max(e["settling_time"] for e in rows))
+    return out
