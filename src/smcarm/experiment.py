@@ -265,6 +265,7 @@ class RunInputs:
     tracking_bound: object = None  # metrics.tracking_bound: what makes a run lost
     transient: float = 2.0         # metrics.transient: when the bound starts to apply
     payloads: object | None = None  # the task's picks and places (PayloadSchedule)
+    obstacles: tuple = ()           # the task's obstacles: a run that touches one collides
 
     def batches_with(self, other: "RunInputs") -> bool:
         """Whether ``other`` can share one compiled `simulate_batch` call with this run."""
@@ -297,7 +298,8 @@ def inputs(job: Job) -> RunInputs:
         motors=sc.motors if sampled and not sc.engine.mujoco else None,
         engine=sc.engine if sc.engine.mujoco else None,
         tracking_bound=sc.metrics.tracking_bound, transient=sc.metrics.transient,
-        payloads=sc.plan.schedule if sc.plan is not None and sc.plan.schedule.active else None)
+        payloads=sc.plan.schedule if sc.plan is not None and sc.plan.schedule.active else None,
+        obstacles=sc.task.obstacles if sc.task is not None else ())
 
 
 def simulate_inputs(runs: list[RunInputs]) -> list[Result]:
@@ -332,6 +334,10 @@ def simulate_inputs(runs: list[RunInputs]) -> list[Result]:
                 payloads=None if first.payloads is None else [r.payloads for r in batch])
             for i, result in zip(group, out):
                 results[i] = result
+    for i, run in enumerate(runs):
+        if run.obstacles:
+            from smcarm.task.metrics import judge_clearance
+            results[i] = judge_clearance(run.arm, run.obstacles, results[i])
     return results
 
 

@@ -21,7 +21,7 @@ OPTIONAL_SIGNALS = (*SENSOR_SIGNALS, *MOTOR_SIGNALS)
 STATUS = {0: "ok", 1: "diverged", 2: "step-budget", 3: "step-too-small", 4: "bad-controller"}
 #: Statuses of a run that reached its horizon: its metrics mean something. "ok" tracked
 #: the reference; "lost-tracking" (`Result.check_tracking`) did not.
-COMPLETED = ("ok", "lost-tracking")
+COMPLETED = ("ok", "lost-tracking", "collision")
 #: The tracking bound on |e_j| of a joint by its type when none is given (rad, m).
 DEFAULT_TRACKING_BOUND = {"revolute": 1.0, "prismatic": 0.5}
 #: A joint at its torque limit on more than this fraction of the samples after the
@@ -189,8 +189,9 @@ class Result:
         stays diverged); judging again with another bound starts from the solver's
         outcome, so ``check_tracking`` is idempotent. The message says when and on which
         joint, by how much, and when |e| first left the bound (during the transient,
-        possibly). A result within its bounds is returned as it is (the same object)."""
-        if not self.completed or not self.t.size:
+        possibly). A result within its bounds is returned as it is (the same object), and
+        so is one that collided with a task's obstacle (status "collision" outranks)."""
+        if not self.completed or not self.t.size or self.status == "collision":
             return self
         bounds = self.tracking_bounds(bound)
         t0 = min(transient, float(self.t[-1]))

@@ -11,6 +11,10 @@ next event (or the run's end), and the settling time: from the event to the firs
 sample after which the error stays within `SETTLE_BAND_MM` of the tool-position
 error's level before the event (its maximum over the `PRE_WINDOW` s before).
 
+Clearance: the least distance between the arm's collision shapes and the task's
+obstacles along the run (mm; `run_clearance`); a run that reaches zero has status
+"collision".
+
 Cycles: per cycle (`smcarm.task.plan.Plan.cycle_starts`), the mechanical work
 ∫ τ·dq dt, and with motors the energy drawn from the supply ∫ V i dt and the copper
 loss ∫ R i² dt, summed over joints -- from the solver's running integrals, read at
@@ -54,6 +58,32 @@ def tool_errors(arm, result) -> tuple[np.ndarray, np.ndarray]:
     R = np.einsum("nji,njk->nik", Td[:, :3, :3], T[:, :3, :3])
     c = np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
     return position, np.degrees(np.arccos(c))
+
+
+def run_clearance(arm, obstacles, result):
+    """The arm's clearance from ``obstacles`` along the run
+    (`smcarm.task.obstacles.clearance`: every 10th output sample, refined wherever the
+    points' travel allows a closer one, so the minimum is exact on the output samples),
+    computed once per result."""
+    from smcarm.task.obstacles import clearance
+    cache = result._metrics
+    if "clearance" not in cache:
+        cache["clearance"] = clearance(arm, obstacles, result.q, stride=10, t=result.t)
+    return cache["clearance"]
+
+
+def judge_clearance(arm, obstacles, result):
+    """``result`` with status "collision" where the arm touched an obstacle (a
+    completed run only; the first contact, link and obstacle in its message)."""
+    from smcarm.simulation.result import replace_status
+    if not result.completed:
+        return result
+    c = run_clearance(arm, obstacles, result)
+    if not c.collision:
+        return result
+    out = replace_status(result, "collision", c.describe())
+    out._metrics["clearance"] = c
+    return out
 
 
 def _at(t, y, times) -> np.ndarray:
@@ -145,6 +175,9 @@ def task_records(scenario, result) -> list[dict]:
     add("tool_orientation_IAE", np.trapezoid(orientation, t))
     add("tool_orientation_max_after_transient",
         np.max(orientation[late]) if np.any(late) else None)
+    if scenario.task.obstacles:
+        add("min_clearance", 1e3 * run_clearance(scenario.plant, scenario.task.obstacles,
+                                                 result).minimum)
     cycles = cycle_table(plan, result)
     if cycles:
         add("cycle_time", np.mean([c["duration"] for c in cycles]))

@@ -194,10 +194,62 @@ def stretched(trajectory: JointTrajectory, factor: float) -> JointTrajectory:
                            coefficients=trajectory.coefficients * powers)
 
 
+#: Spacing of the samples on which a planned move is checked against the obstacles, s.
+CHECK_DT = 0.005
+
+
+def _geometry(task, arm):
+    if not task.obstacles:
+        return None
+    from smcarm.task.geometry import arm_geometry
+    return arm_geometry(arm)
+
+
+def _check_waypoints(task, arm, Q, geometry):
+    """A waypoint at which the arm touches an obstacle is refused by name."""
+    from smcarm.task.obstacles import clearance
+    c = clearance(arm, task.obstacles, Q, geometry, stride=1)
+    for i, d in enumerate(c.distance):
+        if d <= 0.0:
+            link, obstacle = c.link_names[c.link[i]], c.obstacle_names[c.obstacle[i]]
+            raise TaskError(f"task.waypoints[{i}]", f"the arm at waypoint "
+                            f"{task.waypoints[i].name!r} is inside obstacle {obstacle!r} "
+                            f"(link {link!r}, {-d:.3g} m deep): move the waypoint or the obstacle")
+
+
+def _check_move(task, arm, move, label, geometry):
+    from smcarm.task.obstacles import check_path
+    t = np.linspace(0.0, move.duration, max(2, int(np.ceil(move.duration / CHECK_DT)) + 1))
+    found = check_path(arm, task.obstacles, [(label, move.evaluate(t)[0])], geometry=geometry,
+                       margin=task.clearance)
+    if not found.ok:
+        c = found.clearances[0]
+        link, obstacle = c.closest
+        raise TaskError("task.obstacles", f"the move {label} passes {'through' if c.minimum <= 0 else 'within task.clearance of'} "
+                        f"obstacle {obstacle!r} (link {link!r}, clearance {c.minimum:.3g} m at "
+                        f"t = {t[c.index]:.3g} s into the move): move the waypoints, or set "
+                        f"task.avoid = true to insert via points above it")
+
+
+def _avoid(task, arm, points, label, geometry):
+    """The move's joint points with via points raised above what blocks the straight
+    joint path between them (`smcarm.task.obstacles.clear_via_points`)."""
+    from smcarm.task.obstacles import clear_via_points
+    try:
+        return clear_via_points(arm, task.obstacles, points, margin=max(task.clearance, 0.01),
+                                geometry=geometry).waypoints
+    except ValueError as exc:
+        raise TaskError("task.avoid", f"the move {label}: {exc}") from None
+
+
 def plan_moves(task: Task, arm, q_start) -> Moves:
-    """Inverse kinematics and the timed moves of one cycle (module docstring)."""
+    """Inverse kinematics and the timed moves of one cycle (module docstring), each
+    checked against the task's obstacles."""
     limits = limits_for(task, arm)
     Q = solve_waypoints(task, arm, q_start)
+    geometry = _geometry(task, arm)
+    if geometry is not None:
+        _check_waypoints(task, arm, Q, geometry)
     k = len(task.waypoints)
     order = list(range(k)) + [0]  # the cycle returns to the first waypoint
     stops = [0] + [p for p in range(1, k) if task.waypoints[p].stop or
@@ -206,7 +258,18 @@ def plan_moves(task: Task, arm, q_start) -> Moves:
     for a, b in zip(stops[:-1], stops[1:]):
         points = Q[[order[p] for p in range(a, b + 1)]]
         durations = None if task.durations is None else task.durations[a:b]
-        moves.append(_move(task, points, limits, arm, durations))
+        label = f"{task.waypoints[order[a]].name!r} -> {task.waypoints[order[b]].name!r}"
+        if geometry is not None and task.avoid:
+            avoided = _avoid(task, arm, points, label, geometry)
+            if len(avoided) != len(points) and durations is not None:
+                raise TaskError("task.avoid", f"the move {label} needs a via point; timing "
+                                f"\"quintic\" takes one duration per move between waypoints: "
+                                f"add the via point as a waypoint")
+            points = avoided
+        move = _move(task, points, limits, arm, durations)
+        if geometry is not None:
+            _check_move(task, arm, move, label, geometry)
+        moves.append(move)
         ends.append(order[b])
     return Moves(joint_waypoints=Q, moves=tuple(moves), ends=tuple(ends), limits=limits)
 

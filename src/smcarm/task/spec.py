@@ -25,6 +25,8 @@ scenario schema turns into its one-line error with the file's line.
 
     [[task.obstacles]]
     shape = "box"                  # box, sphere, cylinder (`smcarm.task.obstacles`)
+    # avoid = true: via points above an obstacle a move would touch; clearance: the
+    # margin (m) a planned move must keep
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ from smcarm.task.payload import Payload
 TIMINGS = ("time-optimal", "jerk-limited", "quintic", "recorded")
 TASK_KEYS = ("timing", "cycles", "settle", "velocity_limit", "acceleration_limit",
              "torque_limit", "jerk_limit", "durations", "csv", "rate", "waypoints",
-             "payloads", "obstacles")
+             "payloads", "obstacles", "avoid", "clearance")
 WAYPOINT_KEYS = ("name", "position", "rpy", "q", "dwell", "pick", "place")
 PAYLOAD_KEYS = ("mass", "com", "inertia")
 MAX_WAYPOINTS = 1000
@@ -92,6 +94,8 @@ class Task:
     rate: float | None = None
     payloads: dict | None = None
     obstacles: tuple = ()
+    avoid: bool = False      # insert via points above an obstacle a move would touch
+    clearance: float = 0.0   # m: a planned move must keep more than this from obstacles
 
     @property
     def moves(self) -> int:
@@ -277,6 +281,13 @@ def from_table(raw: dict, n: int, *, base_dir: Path | None = None) -> Task:
                 field = text.split(":", 1)[0] if text.startswith("obstacles[") else f"obstacles[{i}]"
                 raise TaskError(f"task.{field}", text.split(": ", 1)[-1]) from None
         obstacles = tuple(built)
+    avoid = raw.get("avoid", False)
+    if not isinstance(avoid, bool):
+        raise TaskError("task.avoid", f"must be true or false, got {avoid!r}")
+    margin = float(_number(raw.get("clearance", 0.0), "task.clearance", low=0.0))
+    if (avoid or "clearance" in raw) and not obstacles:
+        raise TaskError("task.avoid" if avoid else "task.clearance",
+                        "goes with obstacles ([[task.obstacles]])")
     carrying = None
     for i, w in enumerate(waypoints):
         if w.pick is not None:
@@ -293,7 +304,7 @@ def from_table(raw: dict, n: int, *, base_dir: Path | None = None) -> Task:
                         f"before the cycle returns to its first waypoint")
     return Task(timing=timing, waypoints=waypoints, cycles=cycles, settle=settle,
                 durations=durations, csv=csv, rate=rate, payloads=payloads or None,
-                obstacles=tuple(obstacles), **limits)
+                obstacles=tuple(obstacles), avoid=avoid, clearance=margin, **limits)
 
 
 def limits_for(task: Task, arm) -> dict:
