@@ -27,7 +27,10 @@ from smcarm.study.montecarlo import sweep
 from smcarm.study.tuning import PENALTY, tune
 
 MUJOCO = ["plant.engine=\"mujoco\""]
-CASES = [(name, SHORT) for name in preset_names()] + [("physical", SHORT + MUJOCO)]
+# a task's run is as long as its task: one cycle of it
+TASKS = {"ur5-pick-place", "panda-pick-place"}
+CASES = ([(name, ["task.cycles=1"] if name in TASKS else SHORT) for name in preset_names()]
+         + [("physical", SHORT + MUJOCO)])
 IDS = preset_names() + ["physical-on-mujoco"]
 
 
@@ -40,7 +43,8 @@ def _compare(name, overrides, tmp_path) -> dict:
     rc, _, err = call(argv)
     assert rc in (0, 1), err  # 1: a run lost tracking (thesis-code's quirks), metrics kept
     records = json.loads((out / "metrics.json").read_text())
-    return {(r["label"], f"{r['metric']}_{r['joint']}"
+    # a sweep's column: joint 0 (the tool, the whole arm) has no joint suffix
+    return {(r["label"], r["metric"] + (f"_{r['joint']}" if r["joint"] else "")
              + ("" if r["grid"] == "dense" else f"@{r['grid']}")): r["value"] for r in records}
 
 
