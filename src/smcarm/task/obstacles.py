@@ -73,9 +73,9 @@ OBSTACLES = {"box": Box, "sphere": Sphere, "cylinder": Cylinder}
 _KEYS = {"box": ("size", "position", "rpy", "name"),
          "sphere": ("radius", "position", "name"),
          "cylinder": ("radius", "length", "position", "rpy", "name")}
+_REQUIRED = {"box": ("size",), "sphere": ("radius",), "cylinder": ("radius", "length")}
 #: Default accuracy asked of the reported minimum clearance, m: none beyond the grid's.
 TOLERANCE = np.inf
-_REQUIRED = {"box": ("size",), "sphere": ("radius",), "cylinder": ("radius", "length")}
 
 
 def obstacle_from_table(index: int, table) -> Box | Sphere | Cylinder:
@@ -182,8 +182,10 @@ class Clearance:
         return None if self.t is None else float(self.t[self.index])
 
     @property
-    def closest(self) -> tuple[str, str]:
-        """(link name, obstacle name) at the minimum."""
+    def closest(self) -> tuple[str, str] | None:
+        """(link name, obstacle name) at the minimum; None without obstacles."""
+        if not self.obstacle_names:
+            return None
         k = self._at_min
         return self.link_names[self.link[k]], self.obstacle_names[self.obstacle[k]]
 
@@ -207,6 +209,8 @@ class Clearance:
             k = int(np.searchsorted(self.samples, first))
             return (f"collision at {when(first)}: {self.link_names[self.link[k]]!r} hits "
                     f"{self.obstacle_names[self.obstacle[k]]!r} (depth {-self.distance[k]:.4g} m)")
+        if self.closest is None:
+            return "no obstacles"
         link, obstacle = self.closest
         return f"clearance {self.minimum:.4g} m at {when(self.index)}: {link!r} to {obstacle!r}"
 
@@ -295,7 +299,8 @@ def clearance(arm, obstacles, q, geometry=None, *, stride: int = 10, margin: flo
     Returns
     -------
     Clearance
-        Its minimum, minimum's sample and collisions are exact (module docstring).
+        Exact at every sample closer than ``margin`` (so every collision is found),
+        its minimum within ``tolerance`` or the grid bound (module docstring).
     """
     geometry = arm_geometry(arm) if geometry is None else geometry
     return _clearance(_Scene(geometry, _obstacles(obstacles)), q, stride=stride, margin=margin,
@@ -509,13 +514,15 @@ def _raise_via(arm, scene, trajectory, qa, qb, margin, step, max_height, stride,
     target[:3, :3] = turn.as_matrix()[0]
     seed = 0.5 * (qa + qb)
     up = np.array([0.0, 1.0, 0.0] if arm.is_planar else [0.0, 0.0, 1.0])
-    for k in range(1, int(np.floor(max_height / step + 1e-9)) + 1):
+    heights, unreachable = int(np.floor(max_height / step + 1e-9)), 0
+    for k in range(1, heights + 1):
         h = k * step
         target[:3, 3] = mid + h * up
         try:
             via = (arm.inverse_kinematics(target[:2, 3]) if arm.is_two_link_planar
                    else arm.inverse_kinematics(target, q0=seed))
         except ValueError:
+            unreachable += 1
             continue
         seed = via
         check = _check(scene, [("", trajectory(qa, via)), ("", trajectory(via, qb))], margin, stride)
@@ -524,4 +531,5 @@ def _raise_via(arm, scene, trajectory, qa, qb, margin, step, max_height, stride,
     low = _check(scene, [("", trajectory(qa, qb))], margin, stride).clearances[0]
     raise ValueError(f"segment {i} -> {i + 1}: no via point up to max_height {max_height:g} m "
                      f"above the tool midpoint clears it by margin {margin:g} m "
-                     f"({low.describe()}); raise max_height or move the waypoints")
+                     f"({low.describe()}; {unreachable} of {heights} via poses out of reach "
+                     f"of the inverse kinematics); raise max_height or move the waypoints")
