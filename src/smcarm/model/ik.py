@@ -18,12 +18,13 @@ from smcarm import _validate as v
 
 
 def _rotation_error(R_target: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """Rotation vector of R_target Rᵀ (the angular error in the base frame)."""
+    """Rotation vector of R_target Rᵀ (the angular error in the base frame). The angle
+    is atan2(sin, cos) of the skew and symmetric parts, exact down to the smallest
+    angles (arccos of the trace loses everything below ~1e-8 rad)."""
     E = R_target @ R.T
-    c = np.clip((np.trace(E) - 1.0) / 2.0, -1.0, 1.0)
-    angle = float(np.arccos(c))
     axis = np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
-    s = np.linalg.norm(axis)
+    s = np.linalg.norm(axis)  # 2 sin(angle)
+    angle = float(np.arctan2(0.5 * s, 0.5 * (np.trace(E) - 1.0)))
     if s < 1e-12:
         if angle < 1e-6:
             return 0.5 * axis

@@ -450,10 +450,13 @@ def load(name_or_path: str, overrides: list[str] = (), *, plugins=()) -> Scenari
 
 
 def apply_override(data: dict, item: str) -> None:
-    """Apply one ``KEY=VALUE`` (dotted key; VALUE in TOML syntax, bare words as strings)."""
+    """Apply one ``KEY=VALUE`` (dotted key; VALUE in TOML syntax, bare words as strings).
+    A table of an array of tables is addressed by its index: ``task.waypoints[1].dwell``."""
     key, sep, value = item.partition("=")
     key = key.strip()
-    if not sep or not key or not re.fullmatch(r"[A-Za-z0-9_\-]+(\.[A-Za-z0-9_\-]+)*", key):
+    part_rule = r"[A-Za-z0-9_\-]+(\[\d+\])?"
+    if not sep or not key or not re.fullmatch(rf"{part_rule}(\.{part_rule})*", key) \
+            or key.endswith("]"):
         raise ScenarioError(f"--set needs KEY=VALUE with a dotted KEY such as arm.masses=[1, 1.5], "
                             f"got {item!r}")
     try:
@@ -468,7 +471,15 @@ def apply_override(data: dict, item: str) -> None:
     node = data
     parts = key.split(".")
     for part in parts[:-1]:
-        node = node.setdefault(part, {})
+        name, _, index = part.partition("[")
+        node = node.setdefault(name, {} if not index else [])
+        if index:
+            i = int(index[:-1])
+            if not isinstance(node, list) or not i < len(node):
+                have = len(node) if isinstance(node, list) else 0
+                raise ScenarioError(f"--set {key}: {name} has {have} table(s) ([[{name}]]), "
+                                    f"no [{i}]")
+            node = node[i]
         if not isinstance(node, dict):
             raise ScenarioError(f"--set {key}: {part} is not a table")
     node[parts[-1]] = parsed
@@ -590,7 +601,8 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
     plan = None
     if task is not None:
         plan, reference, initial, t_final = _plan_task(ctx, task, plant, initial, settings,
-                                                       t_final, "t_final" in sim)
+                                                       t_final,
+                                                       "t_final" in ctx.section(data, "simulation"))
     metrics = ctx.build(MetricsOptions, ctx.section(data, "metrics"), "metrics")
     ctx.joint_lengths(metrics, "metrics", n)
     engine = ctx.build(PlantOptions, ctx.section(data, "plant"), "plant")
