@@ -211,6 +211,9 @@ def figure_jobs(scenario, runs, folder: Path, saved: dict[str, Path], formats=("
         stem = "membership_functions" if len(bases) == 1 else f"membership_functions_{labels[0]}"
         jobs.append(FigureJob(folder / stem, "membership_functions", None,
                               {"basis": membership_data(basis)}, tuple(formats), cost=1))
+    if scenario.plan is not None:
+        from smcarm.report import task
+        jobs += task.figure_jobs(scenario, runs, folder, formats)
     return jobs
 
 
@@ -284,6 +287,12 @@ def build(scenario, runs, figures: dict[Path, list[Path]], root: Path, *, comman
               f"its tables) the indices are in metrics.json and metrics.csv under grid "
               f"\"{grid}\".")
 
+    if scenario.plan is not None:
+        from smcarm.report import task
+        task.add_section(doc, scenario, runs, figures, root)
+        figures = {stem: paths for stem, paths in figures.items()
+                   if not task.is_task_figure(Path(stem).name)}
+
     if figures:
         doc.h(1, "Figures")
         for paths in figures.values():
@@ -298,5 +307,6 @@ def build(scenario, runs, figures: dict[Path, list[Path]], root: Path, *, comman
         "scenario.toml repeats the runs",
         "runs/LABEL.npz (+ LABEL.metrics.json): each run's trajectories, uncompressed NumPy "
         "arrays (numpy.load) with their run key; a rerun with the same --out reuses them",
-        "figures/: one figure per quantity, every controller in it, one panel per joint"])
+        "figures/: one figure per quantity, every controller in it, one panel per joint"
+        + ("; task_*: the task's figures" if scenario.plan is not None else "")])
     return doc

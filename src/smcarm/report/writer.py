@@ -32,7 +32,8 @@ _preload = list(PRELOAD)
 
 @dataclass(frozen=True)
 class FigureJob:
-    """One figure: ``draw`` (a function of `smcarm.report.figures`) called as
+    """One figure: ``draw`` (a function of `smcarm.report.figures`, or of another
+    module named as ``"package.module:function"``) called as
     ``draw(*args, results, **kwargs)`` -- ``results`` one run, a list, or a label →
     run mapping, each a path to a saved run or a `Result`; left out when None --
     and saved as ``<stem>.<format>`` for each format."""
@@ -245,8 +246,12 @@ def _resolve(x):
 
 
 def _draw(job: FigureJob) -> list[Path]:
+    import importlib
+
     from smcarm.report import figures
 
+    module, _, name = job.draw.rpartition(":")
+    draw = getattr(importlib.import_module(module) if module else figures, name)
     given = () if job.results is None else (_resolve(job.results),)
-    fig = getattr(figures, job.draw)(*job.args, *given, **job.kwargs)
+    fig = draw(*job.args, *given, **job.kwargs)
     return figures.save_figure(fig, job.stem, job.formats)
