@@ -15,6 +15,7 @@ nav:
       - Controllers: guide/controllers.md
       - Writing a controller: guide/writing-a-controller.md
       - Metrics: guide/metrics.md
+      - Tasks: guide/tasks.md
       - Command line: guide/cli.md
   - Examples: examples.md
   - Robustness studies: robustness.md
