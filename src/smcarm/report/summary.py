@@ -211,7 +211,7 @@ def figure_jobs(scenario, runs, folder: Path, saved: dict[str, Path], formats=("
         stem = "membership_functions" if len(bases) == 1 else f"membership_functions_{labels[0]}"
         jobs.append(FigureJob(folder / stem, "membership_functions", None,
                               {"basis": membership_data(basis)}, tuple(formats), cost=1))
-    if scenario.plan is not None:
+    if getattr(scenario, "plan", None) is not None:
         from smcarm.report import task
         jobs += task.figure_jobs(scenario, runs, folder, formats)
     return jobs
@@ -287,7 +287,7 @@ def build(scenario, runs, figures: dict[Path, list[Path]], root: Path, *, comman
               f"its tables) the indices are in metrics.json and metrics.csv under grid "
               f"\"{grid}\".")
 
-    if scenario.plan is not None:
+    if getattr(scenario, "plan", None) is not None:
         from smcarm.report import task
         task.add_section(doc, scenario, runs, figures, root)
         figures = {stem: paths for stem, paths in figures.items()
@@ -308,5 +308,5 @@ def build(scenario, runs, figures: dict[Path, list[Path]], root: Path, *, comman
         "runs/LABEL.npz (+ LABEL.metrics.json): each run's trajectories, uncompressed NumPy "
         "arrays (numpy.load) with their run key; a rerun with the same --out reuses them",
         "figures/: one figure per quantity, every controller in it, one panel per joint"
-        + ("; task_*: the task's figures" if scenario.plan is not None else "")])
+        + ("; task_*: the task's figures" if getattr(scenario, "plan", None) is not None else "")])
     return doc
