@@ -69,7 +69,8 @@ def check_records(path: Path, sc, labels):
         assert r["scenario"] == sc.name
         assert r["controller"] in CONTROLLERS
         assert r["controller"] == sc.controllers[r["label"]].name
-        assert 1 <= r["joint"] <= sc.n_joints
+        # joint 0: a task's measures of the tool or the whole arm (a task scenario only)
+        assert (0 if sc.task is not None else 1) <= r["joint"] <= sc.n_joints
         # a number; an index that does not exist for this run (e.g. the error after a
         # 2 s transient in a 1 s run) is not a number -- see test_metrics_json_is_strict_json
         assert r["value"] is None or isinstance(r["value"], float)
@@ -134,13 +135,14 @@ def test_presets(capsys, monkeypatch):
 
 @pytest.mark.parametrize("name", PRESETS)
 def test_show_prints_toml_that_parses(name, capsys):
-    assert cli.main(["show", name, "--set", "simulation.t_final=2"]) == 0
+    t_final = 10 if name.endswith("pick-place") else 2  # a task's run holds its task
+    assert cli.main(["show", name, "--set", f"simulation.t_final={t_final}"]) == 0
     out = capsys.readouterr().out
     data = tomllib.loads(out)
-    sc = load(name, ["simulation.t_final=2"])
+    sc = load(name, [f"simulation.t_final={t_final}"])
     # the resolved scenario, and its [sweep] and [tune] tables as written
     assert data == {**sc.resolved(), **{k: sc.raw[k] for k in ("sweep", "tune") if k in sc.raw}}
-    assert data["simulation"]["t_final"] == 2.0
+    assert data["simulation"]["t_final"] == t_final
 
 
 def test_show_a_file(tmp_path, capsys):
@@ -315,7 +317,8 @@ def test_animate_on_an_arm_it_cannot_draw_is_refused_before_anything_runs(tmp_pa
 @pytest.mark.parametrize("name", PRESETS)
 def test_each_preset_runs_end_to_end(name, tmp_path):
     out = tmp_path / "out"
-    overrides = ["simulation.t_final=0.5"]
+    # a task's run is as long as its task: one cycle of it
+    overrides = ["task.cycles=1"] if name.endswith("pick-place") else ["simulation.t_final=0.5"]
     rc, stdout, err = call(["run", name, *[a for o in overrides for a in ("--set", o)],
                             "--no-figures", "--quiet", "--out", out])
     assert rc == 0, err

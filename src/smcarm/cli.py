@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 EPILOG = ("SCENARIO is a shipped preset (thesis-code, thesis-corrected, physical, "
-          "physical-motors, ur5, panda) "
+          "physical-motors, ur5, panda, ur5-pick-place, panda-pick-place) "
           "or a path to a .toml file. --set KEY=VALUE overrides any field, e.g. "
           "--set arm.masses=[1,2] --set simulation.rate=20000 --set controllers.smc.K=[30,30]")
 
