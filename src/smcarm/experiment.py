@@ -67,15 +67,23 @@ class Run:
         ended early."""
         if not self.result.completed:
             return []
-        m = self.scenario.metrics
         out = []
-        from smcarm.task.metrics import task_records
-        for r in [*self.result.metrics(grid=m.grid, transient=m.transient, threshold=m.threshold),
-                  *task_records(self.scenario, self.result)]:
+        for r in metric_records(self.scenario, self.result):
             out.append({"scenario": self.scenario.name, "controller": self.controller,
                         "label": self.label, "setting": self.setting, "joint": r["joint"],
                         "metric": r["metric"], "grid": r["grid"], "value": r["value"]})
         return out
+
+
+def metric_records(scenario: Scenario, result: Result) -> list[dict]:
+    """Every metric of a completed run as {"joint", "metric", "grid", "value"}: the
+    joint indices under the scenario's ``[metrics]`` options (`Result.metrics`), then
+    its task's (`smcarm.task.metrics.task_records`, joint 0: the tool, the whole arm).
+    What metrics.json and a study's columns are made of."""
+    from smcarm.task.metrics import task_records
+    m = scenario.metrics
+    return [*result.metrics(grid=m.grid, transient=m.transient, threshold=m.threshold),
+            *task_records(scenario, result)]
 
 
 @dataclass(frozen=True)
@@ -334,10 +342,11 @@ def simulate_inputs(runs: list[RunInputs]) -> list[Result]:
                 payloads=None if first.payloads is None else [r.payloads for r in batch])
             for i, result in zip(group, out):
                 results[i] = result
-    for i, run in enumerate(runs):
-        if run.obstacles:
-            from smcarm.task.metrics import judge_clearance
-            results[i] = judge_clearance(run.arm, run.obstacles, results[i])
+    if any(run.obstacles for run in runs):
+        from smcarm.task.metrics import judge_clearance
+        for i, run in enumerate(runs):
+            if run.obstacles:
+                results[i] = judge_clearance(run.arm, run.obstacles, results[i])
     return results
 
 

@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from smcarm.experiment import plan
+from smcarm.experiment import metric_records, plan
 from smcarm.scenario.schema import Scenario, ScenarioError, from_dict
 
 _PATH = re.compile(r"^([A-Za-z0-9_\-]+(?:\.[A-Za-z0-9_\-]+)*)(?:\[(\d+)\])?$")
@@ -218,9 +218,7 @@ def result_columns(result, scenario: Scenario) -> dict:
     out = {"status": result.status, "message": result.message}
     if not result.completed:
         return out
-    from smcarm.task.metrics import task_records
-    for r in [*result.metrics(grid=m.grid, transient=m.transient, threshold=m.threshold),
-              *task_records(scenario, result)]:
+    for r in metric_records(scenario, result):
         suffix = "" if r["grid"] == "dense" else f"@{r['grid']}"
         joint = f"_{r['joint']}" if r["joint"] else ""  # joint 0: the tool, the whole arm
         out[f"{r['metric']}{joint}{suffix}"] = r["value"]
