@@ -97,14 +97,6 @@ class Task:
     avoid: bool = False      # insert via points above an obstacle a move would touch
     clearance: float = 0.0   # m: a planned move must keep more than this from obstacles
 
-    @property
-    def moves(self) -> int:
-        """Moves of one cycle: waypoint to waypoint, and back to the first."""
-        return len(self.waypoints) if self.cycles_return else len(self.waypoints) - 1
-
-    @property
-    def cycles_return(self) -> bool:
-        return self.timing != "recorded"
 
 
 def _number(value, field, *, low=None, low_open=False, integer=False):
