@@ -51,7 +51,19 @@ def tool_poses(arm, Q) -> np.ndarray:
 
 
 def tool_errors(arm, result) -> tuple[np.ndarray, np.ndarray]:
-    """Tool position error (mm) and orientation error (deg) at each output sample."""
+    """Tool position error (mm) and orientation error (deg) at each output sample,
+    computed once per result and arm (the records, the event table and the figures all
+    read them)."""
+    key = ("tool errors", arm.pack().tobytes())
+    if key not in result._metrics:
+        errors = _tool_errors(arm, result)
+        for e in errors:
+            e.setflags(write=False)
+        result._metrics[key] = errors
+    return result._metrics[key]
+
+
+def _tool_errors(arm, result) -> tuple[np.ndarray, np.ndarray]:
     T = tool_poses(arm, result.q)
     Td = tool_poses(arm, result.qd)
     position = 1e3 * np.linalg.norm(T[:, :3, 3] - Td[:, :3, 3], axis=1)
