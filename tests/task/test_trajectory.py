@@ -202,3 +202,18 @@ def test_repeated_names_the_mismatch():
         tr.repeated(2)
     with pytest.raises(ValueError, match="cycles must be an integer >= 1"):
         cyclic(rng).repeated(0)
+
+
+@pytest.mark.parametrize("degree", [0, 1, 2, 3, 6])
+def test_the_compiled_reference_evaluates_as_evaluate(degree):
+    """The loop's reference kernel (`smcarm.control.references.piecewise_reference`,
+    bisection and Horner) and `JointTrajectory.evaluate` (numpy) are two evaluations
+    of one layout: they agree inside, on the breaks and at rest outside."""
+    from smcarm.control.references import Trajectory
+    rng = np.random.default_rng(degree)
+    tr = random_trajectory(rng, m=7, n=3, d=degree, start=0.0)
+    t = np.concatenate([[-0.5, 0.0], tr.breaks, rng.uniform(0.0, tr.duration, 200),
+                        [tr.duration, tr.duration + 0.3]])
+    compiled = Trajectory(trajectory=tr).evaluate(t, n=3)
+    q, dq, ddq = tr.evaluate(t)
+    np.testing.assert_allclose(compiled, np.hstack([q, dq, ddq]), rtol=1e-12, atol=1e-12)
