@@ -176,3 +176,12 @@ def test_plan_writes_the_front_and_the_energy_optimal_timing(tmp_path):
 def test_a_task_and_a_reference_are_one_too_many():
     with pytest.raises(ScenarioError, match="give \\[task\\] or \\[reference\\]"):
         smcarm.load_scenario(PRESET, ["reference.kind=\"sinusoid\""])
+
+
+def test_plan_runs_on_the_output_grid_of_the_setting(tmp_path):
+    """Every trial's run is as long as the slowest timing needs, on the setting's
+    output grid (one output row every 10 samples here): the schema's rule."""
+    rc, _, err = call(["plan", PRESET, "--set", "task.cycles=1", "--set",
+                       "simulation.output_every=10", "--controller", "ctc", "--trials", "2",
+                       "--out", tmp_path / "plan", "--no-figures"])
+    assert rc == 0, err

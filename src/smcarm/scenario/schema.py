@@ -703,6 +703,7 @@ def _plan_task(ctx, task, plant, initial, settings, t_final, t_final_given):
     run's length (the task's plus ``task.settle`` unless the scenario gives one)."""
     from smcarm.control.references import Trajectory
     from smcarm.task.plan import plan as plan_task
+    from smcarm.task.plan import run_length
     from smcarm.task.spec import TaskError
 
     n = plant.n_joints
@@ -714,9 +715,8 @@ def _plan_task(ctx, task, plant, initial, settings, t_final, t_final_given):
     except TaskError as exc:
         raise ctx.error(exc.field, str(exc)) from None
     end = planned.duration + task.settle
-    if not t_final_given:  # on the output grid
-        step = period * (settings.output_every if isinstance(settings, Sampled) else 1)
-        t_final = round(math.ceil(end / step - 1e-9) * step, 12)
+    if not t_final_given:
+        t_final = run_length(end, settings)
     elif t_final < planned.duration:
         raise ctx.error("simulation.t_final", f"simulation.t_final ({v.number(t_final)} s) ends "
                         f"before the task ({v.number(planned.duration)} s): leave it out to take "

@@ -36,7 +36,7 @@ import math
 import numpy as np
 
 from smcarm.task.metrics import cycle_table
-from smcarm.task.plan import assemble
+from smcarm.task.plan import assemble, run_length
 
 BATCH = 10
 
@@ -75,7 +75,7 @@ class Evaluator:
         longest = max_stretch * self.durations.sum() + dwell
         end = longest * scenario.task.cycles + scenario.task.settle
         # one length for every trial, so that a batch shares one compiled call
-        self.t_final = math.ceil(end / self.period - 1e-9) * self.period
+        self.t_final = run_length(end, scenario.settings)
 
     @property
     def minimum_cycle_time(self) -> float:

@@ -57,10 +57,6 @@ class Plan:
     def cycle_time(self) -> float:
         return float(self.cycle_starts[1] - self.cycle_starts[0])
 
-    def tool_targets(self, arm) -> list[np.ndarray]:
-        """Each waypoint's tool pose (4 x 4, base frame) as reached by its solution."""
-        return [arm.forward_kinematics(q) for q in self.joint_waypoints]
-
 
 def target_of(waypoint) -> np.ndarray:
     """The IK target of a pose waypoint: a position (3,) or a pose (4, 4)."""
@@ -170,6 +166,14 @@ def _move(task: Task, points: np.ndarray, limits: dict, arm, durations=None) -> 
 
 def _grid_up(t: float, period: float) -> float:
     return math.ceil(t / period - 1e-9) * period
+
+
+def run_length(end: float, settings) -> float:
+    """The shortest run that holds ``end`` s: the next time on the output grid of a
+    sampled-data setting (a whole number of output rows), of 1 ms for a continuous one."""
+    from smcarm.simulation.settings import Sampled
+    step = settings.period * settings.output_every if isinstance(settings, Sampled) else 1e-3
+    return round(_grid_up(end, step), 12)
 
 
 @dataclass(frozen=True, eq=False)
