@@ -70,16 +70,13 @@ class Evaluator:
         self.parts = scenario.plan.moves
         self.period = scenario.settings.period
         self.durations = np.array([m.duration for m in self.parts.moves])
-        dwell = sum(w.dwell for w in scenario.task.waypoints)
-        self.dwell = dwell
-        longest = max_stretch * self.durations.sum() + dwell
+        #: the cycle at the fastest pace: the moves and the dwells between them
+        self.minimum_cycle_time = scenario.plan.cycle_time
+        dwells = self.minimum_cycle_time - self.durations.sum()
+        longest = max_stretch * self.durations.sum() + dwells
         end = longest * scenario.task.cycles + scenario.task.settle
         # one length for every trial, so that a batch shares one compiled call
         self.t_final = run_length(end, scenario.settings)
-
-    @property
-    def minimum_cycle_time(self) -> float:
-        return float(self.durations.sum() + self.dwell)
 
     def run(self, stretches) -> list[dict]:
         from smcarm.control.references import Trajectory
