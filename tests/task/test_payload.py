@@ -81,5 +81,5 @@ def test_schedules_refuse_what_cannot_happen():
     off_grid = PayloadSchedule((PayloadEvent(time=0.1234, action="pick", payload=BOX),))
     with pytest.raises(ValueError, match="not on the control grid"):
         _run(off_grid)
-    with pytest.raises(ValueError, match="inertia must be symmetric positive semi-definite"):
+    with pytest.raises(ValueError, match="inertia must be positive semi-definite"):
         Payload(mass=1.0, inertia=(1.0, -2.0, 1.0))

@@ -110,7 +110,7 @@ def _check_rotation(name: str, r: np.ndarray):
         raise ValueError(f"{name} must be a rotation matrix (orthonormal, det +1), got {r.tolist()}")
 
 
-def _check_inertia(name: str, inertia: np.ndarray):
+def check_inertia(name: str, inertia: np.ndarray):
     scale = max(np.abs(inertia).max(), np.finfo(float).tiny)
     if np.abs(inertia - inertia.T).max() > INERTIA_TOL * scale:
         raise ValueError(f"{name} must be symmetric, got {inertia.tolist()}")
@@ -225,7 +225,7 @@ class Chain:
         coms = _array("coms", self.coms, (n, 3))
         inertias = _array("inertias", self.inertias, (n, 3, 3))
         for i, inertia in enumerate(inertias):
-            _check_inertia(f"inertias[{i}]", inertia)
+            check_inertia(f"inertias[{i}]", inertia)
         inertias = 0.5 * (inertias + inertias.transpose(0, 2, 1))
         tip_rotation = _array("tip_rotation", self.tip_rotation, (3, 3))
         _check_rotation("tip_rotation", tip_rotation)
@@ -393,7 +393,7 @@ class Chain:
         mass = v.nonnegative("mass", mass)
         offset = v.vector("offset", offset, 3)
         spin = np.zeros((3, 3)) if inertia is None else _array("inertia", inertia, (3, 3))
-        _check_inertia("inertia", spin)
+        check_inertia("inertia", spin)
         if mass == 0.0 and not spin.any():
             return self
         point = self.tip_translation + self.tip_rotation @ offset

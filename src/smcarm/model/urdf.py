@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from smcarm.model.chain import Chain, _check_inertia, lump
+from smcarm.model.chain import Chain, check_inertia, lump
 
 MOVING = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic"}
 KNOWN = (*MOVING, "fixed")
@@ -268,7 +268,7 @@ def _inertial(link: str, inertial, pose: np.ndarray):
     inertia = np.zeros((3, 3)) if inertial.inertia is None else np.array(inertial.inertia, dtype=float)
     if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
         raise ValueError(f"link {link!r} inertia must be 6 finite numbers, got {inertia.tolist()}")
-    _check_inertia(f"link {link!r} inertia", inertia)
+    check_inertia(f"link {link!r} inertia", inertia)
     frame = pose @ _origin(inertial)
     rotation = frame[:3, :3]
     return mass, frame[:3, 3], rotation @ inertia @ rotation.T

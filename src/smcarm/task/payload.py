@@ -23,6 +23,7 @@ import numpy as np
 
 from smcarm import _validate as v
 from smcarm.model import arm_dynamics as ad
+from smcarm.model.chain import check_inertia
 
 ACTIONS = ("pick", "place")
 
@@ -40,9 +41,7 @@ def _inertia(name: str, value) -> np.ndarray:
                          f"xz, yz) or a 3 x 3 matrix (kg m^2), got shape {a.shape}")
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name} must be finite, got {a.tolist()}")
-    if np.abs(a - a.T).max() > 1e-12 * max(np.abs(a).max(), 1e-300) or \
-            np.linalg.eigvalsh(a).min() < -1e-12 * max(np.abs(a).max(), 1e-300):
-        raise ValueError(f"{name} must be symmetric positive semi-definite, got {a.tolist()}")
+    check_inertia(name, a)  # the chain's rule for a body's inertia
     return a
 
 
