@@ -48,3 +48,19 @@ def atomic_write(path, write) -> Path:
 
 def atomic_text(path, text: str) -> Path:
     return atomic_write(path, lambda f: f.write(text.encode()))
+
+
+def disk_full(exc: BaseException) -> bool:
+    """Whether ``exc`` says the disk (or the user's quota) is full: an ``OSError``
+    ENOSPC/EDQUOT, or SQLite's "database or disk is full" (as sqlite3 raises it, or
+    wrapped by SQLAlchemy, Optuna's storage, in ``.orig``)."""
+    import errno
+    import sqlite3
+
+    while exc is not None:
+        if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            return True
+        if isinstance(exc, sqlite3.OperationalError) and "full" in str(exc):
+            return True
+        exc = getattr(exc, "orig", None) or exc.__cause__
+    return False

@@ -43,7 +43,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from smcarm._io import atomic_text
+from smcarm._io import atomic_text, disk_full
 from smcarm.scenario.schema import Scenario, derived_name, load, to_toml
 from smcarm.simulation.result import COMPLETED
 from smcarm.store import OutputFolder, listed_files, remove_listed
@@ -469,6 +469,37 @@ class Tuning:
     sampler: str = "tpe"
 
 
+
+class DiskFull(OSError):
+    """The disk filled up during a study: one line saying what is kept and how to go on."""
+
+    def __init__(self, root: Path):
+        import errno
+        kept = finished_trials(root / "study.db")
+        what = (f"its {kept} finished trial{'s are' if kept != 1 else ' is'} kept in "
+                f"{root / 'study.db'}" if kept else f"no trial had finished in {root}")
+        super().__init__(errno.ENOSPC, f"the disk holding {root} is full; {what}: free "
+                         f"space and rerun the same command with --resume to continue")
+
+    def __str__(self) -> str:
+        return self.strerror
+
+
+def finished_trials(path: Path) -> int:
+    """How many trials of the study in ``path`` are complete, read without writing (0
+    where it cannot be read, e.g. a study whose creation the full disk cut short)."""
+    import contextlib
+    import sqlite3
+
+    try:
+        with contextlib.closing(sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro",
+                                                uri=True)) as db:
+            return int(db.execute("SELECT COUNT(*) FROM trials WHERE state = 'COMPLETE'")
+                       .fetchone()[0])
+    except (sqlite3.Error, OSError):
+        return 0
+
+
 def tune(scenario, *, controller: str, trials: int | None = None, objective: str | None = None,
          robust: int | None = None, seed: int | None = None, overrides=(),
          workers: int | None = None, scheduler=None, tls_config=None, plain_tcp: bool = False,
@@ -506,11 +537,17 @@ def tune(scenario, *, controller: str, trials: int | None = None, objective: str
         with OutputFolder(root, folder_identity("tune", sc)):
             manifest = _open(sc, ts, root, resume)
             check_objectives(sc, ts)
-            if not (root / "tune.json").exists():  # a new study
-                atomic_text(root / "tune.json", json.dumps(manifest, indent=1, sort_keys=True))
-            result = _tune(sc, ts, root, workers=workers, scheduler=scheduler,
-                           tls_config=tls_config, retries=retries, progress=progress,
-                           write=not temporary)
+            try:
+                if not (root / "tune.json").exists():  # a new study
+                    atomic_text(root / "tune.json", json.dumps(manifest, indent=1,
+                                                               sort_keys=True))
+                result = _tune(sc, ts, root, workers=workers, scheduler=scheduler,
+                               tls_config=tls_config, retries=retries, progress=progress,
+                               write=not temporary)
+            except Exception as exc:
+                if not disk_full(exc):
+                    raise
+                raise DiskFull(root) from None
     finally:
         if temporary:
             import shutil
