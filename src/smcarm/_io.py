@@ -64,3 +64,16 @@ def disk_full(exc: BaseException) -> bool:
             return True
         exc = getattr(exc, "orig", None) or exc.__cause__
     return False
+
+
+class DiskFull(OSError):
+    """The disk filled up during a study: one line saying what is kept (``kept``) and
+    how to go on."""
+
+    def __init__(self, root, kept: str):
+        import errno
+        super().__init__(errno.ENOSPC, f"the disk holding {root} is full; {kept}: free space "
+                         f"and rerun the same command with --resume to continue")
+
+    def __str__(self) -> str:
+        return self.strerror

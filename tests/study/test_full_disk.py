@@ -1,4 +1,4 @@
-"""A tune whose disk fills up: one line naming what is kept, the study intact, and
+"""A tune or sweep whose disk fills up: one line naming what is kept, the study intact, and
 ``--resume`` finishing it once there is room again. The disk is a small tmpfs mounted
 for the test (which needs the rights to mount one: root, as on CI's machine)."""
 
@@ -25,7 +25,7 @@ def _mount(where, size: str):
 
 @pytest.fixture
 def small_disk(tmp_path):
-    """A 160 KiB tmpfs: room for a new study and a few dozen trials, not for 60."""
+    """A 160 KiB tmpfs: room for a new study and a few dozen trials or runs, not for all."""
     disk = tmp_path / "disk"
     disk.mkdir()
     if os.geteuid() != 0 or shutil.which("mount") is None:
@@ -71,3 +71,26 @@ def test_a_full_disk_ends_a_tune_in_one_line_and_resume_finishes_it(small_disk, 
     assert gains, undisturbed.columns
     pd.testing.assert_frame_equal(resumed.loc[:kept - 1, ["number", "value", *gains]],
                                   undisturbed.loc[:kept - 1, ["number", "value", *gains]])
+
+
+SWEEP = ["sweep", "physical", "--controller", "smc", "--samples", 40, "--chunk-size", 4,
+         "--workers", 1, "--seed", 1, "--quiet", "--set", "simulation.t_final=1"]
+
+
+def test_a_full_disk_ends_a_sweep_in_one_line_and_resume_gives_the_undisturbed_table(
+        small_disk, tmp_path):
+    out = small_disk / "sweep"
+    rc, _, err = call([*SWEEP, "--out", out])
+    assert rc == 2, err
+    line = one_line_error(err)
+    assert f"the disk holding {out} is full" in line, line
+    kept = int(line.split("its ")[1].split(" finished")[0])
+    assert 0 < kept < 40, line
+
+    subprocess.run(["mount", "-o", "remount,size=20m", str(small_disk)], check=True)
+    rc, _, err = call([*SWEEP, "--out", out, "--resume"])
+    assert rc == 0, err
+    rc, _, err = call([*SWEEP, "--out", tmp_path / "undisturbed"])
+    assert rc == 0, err
+    pd.testing.assert_frame_equal(pd.read_parquet(out / "samples.parquet"),
+                                  pd.read_parquet(tmp_path / "undisturbed" / "samples.parquet"))

@@ -18,6 +18,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from smcarm._io import DiskFull, disk_full
 from smcarm.scenario.schema import Scenario, load, to_toml
 from smcarm.store import OutputFolder
 from smcarm.study import runner, spec as specs
@@ -83,6 +84,12 @@ def sweep(scenario, *, vary: Sequence[str] = (), samples: int | None = None,
             return _sweep(sc, sp, root, workers=workers, scheduler=scheduler,
                           tls_config=tls_config, resume=resume, chunk_size=chunk_size,
                           retries=retries, progress=progress, report=report and not temporary)
+    except Exception as exc:
+        if not disk_full(exc):
+            raise
+        runs = len(Store(root, {}).done()) if (root / "chunks").is_dir() else 0
+        raise DiskFull(root, f"its {runs} finished run{'s are' if runs != 1 else ' is'} kept in "
+                       f"{root / 'chunks'}" if runs else f"no chunk had finished in {root}") from None
     finally:
         if temporary:
             import shutil

@@ -43,7 +43,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from smcarm._io import atomic_text, disk_full
+from smcarm._io import DiskFull, atomic_text, disk_full
 from smcarm.scenario.schema import Scenario, derived_name, load, to_toml
 from smcarm.simulation.result import COMPLETED
 from smcarm.store import OutputFolder, listed_files, remove_listed
@@ -470,21 +470,6 @@ class Tuning:
 
 
 
-class DiskFull(OSError):
-    """The disk filled up during a study: one line saying what is kept and how to go on."""
-
-    def __init__(self, root: Path):
-        import errno
-        kept = finished_trials(root / "study.db")
-        what = (f"its {kept} finished trial{'s are' if kept != 1 else ' is'} kept in "
-                f"{root / 'study.db'}" if kept else f"no trial had finished in {root}")
-        super().__init__(errno.ENOSPC, f"the disk holding {root} is full; {what}: free "
-                         f"space and rerun the same command with --resume to continue")
-
-    def __str__(self) -> str:
-        return self.strerror
-
-
 def finished_trials(path: Path) -> int:
     """How many trials of the study in ``path`` are complete, read without writing (0
     where it cannot be read, e.g. a study whose creation the full disk cut short)."""
@@ -537,17 +522,18 @@ def tune(scenario, *, controller: str, trials: int | None = None, objective: str
         with OutputFolder(root, folder_identity("tune", sc)):
             manifest = _open(sc, ts, root, resume)
             check_objectives(sc, ts)
-            try:
-                if not (root / "tune.json").exists():  # a new study
-                    atomic_text(root / "tune.json", json.dumps(manifest, indent=1,
-                                                               sort_keys=True))
-                result = _tune(sc, ts, root, workers=workers, scheduler=scheduler,
-                               tls_config=tls_config, retries=retries, progress=progress,
-                               write=not temporary)
-            except Exception as exc:
-                if not disk_full(exc):
-                    raise
-                raise DiskFull(root) from None
+            if not (root / "tune.json").exists():  # a new study
+                atomic_text(root / "tune.json", json.dumps(manifest, indent=1, sort_keys=True))
+            result = _tune(sc, ts, root, workers=workers, scheduler=scheduler,
+                           tls_config=tls_config, retries=retries, progress=progress,
+                           write=not temporary)
+    except Exception as exc:
+        if not disk_full(exc):
+            raise
+        kept = finished_trials(root / "study.db")
+        raise DiskFull(root, f"its {kept} finished trial{'s are' if kept != 1 else ' is'} kept "
+                       f"in {root / 'study.db'}" if kept else
+                       f"no trial had finished in {root}") from None
     finally:
         if temporary:
             import shutil
@@ -594,34 +580,38 @@ def _tune(sc, ts: TuneSpec, root: Path, *, workers, scheduler, tls_config, retri
     preset = {name: _preset(sc, p) for name, p in ts.space.items()}
     inside = all(_inside(distributions[n], v) for n, v in preset.items())
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = optuna.create_study(
-        storage=f"sqlite:///{(root / 'study.db').resolve()}", study_name="smcarm-tune",
-        directions=["minimize"] * len(ts.objectives), sampler=sampler(ts, ts.seed),
-        load_if_exists=True)
-    bar = _bar(ts.trials, progress)
-    started = time.perf_counter()
-    with connect(workers, scheduler, tls_config) as client:
-        parallel = max(1, sum(client.nthreads().values()))
-        first = client.submit(evaluate, _evaluation(sc, ts, preset), pure=False,
-                              retries=retries).result()  # the preset's score, for the report
+    storage = optuna.storages.RDBStorage(f"sqlite:///{(root / 'study.db').resolve()}")
+    try:
+        study = optuna.create_study(
+            storage=storage, study_name="smcarm-tune",
+            directions=["minimize"] * len(ts.objectives), sampler=sampler(ts, ts.seed),
+            load_if_exists=True)
+        bar = _bar(ts.trials, progress)
+        started = time.perf_counter()
+        with connect(workers, scheduler, tls_config) as client:
+            parallel = max(1, sum(client.nthreads().values()))
+            first = client.submit(evaluate, _evaluation(sc, ts, preset), pure=False,
+                                  retries=retries).result()  # the preset's score, for the report
 
-        def told(trial, result):
-            if bar is not None:
-                bar.update(1)
+            def told(trial, result):
+                if bar is not None:
+                    bar.update(1)
 
-        search(study, distributions, lambda params: _evaluation(sc, ts, params),
-               ts.trials, submit=lambda ev: client.submit(evaluate, ev, pure=False,
-                                                          retries=retries),
-               parallel=parallel, enqueue=preset if inside else None, on_told=told)
-    if bar is not None:
-        bar.close()
-    elif progress is not False:
-        print(f"tune done: {ts.trials} trials in {time.perf_counter() - started:.1f} s",
-              file=sys.stderr)
-    result = _result(sc, ts, study, preset, first["values"])
-    if write:
-        _write(sc, ts, result, root)
-    return result
+            search(study, distributions, lambda params: _evaluation(sc, ts, params),
+                   ts.trials, submit=lambda ev: client.submit(evaluate, ev, pure=False,
+                                                              retries=retries),
+                   parallel=parallel, enqueue=preset if inside else None, on_told=told)
+        if bar is not None:
+            bar.close()
+        elif progress is not False:
+            print(f"tune done: {ts.trials} trials in {time.perf_counter() - started:.1f} s",
+                  file=sys.stderr)
+        result = _result(sc, ts, study, preset, first["values"])
+        if write:
+            _write(sc, ts, result, root)
+        return result
+    finally:  # the database closed now, not when collected (a full disk leaves it locked)
+        storage.engine.dispose()
 
 
 def check_objectives(sc: Scenario, ts: TuneSpec) -> None:
