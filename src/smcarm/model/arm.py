@@ -122,6 +122,12 @@ class Arm:
         object.__setattr__(self, "armature", armature)
         if self.chain is None and sources:
             object.__setattr__(self, "chain", self._load_chain())
+        if sources:
+            given = self.inertias if isinstance(self.inertias, (list, tuple)) else (self.inertias,)
+            if len(given) not in (1, self.n_joints) or any(x != 0 for x in given):
+                raise ValueError(f"inertias apply to a planar arm (masses, lengths); the links "
+                                 f"of a {sources[0]} arm carry their own: leave inertias out, "
+                                 f"got {self.inertias!r}")
         if self.model != "physical" and not self.is_two_link_planar:
             raise ValueError(f"model {self.model!r} is the thesis's two-link equations; this "
                              f"arm has {self.n_joints} joints: use model 'physical'")

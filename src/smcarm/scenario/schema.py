@@ -271,7 +271,8 @@ class Scenario:
                **_fields(self.settings)}
         out = {
             "name": self.name, "description": self.description,
-            "arm": _fields(self.arm, skip=("chain",)), "friction": _fields(self.friction),
+            "arm": _fields(self.arm, skip=("chain",) if self.arm.masses else ("chain", "inertias")),
+            "friction": _fields(self.friction),
             "disturbance": _fields(self.disturbance), "noise": _fields(self.noise),
             "mismatch": _fields(self.mismatch), "initial": _fields(self.initial),
             **({"task": self.raw["task"]} if self.task is not None else
