@@ -28,6 +28,7 @@ import pytest
 from smcarm import experiment, store
 from smcarm.scenario import load, preset_names
 from smcarm.scenario.schema import NAME_MAX, default_name, name_problem
+from cluster_helpers import external_cluster
 from test_cli import SMC_ONLY, call, one_line_error, scenario_file
 
 SHORT_STUDY = ["--set", "simulation.preset=hardware-1k", "--set", "simulation.t_final=1"]
@@ -301,17 +302,33 @@ def test_a_second_writer_is_refused_naming_the_holder(tmp_path, no_simulation, c
         holder.wait()
 
 
+CONCURRENT = {
+    "sweep": (["sweep", "thesis-corrected", "--vary", "friction.coulomb=uniform(4,8)",
+               "--samples", "40", "--controller", "smc", "--workers", "1", "--quiet", "--set",
+               "simulation.preset=converged", "--set", "simulation.t_final=4"],
+              "samples.parquet"),
+    "tune": (["tune", "physical", "--controller", "smc", "--trials", "40", "--seed", "1",
+              "--workers", "1", "--quiet", "--set", "simulation.t_final=2"], "trials.csv"),
+}
+
+
+def _table(path: Path):
+    import pandas as pd
+    return pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+
+
 @pytest.mark.slow
-def test_two_concurrent_sweeps_on_one_folder(tmp_path):
-    """The second sweep is refused while the first runs, naming the first's PID; the
-    first's folder is untouched by it."""
-    out = tmp_path / "sweep"
-    argv = [sys.executable, "-m", "smcarm", "sweep", "thesis-corrected", "--vary",
-            "friction.coulomb=uniform(4,8)", "--samples", "40", "--controller", "smc",
-            "--workers", "1", "--quiet", "--out", str(out), "--set",
-            "simulation.preset=converged", "--set", "simulation.t_final=4"]
+@pytest.mark.parametrize("command", CONCURRENT)
+def test_two_concurrent_studies_on_one_folder(tmp_path, command):
+    """The second sweep (tune) is refused while the first runs, naming the first's PID;
+    the first completes, and its table equals that of a study nobody disturbed."""
+    import pandas as pd
+
+    argv, table = CONCURRENT[command]
+    out = tmp_path / "study"
     env = {**os.environ, "PYTHONPATH": str(Path(store.__file__).parent.parent)}
-    first = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
+    first = subprocess.Popen([sys.executable, "-m", "smcarm", *argv, "--out", str(out)],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
                              start_new_session=True)
     try:
         end = time.monotonic() + 120
@@ -321,11 +338,18 @@ def test_two_concurrent_sweeps_on_one_folder(tmp_path):
                 break
             assert first.poll() is None, first.communicate()
             time.sleep(0.05)
-        line = refused(argv[3:], "in use by another smcarm command")
+        line = refused([*argv, "--out", out, "--resume"], "in use by another smcarm command")
         assert f"(PID {first.pid})" in line
+        assert first.poll() is None, "the first study ended before the second was refused"
+        _, err = first.communicate(timeout=600)
+        assert first.returncode == 0, err
     finally:
-        os.killpg(first.pid, 9)
-        first.wait()
+        if first.poll() is None:
+            os.killpg(first.pid, 9)
+            first.wait()
+    rc, _, err = call([*argv, "--out", tmp_path / "undisturbed"])
+    assert rc == 0, err
+    pd.testing.assert_frame_equal(_table(out / table), _table(tmp_path / "undisturbed" / table))
 
 
 def test_a_dead_holders_lock_is_taken_over(tmp_path):
@@ -430,6 +454,8 @@ def test_a_urdf_that_is_no_regular_file_is_refused_at_once(tmp_path, target):
 
 @pytest.mark.slow
 def test_a_urdf_sweep_is_the_same_from_any_working_directory(tmp_path, monkeypatch):
+    """From the scenario's folder, from a folder holding another ``good.urdf``, and on
+    external workers started in that folder: one table."""
     import pandas as pd
     path, decoy = urdf_scenario(tmp_path)
     tables = []
@@ -439,7 +465,14 @@ def test_a_urdf_sweep_is_the_same_from_any_working_directory(tmp_path, monkeypat
                            "--quiet", "--out", out])
         assert rc == 0, err
         tables.append(pd.read_parquet(out / "samples.parquet"))
+    # on an external scheduler and worker whose working directory holds the decoy
+    with external_cluster(decoy) as address:
+        rc, _, err = call(["sweep", path, "--scheduler", address, "--plain-tcp", "--quiet",
+                           "--out", tmp_path / "s3"])
+    assert rc == 0, err
+    tables.append(pd.read_parquet(tmp_path / "s3" / "samples.parquet"))
     pd.testing.assert_frame_equal(tables[0], tables[1])
+    pd.testing.assert_frame_equal(tables[0], tables[2])
     assert (tables[0]["status"] == "ok").all()
 
 

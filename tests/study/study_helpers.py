@@ -22,3 +22,4 @@ def scheduler_args(client, folder) -> list:
         (folder / name).write_text(text)
     (folder / "tls.toml").write_text('ca_file = "ca.pem"\ncert = "cert.pem"\nkey = "key.pem"\n')
     return ["--scheduler", client.scheduler.address, "--tls-config", folder / "tls.toml"]
+

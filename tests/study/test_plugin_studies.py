@@ -5,21 +5,14 @@ interface (examples/plugins/smc_plugin.py), so every row must equal the built-in
 
 from __future__ import annotations
 
-import os
-import socket
-import subprocess
-import sys
-import time
-from pathlib import Path
-
 import pandas as pd
 import pytest
+from cluster_helpers import ROOT, external_cluster
 from study_helpers import SHORT, call
 
 import smcarm
 from smcarm import plugins
 
-ROOT = Path(__file__).resolve().parents[2]
 SMC_PLUGIN = ROOT / "examples" / "plugins" / "smc_plugin.py"
 VARY = ["friction.coulomb=uniform(4, 8)", "arm.masses[1]=uniform(1.2, 1.8)"]
 
@@ -52,30 +45,9 @@ def test_the_command_line_sweeps_a_plugin_on_external_workers(tmp_path):
     """``smcarm sweep physical --plugin smc_plugin.py --controller smc-plugin`` against a
     `dask scheduler` and a `dask worker` started in another folder: the plugin file
     reaches the worker (Dask's upload_file) and the rows equal the built-in's."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    address = f"tcp://127.0.0.1:{port}"
-    env = dict(os.environ, NUMBA_NUM_THREADS="1",
-               PYTHONPATH=str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", ""))
     elsewhere = tmp_path / "worker-home"
     elsewhere.mkdir()
-    dask = [sys.executable, "-m", "dask"]
-    procs = [subprocess.Popen(dask + ["scheduler", "--host", "127.0.0.1", "--port", str(port),
-                                      "--no-dashboard"], env=env, cwd=elsewhere,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
-    try:
-        procs.append(subprocess.Popen(
-            dask + ["worker", address, "--nthreads", "1", "--nworkers", "1", "--host",
-                    "127.0.0.1", "--no-dashboard"], env=env, cwd=elsewhere,
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
-        end = time.monotonic() + 60
-        while socket.socket().connect_ex(("127.0.0.1", port)) != 0:
-            assert time.monotonic() < end, "the scheduler did not start"
-            time.sleep(0.1)
-        from distributed import Client
-        with Client(address, timeout="30s") as probe:  # the worker is there before the sweep
-            probe.wait_for_workers(1, timeout=120)
+    with external_cluster(elsewhere) as address:
         out = tmp_path / "sweep"
         argv = ["sweep", "physical", "--plugin", SMC_PLUGIN, "--controller", "smc-plugin",
                 "--controller", "smc", "--samples", "3", "--scheduler", address, "--plain-tcp",
@@ -90,11 +62,6 @@ def test_the_command_line_sweeps_a_plugin_on_external_workers(tmp_path):
         table = pd.read_parquet(out / "samples.parquet")
         assert (table.status == "ok").all()
         _rows_equal(table, "smc", "smc-plugin")
-    finally:
-        for p in procs[::-1]:
-            p.terminate()
-        for p in procs:
-            p.wait(timeout=30)
 
 
 def test_a_worker_without_the_file_imports_the_shipped_module(tmp_path, monkeypatch):
