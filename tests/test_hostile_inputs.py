@@ -610,3 +610,16 @@ def test_too_many_trials_are_refused_at_once(tmp_path, no_simulation):
              tmp_path / "o"], "--trials", "100,000")
     assert time.perf_counter() - start < 1.0
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("config,pem,message", [
+    (b'ca_file = "\xff"\n', None, "not UTF-8 text (byte 0xff at offset 11)"),
+    (b'ca_file = "a.pem"\ncert = "a.pem"\nkey = "a.pem"\n', b"\xff\xfe not a certificate",
+     "is not PEM text"),
+], ids=["config-not-utf8", "file-not-pem"])
+def test_a_bad_tls_file_is_named_in_one_line(tmp_path, no_simulation, config, pem, message):
+    (tmp_path / "tls.toml").write_bytes(config)
+    if pem is not None:
+        (tmp_path / "a.pem").write_bytes(pem)
+    refused(["sweep", "physical", "--scheduler", "tls://127.0.0.1:8786", "--tls-config",
+             tmp_path / "tls.toml", "--out", tmp_path / "o"], "--tls-config", message)

@@ -85,9 +85,13 @@ def security(tls_config=None):
         return sec
     path = Path(tls_config)
     try:
-        data = tomllib.loads(path.read_text())
+        raw = path.read_bytes()
+        data = tomllib.loads(raw.decode("utf-8"))
     except OSError as exc:
         raise ClusterError(f"--tls-config {path}: cannot read it ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ClusterError(f"--tls-config {path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} "
+                           f"at offset {exc.start}); save it as UTF-8") from None
     except tomllib.TOMLDecodeError as exc:
         raise ClusterError(f"--tls-config {path}: invalid TOML: {exc}") from None
     keys = {"ca_file", "cert", "key"}
@@ -102,6 +106,14 @@ def security(tls_config=None):
         file = (path.parent / value).resolve()
         if not file.is_file():
             raise ClusterError(f"--tls-config {path}: {key} file {file} does not exist")
+        try:
+            pem = file.read_bytes()[:1 << 20]
+        except OSError as exc:
+            raise ClusterError(f"--tls-config {path}: {key} file {file}: cannot read it "
+                               f"({exc.strerror})") from None
+        if b"-----BEGIN " not in pem:
+            raise ClusterError(f"--tls-config {path}: {key} file {file} is not PEM text "
+                               f"(no -----BEGIN line)")
         files[key] = str(file)
     return Security(tls_ca_file=files["ca_file"], tls_client_cert=files["cert"],
                     tls_client_key=files["key"], require_encryption=True)
