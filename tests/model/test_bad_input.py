@@ -147,7 +147,7 @@ def test_bad_time_with_disturbance(t):
     with pytest.raises(ValueError, match=msg("t", r"must be a (finite )?number")):
         ARM.forward_dynamics(Q, DQ, DQ, disturbance=d, t=t)
     with pytest.raises(ValueError, match=msg("t", r"must be a (finite )?number")):
-        d.torque(t)
+        d.torque(t, 2)
 
 
 # -- friction --------------------------------------------------------------------------

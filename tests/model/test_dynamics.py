@@ -260,8 +260,8 @@ def test_friction_enters_forward_dynamics_as_a_torque(q, dq, tau):
 T = np.linspace(0.0, 10.0, 2001)
 
 
-def torques(d: Disturbance, ts=T) -> np.ndarray:
-    return np.array([d.torque(t) for t in ts])
+def torques(d: Disturbance, ts=T, n: int = 2) -> np.ndarray:
+    return np.array([d.torque(t, n) for t in ts])
 
 
 def test_no_disturbance_is_zero():
@@ -281,8 +281,8 @@ def test_sinusoid_disturbance():
 
 def test_step_disturbance():
     d = Disturbance(kind="step", amplitude=(2.0, -1.0), start=2.5)
-    np.testing.assert_array_equal(d.torque(2.5 - 1e-12), [0.0, 0.0])
-    np.testing.assert_array_equal(d.torque(2.5), [2.0, -1.0])
+    np.testing.assert_array_equal(d.torque(2.5 - 1e-12, 2), [0.0, 0.0])
+    np.testing.assert_array_equal(d.torque(2.5, 2), [2.0, -1.0])
     expected = np.where((T >= 2.5)[:, None], [2.0, -1.0], [0.0, 0.0])
     np.testing.assert_array_equal(torques(d), expected)
 
@@ -316,7 +316,60 @@ def test_noise_deterministic_by_seed():
     assert not np.allclose(torques(make(7)), torques(make(8)))
     # Evaluation order does not matter: it is a function of t.
     d = make(7)
-    np.testing.assert_array_equal(d.torque(3.2), torques(d, [5.0, 3.2, 0.1])[1])
+    np.testing.assert_array_equal(d.torque(3.2, 2), torques(d, [5.0, 3.2, 0.1])[1])
+
+
+def _sines(d: Disturbance, n: int, ts) -> np.ndarray:
+    """The noise as its definition says: the mean of its sinusoids, each evaluated by
+    NumPy from the frequencies and phases `Disturbance.pack` drew."""
+    from smcarm.model.disturbance import NOISE_TERMS, noise_layout
+    fo, po = noise_layout(n)[:2]
+    p = d.pack(n)
+    f, phase = p[fo:fo + NOISE_TERMS], p[po:po + n * NOISE_TERMS].reshape(n, NOISE_TERMS)
+    a = np.broadcast_to(d.amplitude, (n,))
+    return np.array([a * np.sin(2 * math.pi * f * t + phase).mean(axis=1) for t in ts])
+
+
+@pytest.mark.parametrize("n,frequency", [(2, 5.0), (7, 40.0), (1, 0.3)])
+def test_noise_is_the_mean_of_its_sinusoids(n, frequency):
+    """The compiled noise (phasors on a grid, rotated, times a Taylor series) equals
+    the sum of sines at random times, on the grid and halfway between its points, over
+    a long horizon: to the rounding of the sines' own arguments (|2 pi f t| ulps)."""
+    from smcarm.model.disturbance import GRID_PER_PERIOD, disturbance_torque
+    d = Disturbance(kind="noise", amplitude=tuple(np.linspace(1.0, 3.0, n)),
+                    frequency=frequency, seed=11)
+    spacing = 1.0 / (GRID_PER_PERIOD * frequency)
+    rng = np.random.default_rng(5)
+    horizon = 200.0 / frequency
+    ts = np.concatenate([np.sort(rng.uniform(0.0, horizon, 3000)),
+                         spacing * np.arange(0, 200), spacing * (np.arange(0, 200) + 0.5)])
+    p, out, got = d.pack(n), np.empty(n), []
+    for t in ts:
+        disturbance_torque(p, t, out)
+        got.append(out.copy())
+    rounding = 2 * math.pi * frequency * horizon * np.finfo(float).eps * 4
+    np.testing.assert_allclose(np.array(got), _sines(d, n, ts), rtol=0, atol=3.0 * rounding)
+
+
+def test_noise_is_one_function_of_t_whatever_was_evaluated_before():
+    """The packed vector caches the last grid point's phasors and the last t's offsets:
+    values at the same times, evaluated in another order (forward, backward, jumps
+    across anchors, repeats) on one vector, are bit for bit those of a fresh vector."""
+    from smcarm.model.disturbance import disturbance_torque
+    d = Disturbance(kind="noise", amplitude=(2.0, 0.5, 1.0), frequency=5.0, seed=2)
+    rng = np.random.default_rng(9)
+    ts = np.concatenate([np.arange(0.0, 3.0, 1e-3), rng.uniform(0.0, 30.0, 500)])
+    out = np.empty(3)
+
+    def fresh(t):
+        disturbance_torque(d.pack(3), t, out)
+        return out.copy()
+
+    expected = {t: fresh(t) for t in ts}
+    p = d.pack(3)
+    for t in [*ts, *ts[::-1], *rng.permutation(ts), *np.repeat(ts[:50], 3)]:
+        disturbance_torque(p, t, out)
+        assert np.array_equal(out, expected[t]), t
 
 
 def test_disturbance_enters_forward_dynamics_as_a_torque():
@@ -324,5 +377,5 @@ def test_disturbance_enters_forward_dynamics_as_a_torque():
     q, dq, tau = np.array([0.2, -0.4]), np.array([0.5, 1.0]), np.array([1.0, 2.0])
     for t in (0.0, 0.3, 1.7):
         np.testing.assert_allclose(TABLE_5_2.forward_dynamics(q, dq, tau, disturbance=d, t=t),
-                                   TABLE_5_2.forward_dynamics(q, dq, tau + d.torque(t)),
+                                   TABLE_5_2.forward_dynamics(q, dq, tau + d.torque(t, 2)),
                                    rtol=1e-13, atol=1e-13)
