@@ -5,6 +5,7 @@ grid, the grid's bound, via points around a box, and the input checks."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -12,8 +13,9 @@ import pytest
 
 from smcarm import Arm
 from smcarm.model.robots import DATA
+from smcarm.task import distance
 from smcarm.task.geometry import arm_geometry, frame_poses
-from smcarm.task.obstacles import (Box, Cylinder, Sphere, check_path, clear_via_points,
+from smcarm.task.obstacles import (Box, Capsule, Cylinder, Sphere, _pack, check_path, clear_via_points,
                                    clearance, linear_joint_path, obstacle_from_table)
 
 RADIUS = 0.05  # the default capsule radius, restated: a change must show here
@@ -193,7 +195,7 @@ def test_box_face_parallel_to_a_link(planar):
 
 
 def test_clearance_is_the_least_over_every_pair_by_coal(ur5):
-    """The culling never drops the pair that gives the minimum."""
+    """The culling never drops the pair that gives the minimum; coal agrees."""
     coal = pytest.importorskip("coal")
     arm, geometry = ur5
     obstacles = [Box(size=(0.3, 0.2, 0.4), position=(0.4, 0.2, 0.3), rpy=(0.2, 0.1, 0.5)),
@@ -202,16 +204,58 @@ def test_clearance_is_the_least_over_every_pair_by_coal(ur5):
     qs = np.random.default_rng(11).uniform(-math.pi, math.pi, (60, 6))
     c = clearance(arm, obstacles, qs, geometry, stride=1)
     R, p = geometry.shape_poses(qs)
+    m = len(geometry.shapes)
+    e, s = np.repeat(np.arange(len(qs)), m), np.tile(np.arange(m), len(qs))
+    every = np.stack([distance.pair_distances(e, s, 0 * e, R, p, _pack(g.shape for g in geometry.shapes),
+                                              (*_pack([o]), o.rotation[None].copy(),
+                                               np.array([o.position])))
+                      for o in obstacles], axis=-1).reshape(len(qs), -1)
+    np.testing.assert_array_equal(c.distance, every.min(axis=1))
+    request = coal.DistanceRequest()
+    request.gjk_tolerance = 1e-10  # coal's default, 1e-6, is ~1e-6 m off on a cylinder
     for i in range(len(qs)):
         best = math.inf
         for k, shape in enumerate(geometry.shapes):
             for o in obstacles:
                 result = coal.DistanceResult()
                 coal.distance(shape.shape.coal(), coal.Transform3s(R[i, k], p[i, k]), o.coal(),
-                              coal.Transform3s(o.rotation, np.array(o.position)),
-                              coal.DistanceRequest(), result)
+                              coal.Transform3s(o.rotation, np.array(o.position)), request, result)
                 best = min(best, result.min_distance)
-        assert c.distance[i] == pytest.approx(best, abs=1e-9)
+        if best > 0.0:
+            assert c.distance[i] == pytest.approx(best, abs=1e-9)
+        else:  # in contact: the deepest ball's depth (smcarm.task.distance), not EPA's
+            assert c.distance[i] <= 0.0
+
+
+def test_every_arm_shape_against_every_obstacle_by_coal(tmp_path):
+    """URDF boxes and cylinders too: against a sphere or capsule by the obstacle's
+    segment, against a box or cylinder by coal (smcarm.task.distance has no such pair)."""
+    coal = pytest.importorskip("coal")
+    arm = toy(tmp_path, "")
+    geometry = arm_geometry(arm)
+    obstacles = [Box(size=(0.2, 0.3, 0.1), position=(0.2, 0.1, 0.4), rpy=(0.1, 0.2, 0.3)),
+                 Cylinder(radius=0.05, length=0.4, position=(-0.2, 0.1, 0.4), rpy=(0.3, 1.0, 0)),
+                 Sphere(radius=0.06, position=(0.1, -0.2, 0.5)),
+                 Capsule(radius=0.04, length=0.3, position=(0.0, 0.2, 0.3), rpy=(1.0, 0, 0))]
+    rng = np.random.default_rng(8)
+    qs = np.c_[rng.uniform(-1.5, 1.5, (100, 2)), rng.uniform(-0.2, 0.2, 100)]
+    R, p = geometry.shape_poses(qs)
+    tight = coal.DistanceRequest()
+    tight.gjk_tolerance = 1e-10  # coal's default, 1e-6, is ~1e-6 m off on a cylinder
+    for k, shape in enumerate(geometry.shapes):
+        alone = dataclasses.replace(geometry, shapes=(shape,))
+        for o in obstacles:
+            c = clearance(arm, [o], qs, alone, stride=1)
+            # by coal, the clearance asks with coal's default request; so does this
+            by_coal = {shape.shape.kind, o.kind} <= {"box", "cylinder"}
+            request = coal.DistanceRequest() if by_coal else tight
+            theirs = np.array([coal.distance(shape.shape.coal(), coal.Transform3s(R[i, k], p[i, k]),
+                                             o.coal(), coal.Transform3s(o.rotation, np.array(o.position)),
+                                             request, coal.DistanceResult()) for i in range(len(qs))])
+            apart = theirs > 1e-6
+            assert apart.sum() > len(qs) // 2, (shape.shape.kind, o.kind)
+            np.testing.assert_allclose(c.distance[apart], theirs[apart], rtol=0, atol=1e-9)
+            assert np.all(c.distance[~apart] <= 1e-6)
 
 
 # -- collisions and the coarse grid ----------------------------------------------------

@@ -62,6 +62,7 @@ import numpy as np
 
 from smcarm import _validate as v
 from smcarm.model.arm import rpy_matrix
+from smcarm.task import distance
 
 #: Capsule radius of a body without collision primitives, m.
 DEFAULT_RADIUS = 0.05
@@ -128,11 +129,18 @@ class _Shape:
         """The shape as a coal collision geometry (centred, in its own frame)."""
         raise NotImplementedError
 
+    @property
+    def packed(self) -> tuple[int, np.ndarray]:
+        """The shape as `smcarm.task.distance` takes it: (kind code, its 3 sizes)."""
+        return self._code, np.array(self._sizes(), dtype=float)
+
+    def _sizes(self) -> tuple[float, float, float]:
+        raise NotImplementedError
+
     def gap(self, points) -> np.ndarray:
         """Distance from each of ``points`` (..., 3), given in the frame the shape is
         posed in, to the shape; 0 inside. Shape (...)."""
-        local = (np.asarray(points, dtype=float) - self.position) @ self.rotation
-        return self._gap(local)
+        return distance.point_gaps(*self.packed, self.rotation, self.position, points)
 
 
 def _positive(owner, name: str):
@@ -160,8 +168,10 @@ class Box(_Shape):
         import coal
         return coal.Box(*self.size)
 
-    def _gap(self, x):
-        return np.linalg.norm(np.maximum(np.abs(x) - 0.5 * np.array(self.size), 0.0), axis=-1)
+    _code = distance.BOX
+
+    def _sizes(self):
+        return tuple(0.5 * x for x in self.size)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -183,8 +193,10 @@ class Sphere(_Shape):
         import coal
         return coal.Sphere(self.radius)
 
-    def _gap(self, x):
-        return np.maximum(np.linalg.norm(x, axis=-1) - self.radius, 0.0)
+    _code = distance.SPHERE
+
+    def _sizes(self):
+        return self.radius, 0.0, 0.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -211,9 +223,10 @@ class Cylinder(_Shape):
         import coal
         return coal.Cylinder(self.radius, self.length)
 
-    def _gap(self, x):
-        radial = np.maximum(np.hypot(x[..., 0], x[..., 1]) - self.radius, 0.0)
-        return np.hypot(radial, np.maximum(np.abs(x[..., 2]) - 0.5 * self.length, 0.0))
+    _code = distance.CYLINDER
+
+    def _sizes(self):
+        return self.radius, 0.5 * self.length, 0.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -240,10 +253,10 @@ class Capsule(_Shape):
         import coal
         return coal.Capsule(self.radius, self.length)
 
-    def _gap(self, x):
-        z = np.clip(x[..., 2], -0.5 * self.length, 0.5 * self.length)
-        axial = np.stack([x[..., 0], x[..., 1], x[..., 2] - z], axis=-1)
-        return np.maximum(np.linalg.norm(axial, axis=-1) - self.radius, 0.0)
+    _code = distance.CAPSULE
+
+    def _sizes(self):
+        return self.radius, 0.5 * self.length, 0.0
 
 
 SHAPES = {"box": Box, "sphere": Sphere, "cylinder": Cylinder, "capsule": Capsule}

@@ -7,11 +7,14 @@ table. The arm's shapes are `smcarm.task.geometry.arm_geometry`'s.
 Clearance (`clearance`)
 -----------------------
 The clearance at a configuration is the least signed distance between any arm shape
-and any obstacle, by coal (`coal.ComputeDistance`; negative: the penetration depth,
-so distance <= 0 is a collision). Each shape's and obstacle's coal object is built
-once; per sample only the shapes' transforms change. A pair is handed to coal only
-if it can give the minimum: with g the distance from the arm shape's centre to the
-obstacle (numpy, all samples at once), its clearance lies in
+and any obstacle, by `smcarm.task.distance` (distance <= 0 is a collision; negative:
+the depth of the arm's deepest ball in the obstacle): a function of the poses alone,
+the same to the bit whatever else the process computed -- coal's distances are not.
+A pair with no sphere or capsule on either side (a URDF box or cylinder against a
+box or cylinder) is coal's (`coal.ComputeDistance`, EPA depth inside), and not
+history-independent. The shapes are packed once; per sample only their poses change.
+A pair is computed only if it can give the minimum: with g the distance from the arm
+shape's centre to the obstacle (all samples at once), its clearance lies in
 [g - bounding radius, max(g - inscribed radius, 0)], and a pair whose lower end is
 above another pair's upper end is skipped.
 
@@ -31,7 +34,7 @@ grid samples a < m < b has
     d_m >= L_m = min_s max(d_as - (c_ms - c_as), d_bs - (c_bs - c_ms))
                >= min(d_a, d_b) - max_s (c_bs - c_as) / 2,
 
-with d_as exact where coal computed it and the culling's lower end where it did not.
+with d_as exact where computed and the culling's lower end where it was not.
 What the grid can miss is thus at most half of any shape point's travel over one
 grid interval -- the largest point speed times half the interval
 (`Clearance.grid_bound`). The grid is every ``stride``-th sample and the last; every
@@ -62,6 +65,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from smcarm import _validate as v
+from smcarm.task import distance
 from smcarm.task.geometry import Box, Capsule, Cylinder, Sphere, arm_geometry, as_samples
 
 __all__ = ["Box", "Sphere", "Cylinder", "OBSTACLES", "obstacle_from_table", "Clearance",
@@ -216,22 +220,20 @@ class Clearance:
 
 
 class _Scene:
-    """The coal objects of one arm geometry and one obstacle set, built once."""
+    """One arm geometry and one obstacle set, packed once for `smcarm.task.distance`."""
 
     def __init__(self, geometry, obstacles):
-        import coal
-
         self.geometry, self.obstacles = geometry, obstacles
-        # the functors keep raw pointers to the geometries: hold those here
-        self.shapes = [s.shape.coal() for s in geometry.shapes]
-        self.solids = [o.coal() for o in obstacles]
-        self.calls = [[coal.ComputeDistance(a, b) for b in self.solids] for a in self.shapes]
-        self.tf_obstacles = [coal.Transform3s(o.rotation, np.array(o.position)) for o in obstacles]
         shapes = geometry.shapes
+        self.arm = _pack([s.shape for s in shapes])
+        self.solids = (*_pack(obstacles), np.array([o.rotation for o in obstacles]).reshape(-1, 3, 3),
+                       np.array([o.position for o in obstacles]).reshape(-1, 3))
+        # pairs with no sphere or capsule on either side (URDF boxes and cylinders): coal's
+        self.by_coal = ((self.arm[0] > distance.CAPSULE)[:, None]
+                        & (self.solids[0] > distance.CAPSULE)[None, :])
         self.rho_s = np.array([s.shape.bounding_radius for s in shapes])
         self.in_s = np.array([s.shape.inner_radius for s in shapes])
-        self.request, self.result = coal.DistanceRequest(), coal.DistanceResult()
-        self.transform = coal.Transform3s
+        self._coal = None
 
     def evaluate(self, q: np.ndarray):
         """Least distance, its shape and obstacle at each configuration of q (E, n)."""
@@ -241,20 +243,42 @@ class _Scene:
         upper = np.maximum(gap - self.in_s[:, None], 0.0)
         best = upper.min(axis=(1, 2))
         e, s, o = np.nonzero(lower <= best[:, None, None])
-        d = np.empty(e.size)
-        calls, tfo, req, res = self.calls, self.tf_obstacles, self.request, self.result
-        tf, last = self.transform(), (-1, -1)
-        for k, (ek, sk, ok) in enumerate(zip(e.tolist(), s.tolist(), o.tolist())):
-            if (ek, sk) != last:
-                tf.setRotation(R[ek, sk])
-                tf.setTranslation(p[ek, sk])
-                last = (ek, sk)
-            res.clear()  # a result keeps the least distance it has seen
-            d[k] = calls[sk][ok](tf, tfo[ok], req, res)
+        d = distance.pair_distances(e, s, o, R, p, self.arm, self.solids)
+        rest = np.flatnonzero(self.by_coal[s, o])
+        if rest.size:
+            d[rest] = self._by_coal(R, p, e[rest], s[rest], o[rest])
         order = np.lexsort((d, e))
         first = order[np.r_[True, e[order][1:] != e[order][:-1]]]
         lower[e, s, o] = d  # exact where evaluated: a lower bound per shape and obstacle
         return d[first], s[first], o[first], lower.min(axis=2)
+
+    def _by_coal(self, R, p, e, s, o) -> np.ndarray:
+        """coal's signed distance of each pair (arm shape s[k] at sample e[k], obstacle
+        o[k]); not independent of what the process computed before (`distance`)."""
+        import coal
+
+        if self._coal is None:
+            # the functors keep raw pointers to the geometries: hold those here
+            shapes = [s.shape.coal() for s in self.geometry.shapes]
+            solids = [o.coal() for o in self.obstacles]
+            self._coal = (shapes, solids, [[coal.ComputeDistance(a, b) for b in solids] for a in shapes],
+                          [coal.Transform3s(o.rotation, np.array(o.position)) for o in self.obstacles])
+        calls, tfo = self._coal[2:]
+        req, res, tf = coal.DistanceRequest(), coal.DistanceResult(), coal.Transform3s()
+        d = np.empty(e.size)
+        for k, (ek, sk, ok) in enumerate(zip(e.tolist(), s.tolist(), o.tolist())):
+            tf.setRotation(R[ek, sk])
+            tf.setTranslation(p[ek, sk])
+            res.clear()  # a result keeps the least distance it has seen
+            d[k] = calls[sk][ok](tf, tfo[ok], req, res)
+        return d
+
+
+def _pack(shapes) -> tuple[np.ndarray, np.ndarray]:
+    """Kind codes (m,) and sizes (m, 3) of shapes, as `smcarm.task.distance` takes them."""
+    packed = [shape.packed for shape in shapes]
+    return (np.array([k for k, _ in packed], dtype=np.int64),
+            np.array([size for _, size in packed], dtype=float).reshape(-1, 3))
 
 
 def _levers(geometry, q: np.ndarray) -> np.ndarray:
