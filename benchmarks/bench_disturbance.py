@@ -46,7 +46,7 @@ def per_run(repeat: int) -> None:
     times = {k: [] for k in kinds}
     for _ in range(repeat):
         for k in kinds:
-            wall, cpu, _ = _clock(lambda: scenarios[k].simulate("afstsmc"))
+            wall, cpu, _ = _clock(lambda sc=scenarios[k]: sc.simulate("afstsmc"))
             times[k].append((wall, cpu))
     print(f"1. per run (physical, AF-STSMC, 1 kHz RK4, 10 s), median of {repeat}")
     print(f"   {'disturbance':<12} {'wall ms':>8} {'CPU ms':>8} {'CPU / none':>11}")

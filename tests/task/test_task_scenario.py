@@ -122,7 +122,7 @@ def test_a_cycle_balances_its_energy():
     r = smcarm.experiment.run_one(sc, "ctc").result
     assert r.ok, r.message
     from smcarm.task.metrics import cycle_table
-    rows = cycle_table(sc.plan, r)
+    rows = cycle_table(sc.plan, r, sc.motors)
     assert len(rows) == 2
     t = r.t
     schedule = sc.plan.schedule
@@ -185,3 +185,41 @@ def test_plan_runs_on_the_output_grid_of_the_setting(tmp_path):
                        "simulation.output_every=10", "--controller", "ctc", "--trials", "2",
                        "--out", tmp_path / "plan", "--no-figures"])
     assert rc == 0, err
+
+
+def test_each_joints_share_of_a_cycle():
+    """Per joint: the work per cycle is ∫ τ_j dq_j dt with τ_j the motor's N kt i (here
+    by the trapezoid on the 1 kHz output samples, independent of the solver's running
+    integrals the table reads) and the supply energy ∫ V_j i_j dt; the joints' shares
+    add up to the arm's; the records (joints 1..n) are their means. The trapezoid on
+    samples 1 ms apart does not resolve the armature current within a step (L/R =
+    1.5 ms): it agrees to 1e-3 on the work and 5e-3 on the supply energy (measured
+    7e-4 and 2.5e-3); the copper loss ∫ R i² dt, most sensitive to it (1.3e-2), is
+    checked through the joints' sum only."""
+    sc = smcarm.load_scenario(PRESET, ["task.cycles=1"])
+    assert sc.motors is not None
+    r = smcarm.experiment.run_one(sc, "ctc").result
+    assert r.ok, r.message
+    from smcarm.task.metrics import cycle_table, task_records
+    rows = cycle_table(sc.plan, r, sc.motors)
+    assert len(rows) == 1
+    row, t = rows[0], r.t
+    sel = (t >= row["start"]) & (t <= row["start"] + row["duration"])
+    Nkt = np.broadcast_to(sc.motors.gear_ratio, (sc.n_joints,)) * \
+        np.broadcast_to(sc.motors.torque_constant, (sc.n_joints,))
+    torque = r.current * Nkt  # what the motors apply to the joints (not the command)
+    for j, joint in enumerate(row["joints"]):
+        work = np.trapezoid((torque[:, j] * r.dq[:, j])[sel], t[sel])
+        supply = np.trapezoid((r.voltage[:, j] * r.current[:, j])[sel], t[sel])
+        assert joint["work"] == pytest.approx(work, rel=1e-3, abs=1e-3), j
+        assert joint["supply_energy"] == pytest.approx(supply, rel=5e-3, abs=1e-3), j
+        assert joint["copper_loss"] > 0.0
+        assert joint["peak_power"] == pytest.approx(np.max(np.abs(torque[sel, j] * r.dq[sel, j])))
+    for key in ("work", "supply_energy", "copper_loss"):
+        assert sum(j[key] for j in row["joints"]) == pytest.approx(row[key], rel=1e-12)
+    assert sum(j["peak_power"] for j in row["joints"]) >= row["peak_power"] * (1 - 1e-12)
+    records = {(x["joint"], x["metric"]): x["value"] for x in task_records(sc, r)}
+    for j, joint in enumerate(row["joints"]):
+        assert records[(j + 1, "supply_energy_per_cycle")] == joint["supply_energy"]
+        assert records[(j + 1, "work_per_cycle")] == joint["work"]
+    assert records[(0, "supply_energy_per_cycle")] == row["supply_energy"]

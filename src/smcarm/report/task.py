@@ -47,7 +47,7 @@ def _ok(runs):
 
 def _records(scenario, run) -> dict:
     from smcarm.task.metrics import task_records
-    return {r["metric"]: r["value"] for r in task_records(scenario, run.result)}
+    return {r["metric"]: r["value"] for r in task_records(scenario, run.result) if r["joint"] == 0}
 
 
 def _nan(x):
@@ -96,7 +96,7 @@ def cycle_rows(scenario, runs) -> list[list]:
     motors = _motors(scenario)
     rows = []
     for run in _ok(runs):
-        for k, c in enumerate(cycle_table(scenario.plan, run.result)):
+        for k, c in enumerate(cycle_table(scenario.plan, run.result, scenario.motors)):
             row = [run.label if k == 0 else "", c["cycle"], c["duration"], c["work"]]
             if motors:
                 row += [c["supply_energy"], c["copper_loss"]]
@@ -105,6 +105,24 @@ def cycle_rows(scenario, runs) -> list[list]:
                 row.append(c["peak_supply_power"])
             rows.append(row)
     return rows
+
+
+def joint_energy_rows(scenario, runs) -> tuple[list[str], list[list]]:
+    """Headers and one row per completed run: each joint's energy per cycle (supply
+    energy with motors, else mechanical work; the mean over the cycles), then its
+    share of the arm's."""
+    from smcarm.task.metrics import cycle_table
+    key = "supply_energy" if _motors(scenario) else "work"
+    names = scenario.plant.joint_names
+    headers = ["controller", *(f"{name} (J)" for name in names)]
+    rows = []
+    for run in _ok(runs):
+        cycles = cycle_table(scenario.plan, run.result, scenario.motors)
+        if cycles:
+            per_joint = [float(np.mean([c["joints"][j][key] for c in cycles]))
+                         for j in range(len(names))]
+            rows.append([run.label, *per_joint])
+    return headers, rows
 
 
 def add_section(doc, scenario, runs, figures: dict, root: Path) -> None:
@@ -162,6 +180,10 @@ def add_section(doc, scenario, runs, figures: dict, root: Path) -> None:
         doc.table(headers, cycles, "Each completed cycle of each controller: work ∫τ·dq dt"
                   + (", supply energy ∫V i dt, copper loss ∫R i² dt" if motors else "")
                   + ", summed over the joints")
+        headers, rows = joint_energy_rows(scenario, runs)
+        doc.table(headers, rows, f"{'Supply energy' if motors else 'Work'} per cycle of each "
+                  f"joint (the mean over the cycles; records and sweep columns "
+                  f"{'supply_energy' if motors else 'work'}_per_cycle_J)")
     else:
         doc.p("No cycle completed inside the runs.")
     shown = [(stem, paths) for stem, paths in figures.items() if is_task_figure(Path(stem).name)]
@@ -240,7 +262,8 @@ def figure_jobs(scenario, runs, folder: Path, formats=("png",)) -> list[FigureJo
                                     "transient": scenario.metrics.transient, "title": name}},
                           tuple(formats), cost=len(ok)))
     motors = _motors(scenario)
-    energy = [[c["supply_energy"] if motors else c["work"] for c in cycle_table(plan, run.result)]
+    energy = [[c["supply_energy"] if motors else c["work"]
+               for c in cycle_table(plan, run.result, scenario.motors)]
               for run in ok]
     if any(energy):
         jobs.append(FigureJob(folder / "task_cycle_energy", _DRAW + "cycle_energy_figure", None,

@@ -111,6 +111,14 @@ class Motors:
         cols = {name: v.broadcast(name, getattr(self, name), n) for name in MOTOR_FIELDS}
         return [Motor(**{name: cols[name][j] for name in MOTOR_FIELDS}) for j in range(n)]
 
+    def joint_torque(self, current) -> np.ndarray:
+        """N kt i: the torque the motors apply to their joints (what the run's work
+        integral ∫ τ dq dt integrates; `smcarm.model.motor.joint_torque` in the
+        kernels), for currents of shape (..., n), N·m."""
+        current = np.asarray(current, dtype=float)
+        n = current.shape[-1]
+        return current * np.array([mj.gear_ratio * mj.torque_constant for mj in self.motors(n)])
+
     def reflected_inertia(self, n: int) -> np.ndarray:
         """N² J per joint, the armature the rotors add to the arm, kg·m²."""
         return np.array([m.reflected_inertia() for m in self.motors(n)])

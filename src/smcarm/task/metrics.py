@@ -17,9 +17,12 @@ obstacles along the run (mm; `run_clearance`); a run that reaches zero has statu
 
 Cycles: per cycle (`smcarm.task.plan.Plan.cycle_starts`), the mechanical work
 ∫ τ·dq dt, and with motors the energy drawn from the supply ∫ V i dt and the copper
-loss ∫ R i² dt, summed over joints -- from the solver's running integrals, read at
-the cycle boundaries by linear interpolation between output samples -- and the peak
-mechanical power max Σ τ_j dq_j (and peak supply power Σ V_j i_j with motors).
+loss ∫ R i² dt, for the arm (summed over joints, joint 0 of the records) and for each
+joint (joints 1..n) -- from the solver's running integrals, read at the cycle
+boundaries by linear interpolation between output samples -- and the peak mechanical
+power max |Σ τ_j dq_j| (per joint max |τ_j dq_j|; peak supply power Σ V_j i_j with
+motors). τ is the torque the joints receive: the command without motors, the motors'
+N kt i with them, as in the work integral.
 """
 
 from __future__ import annotations
@@ -104,32 +107,52 @@ def _at(t, y, times) -> np.ndarray:
     return np.stack([np.interp(times, t, y[:, k]) for k in range(y.shape[1])], axis=1)
 
 
-def cycle_table(plan, result) -> list[dict]:
+#: What `cycle_table` gives per cycle, for the arm and (``joints``) for each joint.
+CYCLE_QUANTITIES = ("work", "supply_energy", "copper_loss", "peak_power", "peak_supply_power")
+
+
+def cycle_table(plan, result, motors) -> list[dict]:
     """One row per completed cycle: cycle, start, duration (s), work, supply_energy,
-    copper_loss (J; None without motors), peak_power, peak_supply_power (W)."""
+    copper_loss (J; None without motors), peak_power, peak_supply_power (W) of the
+    whole arm, and ``joints``: the same five for each joint (a list of n dicts; a
+    joint's peak power is its own, |tau_j dq_j|, so the arm's is at most their sum).
+    ``motors``: the run's `smcarm.Motors` or None; with motors the joint torque is
+    the motors' N kt i, as in the work integral, not the controller's command."""
     t = result.t
     n = result.n_joints
     k = QUAD.index("work")
-    work = result.integrals[:, k * n:(k + 1) * n].sum(axis=1)
+    work = result.integrals[:, k * n:(k + 1) * n]
     starts = plan.cycle_starts
     done = starts[starts <= t[-1] + 1e-9]
-    W = _at(t, work, done)[:, 0]
-    E = C = None
+    W = _at(t, work.sum(axis=1), done)[:, 0]
+    Wj = _at(t, work, done)
+    E = C = Ej = Cj = None
     if result.supply_energy is not None:
         E = _at(t, result.supply_energy.sum(axis=1), done)[:, 0]
         C = _at(t, result.copper_loss.sum(axis=1), done)[:, 0]
-    power = np.sum(result.tau * result.dq, axis=1)
-    supply = None if result.voltage is None else np.sum(result.voltage * result.current, axis=1)
+        Ej, Cj = _at(t, result.supply_energy, done), _at(t, result.copper_loss, done)
+    tau = result.tau if motors is None else motors.joint_torque(result.current)
+    joint_power = tau * result.dq
+    power = np.sum(joint_power, axis=1)
+    joint_supply = None if result.voltage is None else result.voltage * result.current
+    supply = None if joint_supply is None else np.sum(joint_supply, axis=1)
     rows = []
     for c in range(len(done) - 1):
         sel = (t >= done[c]) & (t <= done[c + 1])
+        joints = [{"work": float(Wj[c + 1, j] - Wj[c, j]),
+                   "supply_energy": None if Ej is None else float(Ej[c + 1, j] - Ej[c, j]),
+                   "copper_loss": None if Cj is None else float(Cj[c + 1, j] - Cj[c, j]),
+                   "peak_power": float(np.max(np.abs(joint_power[sel, j]))),
+                   "peak_supply_power": None if joint_supply is None else
+                   float(np.max(joint_supply[sel, j]))} for j in range(n)]
         rows.append({"cycle": c + 1, "start": float(done[c]),
                      "duration": float(done[c + 1] - done[c]),
                      "work": float(W[c + 1] - W[c]),
                      "supply_energy": None if E is None else float(E[c + 1] - E[c]),
                      "copper_loss": None if C is None else float(C[c + 1] - C[c]),
                      "peak_power": float(np.max(np.abs(power[sel]))),
-                     "peak_supply_power": None if supply is None else float(np.max(supply[sel]))})
+                     "peak_supply_power": None if supply is None else float(np.max(supply[sel])),
+                     "joints": joints})
     return rows
 
 
@@ -164,6 +187,21 @@ def event_table(arm, plan, result, position_mm=None) -> list[dict]:
     return rows
 
 
+def _cycle_records(joint: int, rows: list[dict]) -> list[dict]:
+    """The per-cycle quantities of one joint (0: the arm) over the cycles: energies as
+    their mean per cycle, powers as their peak."""
+    def record(metric, value):
+        return {"joint": joint, "metric": metric, "grid": "dense", "value": float(value)}
+
+    out = [record("work_per_cycle", np.mean([r["work"] for r in rows])),
+           record("peak_power", max(r["peak_power"] for r in rows))]
+    if rows[0]["supply_energy"] is not None:
+        out += [record("supply_energy_per_cycle", np.mean([r["supply_energy"] for r in rows])),
+                record("copper_loss_per_cycle", np.mean([r["copper_loss"] for r in rows])),
+                record("peak_supply_power", max(r["peak_supply_power"] for r in rows))]
+    return out
+
+
 def task_records(scenario, result) -> list[dict]:
     """Task metrics of a completed run as {"joint", "metric", "grid", "value"}
     records (joint 0: the tool or the whole arm), beside the joint metrics."""
@@ -190,19 +228,16 @@ def task_records(scenario, result) -> list[dict]:
     if scenario.task.obstacles:
         add("min_clearance", 1e3 * run_clearance(scenario.plant, scenario.task.obstacles,
                                                  result).minimum)
-    cycles = cycle_table(plan, result)
+    cycles = cycle_table(plan, result, scenario.motors)
     if cycles:
         add("cycle_time", np.mean([c["duration"] for c in cycles]))
-        add("work_per_cycle", np.mean([c["work"] for c in cycles]))
-        add("peak_power", max(c["peak_power"] for c in cycles))
-        if cycles[0]["supply_energy"] is not None:
-            add("supply_energy_per_cycle", np.mean([c["supply_energy"] for c in cycles]))
-            add("copper_loss_per_cycle", np.mean([c["copper_loss"] for c in cycles]))
-            add("peak_supply_power", max(c["peak_supply_power"] for c in cycles))
+        out += _cycle_records(0, cycles)
     events = event_table(scenario.plant, plan, result, position)
     for action in ("pick", "place"):
         rows = [e for e in events if e["action"] == action]
         if rows:
             add(f"{action}_peak_error", max(e["peak_error"] for e in rows))
             add(f"{action}_settling_time", max(e["settling_time"] for e in rows))
+    for j in range(result.n_joints if cycles else 0):  # each joint's share of the cycle
+        out += _cycle_records(j + 1, [c["joints"][j] for c in cycles])
     return out

@@ -41,8 +41,8 @@ from smcarm.task.plan import assemble, run_length
 BATCH = 10
 
 
-def _energy(result, plan) -> float:
-    rows = cycle_table(plan, result)
+def _energy(result, plan, motors) -> float:
+    rows = cycle_table(plan, result, motors)
     if not rows:
         return math.nan
     if rows[0]["supply_energy"] is not None:
@@ -94,7 +94,7 @@ class Evaluator:
         for p, stretch, result in zip(plans, stretches, simulate_inputs(runs)):
             ok = result.ok
             out.append({"stretch": [float(x) for x in stretch], "cycle_time": p.cycle_time,
-                        "energy": _energy(result, p) if result.completed else math.nan,
+                        "energy": _energy(result, p, sc.motors) if result.completed else math.nan,
                         "status": result.status, "feasible": bool(ok)})
         return out
 
