@@ -223,3 +223,17 @@ def test_each_joints_share_of_a_cycle():
         assert records[(j + 1, "supply_energy_per_cycle")] == joint["supply_energy"]
         assert records[(j + 1, "work_per_cycle")] == joint["work"]
     assert records[(0, "supply_energy_per_cycle")] == row["supply_energy"]
+
+
+def test_a_runs_least_clearance_is_that_of_every_output_sample():
+    """The metric evaluates a grid and refines wherever the shapes' travel allows a
+    closer sample; its minimum is the least over every output sample, to the bit."""
+    from smcarm.task.metrics import run_clearance
+    from smcarm.task.obstacles import clearance
+    sc = smcarm.load_scenario(PRESET, ["task.cycles=1"])
+    r = smcarm.experiment.run_one(sc, "ctc").result
+    assert r.ok, r.message
+    every = clearance(sc.plant, sc.task.obstacles, r.q, stride=1)
+    run = run_clearance(sc.plant, sc.task.obstacles, r)
+    assert run.minimum == every.minimum
+    assert run.samples.size < r.t.size / 4  # not every sample: the grid and its refinement

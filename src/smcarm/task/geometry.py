@@ -53,6 +53,7 @@ T_{-1} = identity, and the tip T_n = T_{n-1} (tip_rotation, tip_translation).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -411,7 +412,22 @@ def arm_geometry(arm, *, radius: float = DEFAULT_RADIUS) -> ArmGeometry:
     if path is None:
         chain = _kinematic_chain(arm)
         return _planar_geometry(chain, radius)
-    return _urdf_geometry(path, arm.chain, radius)
+    # the URDF read once per file version and kinematic chain (a run's checks and its
+    # report ask for it again; a payload changes the chain's inertia, not its shapes)
+    st = path.stat()
+    c = arm.chain
+    key = (str(path.resolve()), st.st_mtime_ns, st.st_size, radius, c.base, c.tip,
+           c.joint_names, c.joint_types, *(np.asarray(a).tobytes() for a in (
+               c.rotations, c.translations, c.tip_rotation, c.tip_translation)))
+    geometry = _URDF_GEOMETRY.get(key)
+    if geometry is None:
+        if len(_URDF_GEOMETRY) >= 32:
+            _URDF_GEOMETRY.pop(next(iter(_URDF_GEOMETRY)))
+        geometry = _URDF_GEOMETRY[key] = _urdf_geometry(path, c, radius)
+    return geometry if geometry.chain is c else dataclasses.replace(geometry, chain=c)
+
+
+_URDF_GEOMETRY: dict[tuple, "ArmGeometry"] = {}
 
 
 def _urdf_path(arm) -> Path | None:
@@ -427,7 +443,6 @@ def _kinematic_chain(arm):
     """The chain of a planar arm, whatever its dynamics model (kinematics only)."""
     if arm.chain is not None:
         return arm.chain
-    import dataclasses
     return dataclasses.replace(arm, model="physical", armature=0.0).as_chain()
 
 

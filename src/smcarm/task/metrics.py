@@ -77,13 +77,14 @@ def _tool_errors(arm, result) -> tuple[np.ndarray, np.ndarray]:
 
 def run_clearance(arm, obstacles, result):
     """The arm's clearance from ``obstacles`` along the run
-    (`smcarm.task.obstacles.clearance`: every 10th output sample, refined wherever the
-    points' travel allows a closer one, so the minimum is exact on the output samples),
-    computed once per result."""
+    (`smcarm.task.obstacles.clearance`: every 20th output sample, refined wherever the
+    points' travel allows a closer one -- tolerance 0 -- so the minimum is exact on the
+    output samples, as if every one were evaluated), computed once per result."""
     from smcarm.task.obstacles import clearance
     cache = result._metrics
     if "clearance" not in cache:
-        cache["clearance"] = clearance(arm, obstacles, result.q, stride=10, t=result.t)
+        cache["clearance"] = clearance(arm, obstacles, result.q, stride=20, tolerance=0.0,
+                                       t=result.t)
     return cache["clearance"]
 
 
