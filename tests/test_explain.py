@@ -7,20 +7,20 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from smcarm import explain, thesis
-from smcarm.explain import KINDS, TOL
+from smcarm.thesis import explain, explain_report, reproduce
+from smcarm.thesis.explain import KINDS, TOL
+from smcarm.thesis.tables import CONTROLLERS, INDICES, TABLES
 
 DEG = 180 / math.pi
 #: degrees: IAE, ITAE scale by 180/pi, ISE, ITSE by its square (written out, not taken
 #: from the module under test)
 UNIT = {"IAE": DEG, "ITAE": DEG, "ISE": DEG ** 2, "ITSE": DEG ** 2}
 
-C, M = thesis.CONTROLLERS, thesis.INDICES
+C, M = CONTROLLERS, INDICES
 SCENARIOS = ("A", "B")
 CELLS = [(c, j, m) for j in (1, 2) for c in C for m in M]
 
@@ -258,33 +258,32 @@ def check_file(path, tables):
 def test_explanations_json(recs, tmp_path):
     tables = plant_column(random_tables(), recs, "unit", "afsmc", 2)
     ex = explain.explain(recs, tables, n_null=5)
-    path = explain.write(SimpleNamespace(explanations=ex), tmp_path)
+    path = explain.write(ex, tmp_path)
     assert path == tmp_path / "explanations.json"
     data = check_file(path, tables)
     assert {r["hypothesis"]["kind"] for r in data if r["controller"] == "afsmc" and r["joint"] == 2} \
         == {"unit"}
     assert not list(tmp_path.glob(".*.tmp"))
-    md = explain.markdown_section(ex)
-    assert f"\n## {explain.TITLE}\n" in md and "AF-SMC link 2" in md
+    md = explain_report.markdown_section(ex)
+    assert f"\n## {explain_report.TITLE}\n" in md and "AF-SMC link 2" in md
 
 
 # -- the extra runs ------------------------------------------------------------------------
 
 def test_extra_jobs_change_only_the_gains():
-    from smcarm.reproduce import _reading_jobs
     from smcarm.scenario.schema import load
 
     scenarios = {n: load(n) for n in ("thesis-code", "thesis-corrected", "physical")}
-    jobs = explain.extra_jobs(scenarios, _reading_jobs(scenarios).values())
+    jobs = reproduce.extra_jobs(scenarios, reproduce._reading_jobs(scenarios).values())
     assert jobs
     assert not any(k.startswith("thesis-corrected") for k in jobs)  # the reproduction runs those
     for _key, (sc, label, settings, name) in jobs.items():
         main = scenarios[sc.name].controllers[label]
         ctrl = sc.controllers[label]
         assert settings is None and label in ("stsmc", "afstsmc")
-        assert explain.gains_of(ctrl) != explain.gains_of(main)
-        assert dataclasses.replace(ctrl, **explain.gains_of(main)) == main  # quirks, basis kept
-        assert explain.gain_name(ctrl) == name
+        assert reproduce.gains_of(ctrl) != reproduce.gains_of(main)
+        assert dataclasses.replace(ctrl, **reproduce.gains_of(main)) == main  # quirks, basis kept
+        assert reproduce.gain_name(ctrl) == name
     names = {k for k in jobs if k.startswith("thesis-code afstsmc")}
     assert names == {"thesis-code afstsmc table-5.3", "thesis-code afstsmc table-5.3-code-reading"}
 
@@ -293,17 +292,16 @@ def test_extra_jobs_change_only_the_gains():
 
 @pytest.mark.slow
 def test_real_reproduction_is_consistent_with_metrics_json(tmp_path):
-    from smcarm.report.reproduction import write_outputs
-    from smcarm.reproduce import reproduce
+    from smcarm.thesis.report import write_outputs
 
-    rep = reproduce()
+    rep = reproduce.reproduce()
     write_outputs(rep, tmp_path, figures=False)
-    data = check_file(tmp_path / "explanations.json", thesis.TABLES)
+    data = check_file(tmp_path / "explanations.json", TABLES)
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     main = {(r["scenario"], r["controller"], r["metric"], r["joint"], r["grid"]): r["value"]
             for r in metrics if r["label"] == r["controller"]}
     cands = {(r["scenario"], r["controller"], r["setting"], r["gains"], r["metric"], r["joint"],
-              r["grid"]): r["value"] for r in explain.candidate_records(rep)}
+              r["grid"]): r["value"] for r in reproduce.candidate_records(rep)}
     for r in data:
         h = r["hypothesis"]
         if r["ours"] is None:
@@ -319,8 +317,8 @@ def test_real_reproduction_is_consistent_with_metrics_json(tmp_path):
         assert ap["ours"] == pytest.approx(main[(ap["scenario"], r["controller"], r["metric"],
                                                  r["joint"], "0.05")], rel=1e-12)
     report = (tmp_path / "report.md").read_text()
-    assert f"# {explain.TITLE}" in report
-    assert explain.summary_line(rep.explanations) in report
+    assert f"# {explain_report.TITLE}" in report
+    assert explain_report.summary_line(rep.explanations) in report
     assert math.isfinite(rep.explanations.baseline["shuffled"]["mean_cells"])
 
 

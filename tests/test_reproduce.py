@@ -13,11 +13,13 @@ import re
 import numpy as np
 import pytest
 
-from smcarm import cli, thesis
+from smcarm import cli
 from smcarm.control.registry import CONTROLLERS
-from smcarm.report.reproduction import RECORD_KEYS, write_outputs
-from smcarm.reproduce import (CONVERGED_PAIR, CONVERGED_RTOL, Reproduction, chatter_span, claims,
-                              nearest_matches, reproduce, table_consistency)
+from smcarm.report.summary import RECORD_KEYS
+from smcarm.thesis import tables as thesis_tables
+from smcarm.thesis.claims import chatter_span, claims, nearest_matches, table_consistency
+from smcarm.thesis.report import write_outputs
+from smcarm.thesis.reproduce import CONVERGED_PAIR, CONVERGED_RTOL, Reproduction, reproduce
 from smcarm.scenario import preset_names
 
 PRESET = "thesis-corrected"
@@ -115,7 +117,7 @@ def test_chattering_claim_evidence_quotes_the_numbers(rep):
 
 def test_lowest_iae_claim_follows_the_indices(rep):
     for j in (1, 2):
-        iae = {c: result(rep, c).metric("IAE", j) for c in thesis.CONTROLLERS}
+        iae = {c: result(rep, c).metric("IAE", j) for c in thesis_tables.CONTROLLERS}
         assert verdict(rep, "lowest IAE", f"link {j}") == (min(iae, key=iae.get) == "afstsmc")
         others = [v for c, v in iae.items() if c != "afstsmc"]
         ints = result(rep, "afstsmc").integrals
@@ -136,30 +138,30 @@ def test_friction_claim_follows_the_estimate(rep):
 
 def test_error_bound_claims_follow_the_errors_and_the_thesis_bounds(rep, monkeypatch):
     r = result(rep, "afstsmc")
-    bound = thesis.POSITION_ERROR_BOUND
+    bound = thesis_tables.POSITION_ERROR_BOUND
     for offset, expected in ((0.5 * bound, True), (2.0 * bound, False)):
         changed = with_result(rep, "afstsmc", q=r.qd + offset)
         for j in (1, 2):
             assert verdict(changed, "position error stays below", f"link {j}") is expected
     for j in (1, 2):
-        vb = thesis.VELOCITY_ERROR_BOUND[j]
+        vb = thesis_tables.VELOCITY_ERROR_BOUND[j]
         for offset, expected in ((0.5 * vb, True), (1.5 * vb, False)):
             dq = r.dq.copy()
             dq[:, j - 1] = r.dqd[:, j - 1] + offset
             changed = with_result(rep, "afstsmc", dq=dq)
             assert verdict(changed, "velocity error stays below", f"(link {j})") is expected
-    # the bound is read from thesis.py, not written into the claim
+    # the bound is read from smcarm.thesis.tables, not written into the claim
     peak = float(np.max(np.abs(r.e[:, 0])))
-    monkeypatch.setattr(thesis, "POSITION_ERROR_BOUND", 2 * peak)
+    monkeypatch.setattr(thesis_tables, "POSITION_ERROR_BOUND", 2 * peak)
     assert verdict(rep, "position error stays below", "link 1") is True
-    monkeypatch.setattr(thesis, "POSITION_ERROR_BOUND", 0.5 * peak)
+    monkeypatch.setattr(thesis_tables, "POSITION_ERROR_BOUND", 0.5 * peak)
     assert verdict(rep, "position error stays below", "link 1") is False
 
 
 def test_chatter_span_claim_follows_the_torque(rep):
     r = result(rep, "afstsmc")
     for j in (1, 2):
-        claimed = thesis.CHATTER_SPAN[j]
+        claimed = thesis_tables.CHATTER_SPAN[j]
         for end, expected in ((claimed, True), (4 * claimed, False)):
             tau = r.tau.copy()
             tau[:, j - 1] = chattering(r.t, end, base=5 * np.sin(r.t))
@@ -170,10 +172,10 @@ def test_chatter_span_claim_follows_the_torque(rep):
 def test_table_iae_claim_compares_with_the_printed_value(rep, monkeypatch):
     for j in (1, 2):
         ours = result(rep, "afstsmc").metric("IAE", j, "0.05")
-        printed = thesis.TABLES[j]["afstsmc"]["IAE"]
+        printed = thesis_tables.TABLES[j]["afstsmc"]["IAE"]
         assert verdict(rep, f"Table 5.{4 + j}") == (abs(ours / printed - 1) <= 0.1)
         for printed, expected in ((ours * 1.05, True), (ours * 1.5, False), (ours / 1.5, False)):
-            monkeypatch.setitem(thesis.TABLES[j]["afstsmc"], "IAE", printed)
+            monkeypatch.setitem(thesis_tables.TABLES[j]["afstsmc"], "IAE", printed)
             assert verdict(rep, f"Table 5.{4 + j}") is expected
 
 
@@ -181,7 +183,7 @@ def test_table_iae_claim_from_a_constant_error(rep):
     # a constant error c over [0, T] has IAE = c T exactly, on any grid
     r = result(rep, "afstsmc")
     for j in (1, 2):
-        printed = thesis.TABLES[j]["afstsmc"]["IAE"]
+        printed = thesis_tables.TABLES[j]["afstsmc"]["IAE"]
         for c, expected in ((printed / T_FINAL, True), (2 * printed / T_FINAL, False)):
             q = r.q.copy()
             q[:, j - 1] = r.qd[:, j - 1] + c
@@ -226,24 +228,24 @@ CONSISTENT = {"IAE": 1.0, "ITAE": 2.0, "ISE": 0.005, "ITSE": 0.01}
 
 
 def consistent_tables():
-    return {j: {c: dict(CONSISTENT) for c in thesis.CONTROLLERS} for j in (1, 2)}
+    return {j: {c: dict(CONSISTENT) for c in thesis_tables.CONTROLLERS} for j in (1, 2)}
 
 
 def test_table_consistency_derives_from_the_printed_tables():
     rows = table_consistency()
-    assert len(rows) == 2 * len(thesis.CONTROLLERS)
+    assert len(rows) == 2 * len(thesis_tables.CONTROLLERS)
     for row in rows:
-        printed = thesis.TABLES[row["joint"]][row["controller"]]
+        printed = thesis_tables.TABLES[row["joint"]][row["controller"]]
         assert row["implied_peak"] == printed["ISE"] / printed["IAE"]
         assert row["mean_time"] == printed["ITAE"] / printed["IAE"]
         # the text's bound on the proposed controller's error against what ISE/IAE implies
         if row["controller"] == "afstsmc":
-            implied = printed["ISE"] / printed["IAE"] > thesis.POSITION_ERROR_BOUND
+            implied = printed["ISE"] / printed["IAE"] > thesis_tables.POSITION_ERROR_BOUND
             assert any("|e|" in p for p in row["problems"]) == implied
 
 
 def test_consistent_tables_have_no_problems(monkeypatch):
-    monkeypatch.setattr(thesis, "TABLES", consistent_tables())
+    monkeypatch.setattr(thesis_tables, "TABLES", consistent_tables())
     assert all(row["problems"] == [] for row in table_consistency())
 
 
@@ -255,7 +257,7 @@ def test_consistent_tables_have_no_problems(monkeypatch):
 def test_each_inconsistency_is_flagged(monkeypatch, change, needle):
     tables = consistent_tables()
     tables[2]["afstsmc"].update(change)
-    monkeypatch.setattr(thesis, "TABLES", tables)
+    monkeypatch.setattr(thesis_tables, "TABLES", tables)
     flagged = [(r["joint"], r["controller"]) for r in table_consistency() if r["problems"]]
     assert flagged == [(2, "afstsmc")]
     (row,) = [r for r in table_consistency() if r["problems"]]
@@ -265,30 +267,30 @@ def test_each_inconsistency_is_flagged(monkeypatch, change, needle):
 def test_peak_bound_applies_to_the_proposed_controller_only(monkeypatch):
     tables = consistent_tables()
     tables[1]["smc"]["ISE"] = 0.05
-    monkeypatch.setattr(thesis, "TABLES", tables)
+    monkeypatch.setattr(thesis_tables, "TABLES", tables)
     assert all(r["problems"] == [] for r in table_consistency())
 
 
 def test_itse_inconsistency_names_itse(monkeypatch):
     tables = consistent_tables()
     tables[1]["afstsmc"]["ITSE"] = 11 * CONSISTENT["ISE"]
-    monkeypatch.setattr(thesis, "TABLES", tables)
+    monkeypatch.setattr(thesis_tables, "TABLES", tables)
     (row,) = [r for r in table_consistency() if r["problems"]]
     assert any("ITSE" in p for p in row["problems"]), row["problems"]
 
 
 def test_horizon_bound_reads_the_thesis_horizon(monkeypatch):
     tables = consistent_tables()
-    monkeypatch.setattr(thesis, "TABLES", tables)
+    monkeypatch.setattr(thesis_tables, "TABLES", tables)
     ratio = CONSISTENT["ITAE"] / CONSISTENT["IAE"]
-    monkeypatch.setattr(thesis, "HORIZON", 0.5 * ratio)  # mean time beyond the horizon
+    monkeypatch.setattr(thesis_tables, "HORIZON", 0.5 * ratio)  # mean time beyond the horizon
     assert all(r["problems"] for r in table_consistency())
 
 
 # -- nearest matches -----------------------------------------------------------------------
 
 def test_nearest_matches_picks_the_closest_of_our_numbers(rep, monkeypatch):
-    printed = thesis.TABLES[1]["afstsmc"]["IAE"]
+    printed = thesis_tables.TABLES[1]["afstsmc"]["IAE"]
     recs = [
         {"scenario": "a", "controller": "afstsmc", "label": "afstsmc", "joint": 1, "metric": "IAE",
          "grid": "dense", "value": printed * 3.0},
@@ -309,14 +311,14 @@ def test_nearest_matches_picks_the_closest_of_our_numbers(rep, monkeypatch):
     assert m["printed"] == printed
     assert m["ratio"] == pytest.approx(1 / 1.2)
     (m2,) = [x for x in matches if x["joint"] == 2]
-    assert m2["value"] == printed and m2["printed"] == thesis.TABLES[2]["afstsmc"]["IAE"]
+    assert m2["value"] == printed and m2["printed"] == thesis_tables.TABLES[2]["afstsmc"]["IAE"]
 
 
 def test_nearest_matches_covers_every_printed_value_we_computed(rep):
     matches = nearest_matches(rep)
-    assert len(matches) == 2 * len(thesis.CONTROLLERS) * len(thesis.INDICES)
+    assert len(matches) == 2 * len(thesis_tables.CONTROLLERS) * len(thesis_tables.INDICES)
     for m in matches:
-        assert m["printed"] == thesis.TABLES[m["joint"]][m["controller"]][m["metric"]]
+        assert m["printed"] == thesis_tables.TABLES[m["joint"]][m["controller"]][m["metric"]]
         assert m["ratio"] == pytest.approx(m["value"] / m["printed"])
 
 

@@ -42,9 +42,9 @@ _EXPORTS = {
 
 #: Subpackages and modules reachable as attributes (``smcarm.scenario.SETTINGS``,
 #: ``smcarm.metrics.chatter``), imported on first use like the names above.
-_SUBMODULES = ("backends", "control", "deploy", "estimation", "experiment", "explain",
-               "metrics", "model", "report", "reproduce", "scenario", "simulation", "store",
-               "study", "thesis", "validate")
+_SUBMODULES = ("backends", "control", "deploy", "estimation", "experiment", "metrics",
+               "model", "report", "scenario", "simulation", "store", "study", "thesis",
+               "validate")
 
 __all__ = sorted(_EXPORTS)
 __version__ = "0.1.0"

@@ -358,7 +358,6 @@ def _write_run_outputs(sc, runs, folder, paths, writer, progress, *, formats, an
                        command, elapsed, notes):
     from smcarm._io import atomic_text
     from smcarm.report import summary
-    from smcarm.report.reproduction import records_csv
     from smcarm.scenario import to_toml
     from smcarm.simulation.result import finite_json
 
@@ -366,7 +365,7 @@ def _write_run_outputs(sc, runs, folder, paths, writer, progress, *, formats, an
     print(summary.results_text(sc, runs), flush=True)  # results first
     records = [r for run in runs for r in run.records()]
     atomic_text(out / "metrics.json", json.dumps(finite_json(records), indent=1, allow_nan=False))
-    atomic_text(out / "metrics.csv", records_csv(records))
+    atomic_text(out / "metrics.csv", summary.records_csv(records))
     atomic_text(out / "scenario.toml", to_toml(sc))
     for run in runs:
         if exports:
@@ -405,9 +404,9 @@ def _clear_figures(folder, jobs):
 def cmd_reproduce(args) -> int:
     from smcarm import __version__, store
     from smcarm.report import summary
-    from smcarm import thesis
-    from smcarm.report.reproduction import preset_figure_jobs, write_outputs
-    from smcarm.reproduce import DEFAULT_PRESETS, plan_reproduction, run_plan
+    from smcarm.thesis import tables
+    from smcarm.thesis.report import preset_figure_jobs, write_outputs
+    from smcarm.thesis.reproduce import DEFAULT_PRESETS, plan_reproduction, run_plan
 
     presets = tuple(args.presets) or DEFAULT_PRESETS
     from smcarm.study.spec import MAX_DESIGN
@@ -450,7 +449,7 @@ def cmd_reproduce(args) -> int:
                 name = run.scenario.name
                 with lock:
                     finished[name][run.label] = run
-                    done = set(finished[name]) >= set(thesis.CONTROLLERS) & set(
+                    done = set(finished[name]) >= set(tables.CONTROLLERS) & set(
                         plan.scenarios[name].controllers)
                     runs = dict(finished[name]) if done else None
                 if runs is not None and writer is not None:
@@ -491,10 +490,11 @@ def cmd_reproduce(args) -> int:
         finally:
             if writer is not None:
                 writer.close()
-        if args.robustness:  # the same machinery as smcarm sweep; its section from smcarm.study
-            from smcarm.study import robustness as rb
+        if args.robustness:  # the same machinery as smcarm sweep
+            from smcarm.thesis import robustness as rb
+            from smcarm.thesis.report import append_robustness
             found = rb.robustness(presets, args.robustness, args.overrides, out / "robustness")
-            rb.append_section(found, args.robustness, paths["report.md"], paths["report.html"])
+            append_robustness(found, args.robustness, paths["report.md"], paths["report.html"])
             print(f"robustness ({args.robustness} samples): {rb.headline(found)}")
     print(f"report: {paths['report.html']} (and {paths['report.md'].name})")
     # a thesis preset that diverges is a finding the report shows, not a failure

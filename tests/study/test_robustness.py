@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from smcarm.study import robustness as rb
+from smcarm.thesis import robustness as rb
 from study_helpers import SHORT, call
 
 

@@ -8,12 +8,17 @@ number of joints. Every number is read from the runs' metric records
 
 from __future__ import annotations
 
+import csv
+import io
 import platform
 from pathlib import Path
 
 from smcarm import __version__
 from smcarm.report.document import Document, fmt
 from smcarm.report.writer import FigureJob
+
+#: The columns of ``metrics.csv`` (`records_csv`): run, compare and reproduce write it.
+RECORD_KEYS = ("scenario", "controller", "label", "setting", "joint", "metric", "grid", "value")
 
 #: The indices of the per-joint tables: (metric, grid, column header, unit).
 COLUMNS = (
@@ -310,3 +315,12 @@ def build(scenario, runs, figures: dict[Path, list[Path]], root: Path, *, comman
         "figures/: one figure per quantity, every controller in it, one panel per joint"
         + ("; task_*: the task's figures" if getattr(scenario, "plan", None) is not None else "")])
     return doc
+
+
+def records_csv(records) -> str:
+    """Metric records (`smcarm.experiment.Run.records`) as ``metrics.csv``."""
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=RECORD_KEYS, extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    w.writerows(records)
+    return buf.getvalue()

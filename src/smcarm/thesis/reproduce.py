@@ -1,22 +1,23 @@
-"""The thesis reproduction: runs, convergence study, quirk effects, claims, checks.
+"""The thesis reproduction: the presets' runs, the convergence study, the quirk and
+gain-reading variants, and the runs and records the explanation search needs.
 
-Everything the report shows is computed here from simulations; the report layer
-only renders it. Claims are decided from the numbers, never written in.
+Everything the report (`smcarm.thesis.report`) shows is computed here and in
+`smcarm.thesis.claims` and `smcarm.thesis.explain` from simulations; the report only
+renders it. Claims are decided from the numbers, never written in.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from dataclasses import dataclass, field
 
-import numpy as np
-
-from smcarm import explain, thesis
 from smcarm.experiment import Job, Progress, Run, plan, run_many
 from smcarm.scenario.schema import SETTINGS, Scenario, ScenarioError, load
 from smcarm.simulation.settings import Continuous, Sampled
+from smcarm.thesis import explain
+from smcarm.thesis.claims import Claim, claims
+from smcarm.thesis.tables import CONTROLLERS
 
 DEFAULT_PRESETS = ("thesis-code", "thesis-corrected", "physical")
 
@@ -32,6 +33,11 @@ CONVERGENCE = {
 #: Settings expected to end a run early: status and why (the progress line says so).
 EXPECTED = {"rtol 1e-6": ("step-budget", "a 20 000-step budget at tight tolerance shows where "
                                          "the step collapses")}
+#: The convergence study's ode45 setting: the explanation search may read a printed
+#: value as this setting's number instead of the preset's own.
+ODE45 = "ode45"
+#: The gains a gain reading changes (the named gain sets of the super-twisting laws).
+GAIN_KEYS = ("c", "K", "k_sqrt", "k_int")
 #: Two settings whose indices must agree for a number to count as converged.
 CONVERGED_PAIR = ("sampled 10 kHz", "sampled 100 kHz")
 CONVERGED_RTOL = 0.01
@@ -45,14 +51,6 @@ QUIRK_TEXT = {
 
 
 @dataclass
-class Claim:
-    preset: str
-    text: str
-    supported: bool | None
-    evidence: str
-
-
-@dataclass
 class Reproduction:
     presets: tuple[str, ...]
     scenarios: dict[str, Scenario]
@@ -63,7 +61,7 @@ class Reproduction:
     claims: list[Claim] = field(default_factory=list)
     elapsed: float = 0.0
     explain_runs: dict[str, Run] = field(default_factory=dict)  # the other gain readings
-    explanations: explain.Explanation | None = None
+    explanations: explain.Explanation | None = None  # see `explanation`
 
     def records(self) -> list[dict]:
         return [r for run in self.runs.values() for r in run.records()]
@@ -129,7 +127,7 @@ def plan_reproduction(presets=DEFAULT_PRESETS, overrides=(), convergence: bool =
     for key, job in reading_jobs.items():
         jobs.append(job)
         keys.append(("reading", key, None, None))
-    for key, job in (explain.extra_jobs(scenarios, reading_jobs.values()) if convergence else {}).items():
+    for key, job in (extra_jobs(scenarios, reading_jobs.values()) if convergence else {}).items():
         jobs.append(job)
         keys.append(("explain", key, None, None))
     planned = [plan(*job) for job in jobs]
@@ -170,7 +168,7 @@ def run_plan(p: Plan, progress: Progress | None = None, on_done=None, reuse=None
     rep = Reproduction(tuple(presets), scenarios, runs, conv, quirks, readings, explain_runs=extra)
     rep.claims = [c for name in presets for c in claims(rep, name)]
     rep.elapsed = time.perf_counter() - start
-    rep.explanations = explain.explain(explain.candidate_records(rep))
+    rep.explanations = explain.explain(candidate_records(rep))
     return rep
 
 
@@ -223,141 +221,91 @@ def _close(a, b, rtol) -> bool:
     return abs(a - b) <= rtol * max(abs(a), abs(b), 1e-300)
 
 
-# -- measures used by the claims ----------------------------------------------------------
+# -- the explanation search's runs and records ------------------------------------------------------------------
 
-def chatter_span(t, tau, window: float = 0.01, level: float = 0.01) -> float:
-    """End of the last window (``window`` s) in which tau varies more than a
-    monotone signal could: total variation minus net change above ``level`` times
-    the torque's range. 0 if it never chatters."""
-    t, tau = np.asarray(t), np.asarray(tau)
-    dt = t[1] - t[0]
-    n = max(2, int(round(window / dt)))
-    span = np.ptp(tau)
-    if span == 0:
-        return 0.0
-    last = 0.0
-    steps = np.abs(np.diff(tau))
-    for start in range(0, len(tau) - n, n):
-        seg = slice(start, start + n)
-        excess = steps[seg].sum() - abs(tau[start + n] - tau[start])
-        if excess > level * span:
-            last = float(t[start + n])
-    return last
+def gains_of(controller) -> dict:
+    return {k: getattr(controller, k) for k in GAIN_KEYS if hasattr(controller, k)}
 
 
-def claims(rep: Reproduction, preset: str) -> list[Claim]:
-    runs = {label: rep.runs[(preset, label)] for (p, label) in rep.runs if p == preset}
-    four = [c for c in thesis.CONTROLLERS if c in runs]
-    out = []
-
-    def ok(*labels):
-        return all(runs[x].result.completed for x in labels if x in runs)
-
-    if "afstsmc" in runs and len(four) == 4 and ok(*four):
-        for j in (1, 2):
-            iae = {c: runs[c].result.metric("IAE", j) for c in four}
-            best = min(iae, key=iae.get)
-            out.append(Claim(preset, f"AF-STSMC has the lowest IAE of the four controllers (link {j})",
-                             best == "afstsmc",
-                             "; ".join(f"{c} {iae[c]:.4g}" for c in four) + " rad·s"))
-    if "afstsmc" in runs and "smc" in runs and ok("afstsmc", "smc"):
-        for j in (1, 2):
-            a, b = (runs[c].result.metric("TV", j) for c in ("afstsmc", "smc"))
-            out.append(Claim(preset, f"AF-STSMC chatters less than SMC (total variation of tau, link {j})",
-                             a < b, f"TV afstsmc {a:.4g} vs smc {b:.4g} N·m"))
-    if "afstsmc" in runs and ok("afstsmc"):
-        r = runs["afstsmc"].result
-        late = r.t >= r.t[-1] - 2.0
-        for j in (1, 2):
-            err = float(np.sqrt(np.mean(r.friction_error[late, j - 1] ** 2)))
-            size = float(np.sqrt(np.mean(r.friction[late, j - 1] ** 2)))
-            out.append(Claim(preset, f"the friction estimate converges to the actual friction (link {j})",
-                             err <= 0.1 * size,
-                             f"RMS(F - F̂) over the last 2 s {err:.3g} N·m vs RMS(F) {size:.3g} N·m "
-                             f"(supported if <= 10 %)"))
-        for j in (1, 2):
-            span = chatter_span(r.t, r.tau[:, j - 1])
-            claimed = thesis.CHATTER_SPAN[j]
-            out.append(Claim(preset, f"early chattering lasts about {claimed} s (link {j})",
-                             0.5 * claimed <= span <= 2 * claimed,
-                             f"measured {span:.3g} s (supported within a factor 2)"))
-        for j in (1, 2):
-            peak = float(np.max(np.abs(r.e[:, j - 1])))
-            out.append(Claim(preset, f"position error stays below {thesis.POSITION_ERROR_BOUND} rad (link {j})",
-                             peak < thesis.POSITION_ERROR_BOUND, f"max |e| = {peak:.3g} rad"))
-            vpeak = float(np.max(np.abs(r.de[:, j - 1])))
-            bound = thesis.VELOCITY_ERROR_BOUND[j]
-            out.append(Claim(preset, f"velocity error stays below {bound} rad/s (link {j})",
-                             vpeak < bound, f"max |de| = {vpeak:.3g} rad/s"))
-        for j in (1, 2):
-            ours = r.metric("IAE", j, "0.05")
-            printed = thesis.TABLES[j]["afstsmc"]["IAE"]
-            out.append(Claim(preset, f"Table 5.{4 + j}'s AF-STSMC IAE {printed:g} is reproduced (within 10 %)",
-                             abs(ours / printed - 1) <= 0.1, f"ours {ours:.4g} rad·s (0.05 s grid)"))
-    for label, run in runs.items():
-        if not run.result.completed:
-            out.append(Claim(preset, f"{label} completes the {run.scenario.t_final:g} s run", False,
-                             run.result.message))
-    return out
+def gain_name(controller) -> str | None:
+    own = gains_of(controller)
+    for name, preset in type(controller).presets.items():
+        g = {k: tuple(v) if isinstance(v, (list, tuple)) else v for k, v in preset.items()
+             if k in GAIN_KEYS}
+        if g and all(own.get(k) == v for k, v in g.items()):
+            return name
+    return None
 
 
-def table_consistency() -> list[dict]:
-    """What the printed indices imply about the error signal behind them.
-
-    ISE = ∫e² <= max|e| · ∫|e|, so ISE / IAE is a lower bound on the peak error;
-    ITAE / IAE is the error's mean time. On a 0.05 s grid starting from e(0) = 0,
-    every nonzero sample has t >= 0.05 s, so ITAE / IAE >= 0.05 s.
-    """
-    out = []
-    for j in (1, 2):
-        for c in thesis.CONTROLLERS:
-            row = thesis.TABLES[j][c]
-            peak = row["ISE"] / row["IAE"]
-            centroid = row["ITAE"] / row["IAE"]
-            problems = []
-            if c == "afstsmc" and peak > thesis.POSITION_ERROR_BOUND:
-                problems.append(f"needs |e| >= {peak:.3g} rad, but the text says |e| < "
-                                f"{thesis.POSITION_ERROR_BOUND} rad")
-            if centroid < 0.05:
-                problems.append(f"mean error time {centroid:.3g} s is below the first grid "
-                                f"point (0.05 s)")
-            if row["ITAE"] > thesis.HORIZON * row["IAE"]:
-                problems.append(f"ITAE > {thesis.HORIZON:g} s × IAE is impossible over "
-                                f"0–{thesis.HORIZON:g} s")
-            if row["ITSE"] > thesis.HORIZON * row["ISE"]:
-                problems.append(f"ITSE > {thesis.HORIZON:g} s × ISE is impossible over "
-                                f"0–{thesis.HORIZON:g} s")
-            out.append({"joint": j, "controller": c, "implied_peak": peak,
-                        "mean_time": centroid, "problems": problems})
-    return out
+def _variants(controller):
+    """The controller with each of its other named gain sets (gains only)."""
+    own = gains_of(controller)
+    for name, preset in type(controller).presets.items():
+        g = {k: v for k, v in preset.items() if k in GAIN_KEYS}
+        if g and any(own.get(k) != (tuple(v) if isinstance(v, (list, tuple)) else v)
+                     for k, v in g.items()):
+            yield name, dataclasses.replace(controller, **g)
 
 
-def nearest_matches(rep: Reproduction) -> list[dict]:
-    """For each printed value, the closest of our numbers for the same controller,
-    joint and index, over every preset and grid (a hint at how it was obtained)."""
-    recs = rep.records()
-    out = []
-    for j in (1, 2):
-        for c in thesis.CONTROLLERS:
-            for m in thesis.INDICES:
-                printed = thesis.TABLES[j][c][m]
-                cands = [r for r in recs if r["controller"] == c and r["label"] == c
-                         and r["joint"] == j and r["metric"] == m and r["value"] > 0]
-                if not cands:
+def extra_jobs(scenarios, existing=()) -> dict:
+    """The runs the search needs that the reproduction does not run already: each
+    super-twisting controller of each preset with its other named gain sets.
+    ``existing``: jobs ``(scenario, label, settings, name)`` already planned."""
+    have = {(sc.name, sc.controllers[label]) for sc, label, st, _ in existing if st is None}
+    out = {}
+    for name, sc in scenarios.items():
+        for label in ("stsmc", "afstsmc"):
+            ctrl = sc.controllers.get(label)
+            if ctrl is None or ctrl.name != label:
+                continue
+            for gname, variant in _variants(ctrl):
+                if (name, variant) in have:
                     continue
-                best = min(cands, key=lambda r: abs(math.log(r["value"] / printed)))
-                out.append({"joint": j, "controller": c, "metric": m, "printed": printed,
-                            "value": best["value"], "scenario": best["scenario"],
-                            "grid": best["grid"], "ratio": best["value"] / printed})
+                job_sc = dataclasses.replace(sc, controllers={**sc.controllers, label: variant})
+                out[f"{name} {label} {gname}"] = (job_sc, label, None, gname)
     return out
 
 
-def reading_distance(run: Run) -> float:
-    """RMS log-ratio of our IAE (0.05 s grid) to the printed IAE, both links."""
-    if not run.result.completed:
-        return math.inf
-    c = run.controller
-    logs = [math.log(run.result.metric("IAE", j, "0.05") / thesis.TABLES[j][c]["IAE"]) for j in (1, 2)]
-    return math.sqrt(sum(x * x for x in logs) / 2)
+def candidate_records(rep) -> list[dict]:
+    """Every number the search may use, from a `Reproduction`: the
+    main runs, their ode45 runs from the convergence study, and the gain-reading runs
+    (of the reproduction and of `extra_jobs`). Runs that change anything but the
+    gains or the setting (the quirk runs) are left out."""
+    runs = [(run, None) for run in rep.runs.values()]
+    runs += [(run, ODE45) for (p, l, s), run in rep.convergence.items()
+             if CONVERGENCE[s] == SETTINGS[ODE45] and rep.scenarios[p].settings != SETTINGS[ODE45]]
+    runs += [(run, None) for run in rep.reading_runs.values()]
+    runs += [(run, None) for run in getattr(rep, "explain_runs", {}).values()]
+    out, seen = [], set()
+    for run, setting in runs:
+        name = run.scenario.name
+        main_sc = rep.scenarios.get(name)
+        if main_sc is None or run.label not in CONTROLLERS or run.label not in main_sc.controllers:
+            continue
+        main = main_sc.controllers[run.label]
+        ctrl = run.scenario.controllers[run.label]
+        if ctrl.name != run.label or dataclasses.replace(ctrl, **gains_of(main)) != main:
+            continue
+        if run.scenario.settings != main_sc.settings and setting is None:
+            continue
+        main_gains = gains_of(ctrl) == gains_of(main)
+        key = (name, run.label, setting, main_gains or gain_name(ctrl))
+        if key in seen:
+            continue
+        seen.add(key)
+        for r in run.records():
+            out.append({**r, "setting": setting or main_sc.setting_name, "gains": gain_name(ctrl),
+                        "main_setting": setting is None, "main_gains": main_gains})
+    return out
 
 
+def explanation(rep) -> explain.Explanation:
+    """The reproduction's explanation (computed once, kept on it)."""
+    ex = getattr(rep, "explanations", None)
+    if ex is None:
+        ex = explain.explain(candidate_records(rep))
+        try:
+            rep.explanations = ex
+        except AttributeError:
+            pass
+    return ex

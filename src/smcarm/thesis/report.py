@@ -1,5 +1,7 @@
 """The reproduction report: Markdown and self-contained HTML twins, from a
-`smcarm.reproduce.Reproduction` (all numbers are computed there)."""
+`smcarm.thesis.reproduce.Reproduction` (all numbers are computed there, in
+`smcarm.thesis.claims` and in `smcarm.thesis.explain`), with the thesis's figures and
+the robustness section of ``smcarm reproduce --robustness``."""
 
 from __future__ import annotations
 
@@ -11,21 +13,22 @@ from pathlib import Path
 
 import numpy as np
 
-from smcarm import __version__, explain, thesis
+from smcarm import __version__
 from smcarm._io import atomic_text
 from smcarm.metrics import CHATTER_MIN_HZ
 from smcarm.report.document import Document, fmt
+from smcarm.report.summary import records_csv
 from smcarm.report.figures import (THESIS_CAPTIONS, THESIS_FIGURES, membership_data,
                                    thesis_figure_name)
 from smcarm.report.writer import FigureJob, FigureWriter
 from smcarm.scenario.schema import to_toml
 from smcarm.simulation.result import finite_json
-from smcarm.reproduce import (CONVERGED_PAIR, CONVERGED_RTOL, CONVERGENCE, QUIRK_TEXT,
-                              Reproduction, nearest_matches, reading_distance,
-                              table_consistency)
+from smcarm.thesis import explain, explain_report, tables
+from smcarm.thesis.claims import nearest_matches, reading_distance, table_consistency
+from smcarm.thesis.reproduce import (CONVERGED_PAIR, CONVERGED_RTOL, CONVERGENCE, QUIRK_TEXT,
+                                     Reproduction, explanation)
 
 LABELS = {"smc": "SMC", "stsmc": "ST-SMC", "afsmc": "AF-SMC", "afstsmc": "AF-STSMC"}
-RECORD_KEYS = ("scenario", "controller", "label", "setting", "joint", "metric", "grid", "value")
 
 
 def write_outputs(rep: Reproduction, out: Path, *, figures: bool = True,
@@ -48,7 +51,7 @@ def write_outputs(rep: Reproduction, out: Path, *, figures: bool = True,
     for (preset, label), run in rep.runs.items() if save_runs else ():
         run.result.save(out / "runs" / preset / f"{label}.npz", key=run.key)
     atomic_text(out / "convergence.csv", convergence_csv(rep))
-    paths["explanations.json"] = explain.write(rep, out)
+    paths["explanations.json"] = explain.write(explanation(rep), out)
     fig_paths = {}
     if figures:
         jobs, where = figure_jobs(rep, out, formats)
@@ -79,7 +82,7 @@ def figure_jobs(rep: Reproduction, out: Path, formats=("png",)):
     number)."""
     jobs, where = [], {}
     for preset, sc in rep.scenarios.items():
-        runs = {label: rep.runs[(preset, label)] for label in thesis.CONTROLLERS
+        runs = {label: rep.runs[(preset, label)] for label in tables.CONTROLLERS
                 if (preset, label) in rep.runs}
         for job in preset_figure_jobs(preset, sc, runs, out, formats):
             jobs.append(job)
@@ -91,7 +94,7 @@ def preset_figure_jobs(preset: str, scenario, runs: dict, out: Path, formats=("p
     """The thesis's figures of one preset from its runs (label → `Run`), once its
     AF-STSMC run completed: every figure number, named as the thesis numbers it."""
     results = {}
-    for label in thesis.CONTROLLERS:
+    for label in tables.CONTROLLERS:
         run = runs.get(label)
         if run is None or not run.result.completed:
             continue
@@ -113,14 +116,6 @@ def preset_figure_jobs(preset: str, scenario, runs: dict, out: Path, formats=("p
             jobs.append(FigureJob(stem, "thesis_figure", given, {}, tuple(formats),
                                   args=(number,), cost=len(given)))
     return jobs
-
-
-def records_csv(records) -> str:
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=RECORD_KEYS, extrasaction="ignore", lineterminator="\n")
-    w.writeheader()
-    w.writerows(records)
-    return buf.getvalue()
 
 
 def convergence_csv(rep: Reproduction) -> str:
@@ -149,7 +144,7 @@ def build(rep: Reproduction, fig_paths: dict, root: Path) -> Document:
     _quirks(doc, rep)
     _readings(doc, rep)
     _consistency(doc, rep)
-    explain.add_section(doc, explain.of(rep))
+    explain_report.add_section(doc, explanation(rep))
     _claims(doc, rep)
     return doc
 
@@ -164,7 +159,7 @@ def _summary(doc, rep):
     for preset in rep.presets:
         run = rep.runs.get((preset, "afstsmc"))
         if run is not None and run.result.completed:
-            ratios = [run.result.metric("IAE", j, "0.05") / thesis.TABLES[j]["afstsmc"]["IAE"]
+            ratios = [run.result.metric("IAE", j, "0.05") / tables.TABLES[j]["afstsmc"]["IAE"]
                       for j in (1, 2)]
             items.append(f"{preset}: AF-STSMC IAE is {ratios[0]:.3g}× / {ratios[1]:.3g}× the "
                          f"printed value (link 1 / link 2, 0.05 s grid)")
@@ -178,7 +173,7 @@ def _summary(doc, rep):
         items.append(f"gain reading closest to the printed IAE (thesis-corrected plant): {best} "
                      f"(RMS log-ratio {readings[best]:.3g}, i.e. within "
                      f"{100 * (np.exp(readings[best]) - 1):.2g} %)")
-    items.append(explain.summary_line(explain.of(rep)))
+    items.append(explain_report.summary_line(explanation(rep)))
     bad = [c for c in table_consistency() if c["problems"]]
     items.append(f"printed table rows with internal inconsistencies: {len(bad)} of "
                  f"{len(table_consistency())}")
@@ -215,18 +210,18 @@ def _preset_section(doc, rep, preset, figs, root):
                      st["evaluations"], run.result.message])
     doc.table(["controller", "solver", "status", "steps", "rejected", "evaluations", "message"], rows,
               f"Solver settings and statistics ({preset}, setting '{sc.setting_name}')")
-    metrics = thesis.INDICES + ("TV", "chatter_frequency", "chatter_amplitude", "energy",
+    metrics = tables.INDICES + ("TV", "chatter_frequency", "chatter_amplitude", "energy",
                                 "max_error_after_transient")
-    heads = list(thesis.INDICES) + ["TV (N·m)", "chatter f (Hz)", "chatter amplitude (N·m)",
+    heads = list(tables.INDICES) + ["TV (N·m)", "chatter f (Hz)", "chatter amplitude (N·m)",
                                     "energy (J)", f"max |e| after {sc.metrics.transient:g} s (rad)"]
-    on_grid = thesis.INDICES + ("TV",)
-    for j in sorted(thesis.TABLES):
+    on_grid = tables.INDICES + ("TV",)
+    for j in sorted(tables.TABLES):
         rows = []
-        for c in thesis.CONTROLLERS:
+        for c in tables.CONTROLLERS:
             run = rep.runs.get((preset, c))
             ok = run is not None and run.result.completed
             rows.append([LABELS[c], "thesis",
-                         *(thesis.TABLES[j][c].get(m) for m in metrics)])
+                         *(tables.TABLES[j][c].get(m) for m in metrics)])
             rows.append(["", "ours 0.05 s",
                          *((run.result.metric(m, j, "0.05") if ok and m in on_grid else None)
                            for m in metrics)])
@@ -241,7 +236,7 @@ def _preset_section(doc, rep, preset, figs, root):
                   f"chatter = the torque's chattering peak at or above {CHATTER_MIN_HZ:g} Hz "
                   f"after {sc.metrics.transient:g} s and its amplitude (– for none, "
                   f"docs/guide/metrics.md#chatter); energy = ∫tau·dq dt (J)")
-    extra = [label for label in labels if label not in thesis.CONTROLLERS]
+    extra = [label for label in labels if label not in tables.CONTROLLERS]
     for label in extra:
         run = rep.runs[(preset, label)]
         if run.result.completed:
@@ -326,8 +321,8 @@ def _readings(doc, rep):
     for key, run in rep.reading_runs.items():
         r = run.result
         c = run.controller
-        rows.append([key, r.metric("IAE", 1, "0.05") if r.completed else None, thesis.TABLES[1][c]["IAE"],
-                     r.metric("IAE", 2, "0.05") if r.completed else None, thesis.TABLES[2][c]["IAE"],
+        rows.append([key, r.metric("IAE", 1, "0.05") if r.completed else None, tables.TABLES[1][c]["IAE"],
+                     r.metric("IAE", 2, "0.05") if r.completed else None, tables.TABLES[2][c]["IAE"],
                      reading_distance(run)])
     doc.table(["gain set", "IAE link 1 ours", "thesis", "IAE link 2 ours", "thesis", "distance"],
               rows, "Gain readings against the printed IAE")
@@ -353,3 +348,62 @@ def _claims(doc, rep):
     rows = [[c.preset, c.text, "supported" if c.supported else "not supported", c.evidence]
             for c in rep.claims]
     doc.table(["preset", "claim", "verdict", "evidence"], rows)
+
+
+# -- the robustness section (smcarm reproduce --robustness) ------------------------------
+
+def robustness_section(results, samples: int, root) -> Document:
+    """The answer of `smcarm.thesis.robustness` for each preset, as a document whose
+    title is the section's heading."""
+    root = Path(root)
+    doc = Document("Robustness across the thesis's uncertainty")
+    doc.h(1, "Robustness across the thesis's uncertainty")
+    if not results:
+        doc.p("No reproduced preset has a [sweep] table and an afstsmc controller.")
+        return doc
+    doc.p(f"Each preset's [sweep] table -- friction coefficients, payload, the controllers' "
+          f"mass error and a bounded torque disturbance; the ranges are ours (the thesis gives "
+          f"none; the preset files say why each was chosen) -- sampled {samples} times, every "
+          f"controller on the same samples. AF-STSMC counts as more robust than a controller "
+          f"when it fails no more often and its 90th percentile of Σ IAE (IAE summed over the "
+          f"joints, dense) is lower. Spread: (p90 − p10) / median of Σ IAE.")
+    for r in results:
+        doc.h(2, f"{r.preset}: AF-STSMC {'is' if r.answer else 'is not'} more robust than "
+                 f"every other controller")
+        rows = []
+        for label, st in r.stats.items():
+            win = r.wins.get(label)
+            verdict = r.verdict.get(label)
+            rows.append([r.names.get(label, label), fmt(st["failure_rate"]), fmt(st["median"]),
+                         fmt(st["p10"]), fmt(st["p90"]), fmt(st["spread"]),
+                         "–" if win is None else fmt(win),
+                         "(AF-STSMC)" if verdict is None else ("yes" if verdict else "no")])
+        doc.table(["controller", "failure rate", "Σ IAE median", "p10", "p90", "spread",
+                   "AF-STSMC lower on (share of samples)", "AF-STSMC more robust"], rows,
+                  caption=f"{r.samples} samples of {r.preset}'s [sweep]")
+        rel = Path(r.folder).resolve()
+        try:
+            rel = rel.relative_to(root.resolve())
+        except ValueError:
+            pass
+        doc.p(f"Full sweep: {Path(rel).as_posix()}/report.html (table samples.parquet, "
+              f"summary.csv, worst samples as scenarios in worst/).")
+        fig = root / rel / "figures" / "box-IAE.png"
+        if fig.exists():
+            doc.figure(Path(rel) / "figures" / "box-IAE.png",
+                       f"{r.preset}: IAE per joint across the samples")
+    return doc
+
+
+def append_robustness(results, samples: int, report_md: Path, report_html: Path) -> None:
+    """Add the robustness section (``results``: `smcarm.thesis.robustness.Comparison`
+    of each preset) to a reproduction report (both twins), atomically."""
+    root = Path(report_md).parent
+    doc = robustness_section(results, samples, root)
+    md = doc.markdown().split("\n", 1)[1]  # without the document's own title
+    atomic_text(report_md, Path(report_md).read_text().rstrip() + "\n\n" + md)
+    body = doc.html(root)
+    fragment = body[body.index("</h1>") + len("</h1>"):body.rindex("</body>")]
+    html = Path(report_html).read_text()
+    at = html.rindex("</body>")
+    atomic_text(report_html, html[:at] + fragment + html[at:])

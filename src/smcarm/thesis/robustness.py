@@ -11,8 +11,8 @@ every controller on the same samples, and answers per preset from the numbers:
 * *paired wins*: on the same samples, how often AF-STSMC's Σ IAE is the lower one.
 
 AF-STSMC is called more robust than a controller when it fails no more often and its
-p90 of Σ IAE is lower. The Markdown (and HTML) section is appended to the reproduction
-report.
+p90 of Σ IAE is lower. Each preset's sweep keeps its own report; the section appended
+to the reproduction report is `smcarm.thesis.report.append_robustness`.
 """
 
 from __future__ import annotations
@@ -101,23 +101,6 @@ def robustness(presets, samples: int, overrides=(), out=None, workers=None, sche
         results.append(compare(name, table, folder, {label: _label(sc, label)
                                                      for label in sc.controllers}))
     return results
-
-
-def append_section(results: list[Comparison], samples: int, report_md: Path,
-                   report_html: Path) -> None:
-    """Add the robustness section to a reproduction report (both twins), atomically."""
-    from smcarm._io import atomic_text
-    from smcarm.report.study import robustness_section
-
-    root = Path(report_md).parent
-    doc = robustness_section(results, samples, root)
-    md = doc.markdown().split("\n", 1)[1]  # without the document's own title
-    atomic_text(report_md, Path(report_md).read_text().rstrip() + "\n\n" + md)
-    body = doc.html(root)
-    fragment = body[body.index("</h1>") + len("</h1>"):body.rindex("</body>")]
-    html = Path(report_html).read_text()
-    at = html.rindex("</body>")
-    atomic_text(report_html, html[:at] + fragment + html[at:])
 
 
 def headline(results: list[Comparison]) -> str:

@@ -1,0 +1,17 @@
+"""The thesis's layer: the reproduction of the 2022 AF-STSMC thesis, built on the core
+(model, control, simulation, scenario, experiment, study, report) and imported only by
+the commands (`smcarm.cli`), never by the core.
+
+* `smcarm.thesis.tables` -- what the thesis printed: Tables 5.5-5.6 and its textual
+  bounds (data only);
+* `smcarm.thesis.reproduce` -- the reproduction: the presets' runs, the convergence
+  study, the quirk and gain-reading variants, the records the explanation search reads;
+* `smcarm.thesis.claims` -- the thesis's claims decided from those numbers, and what
+  the printed tables imply;
+* `smcarm.thesis.explain` -- the search for where the printed index values come from;
+  `smcarm.thesis.explain_report` -- its section of the report;
+* `smcarm.thesis.robustness` -- ``smcarm reproduce --robustness``: is AF-STSMC more
+  robust across the thesis's uncertainty;
+* `smcarm.thesis.report` -- the reproduction report (Markdown and HTML, figures,
+  metrics.json, explanations.json).
+"""
