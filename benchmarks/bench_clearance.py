@@ -50,13 +50,14 @@ def main(argv=None) -> int:
     ap.add_argument("--stride", type=int, default=10, help="grid spacing in samples")
     args = ap.parse_args(argv)
 
+    from smcarm.experiment import simulate_scenario
     from smcarm.scenario.schema import load
     from smcarm.task.geometry import arm_geometry
     from smcarm.task.obstacles import Box, Sphere, clearance
 
     sc = load("ur5", ['simulation.mode="sampled"', "simulation.rate=1000",
                       "simulation.output_every=1"])
-    run = sc.simulate("afstsmc")  # compiles and warms up
+    run = simulate_scenario(sc, "afstsmc")  # compiles and warms up
     q, t, arm = run.q, run.t, sc.arm
     w0 = time.perf_counter()
     geometry = arm_geometry(arm)
@@ -68,7 +69,7 @@ def main(argv=None) -> int:
             f"grid {args.stride}, exact min": dict(stride=args.stride, tolerance=0.0)}
     results, runs = {}, {}
     for _ in range(args.repeat):
-        timed(lambda: sc.simulate("afstsmc"), runs, "simulation")
+        timed(lambda: simulate_scenario(sc, "afstsmc"), runs, "simulation")
         for name, kw in rows.items():
             results[name] = timed(lambda kw=kw: clearance(arm, obstacles, q, geometry, t=t, **kw),
                                   runs, name)

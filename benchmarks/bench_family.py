@@ -30,6 +30,7 @@ def main() -> None:
     ap.add_argument("--t-final", type=float, default=10.0)
     args = ap.parse_args()
 
+    from smcarm.experiment import simulate_scenario
     from smcarm.scenario.schema import load_adding
 
     print(f"{'scenario':<9} {'law':<7} {'AF-STSMC us/sample':>19} {'law us/sample':>14} "
@@ -38,14 +39,14 @@ def main() -> None:
         for law in FAMILY:
             sc, _ = load_adding(name, [f'controllers.{law}.preset="{name}"',
                                        f"simulation.t_final={args.t_final:g}"], [law])
-            runs = {"afstsmc": sc.simulate("afstsmc"), law: sc.simulate(law)}  # warm
+            runs = {"afstsmc": simulate_scenario(sc, "afstsmc"), law: simulate_scenario(sc, law)}  # warm
             samples = runs[law].t.size * getattr(sc.settings, "output_every", 1)
             wall = {k: [] for k in runs}
             cpu = {k: [] for k in runs}
             for _ in range(args.repeat):
                 for key in runs:
                     w0, c0 = time.perf_counter(), time.process_time()
-                    sc.simulate(key)
+                    simulate_scenario(sc, key)
                     wall[key].append(time.perf_counter() - w0)
                     cpu[key].append(time.process_time() - c0)
             wa, wl = (statistics.median(wall[k]) / samples * 1e6 for k in ("afstsmc", law))

@@ -67,7 +67,9 @@ def panda_case():
 
 
 def ours_panda(scenario, label):
-    return scenario.simulate(label)
+    from smcarm.experiment import simulate_scenario
+
+    return simulate_scenario(scenario, label)
 
 
 def pinocchio_model(arm):
@@ -212,7 +214,7 @@ import smcarm
 arm = smcarm.Arm.thesis()
 smcarm.simulate(arm, smcarm.AFSTSMC(), t_final=0.01)
 t1 = time.perf_counter()
-smcarm.load_scenario("panda", ["simulation.t_final=0.01"]).simulate("afstsmc")
+smcarm.simulate_scenario(smcarm.load_scenario("panda", ["simulation.t_final=0.01"]), "afstsmc")
 t2 = time.perf_counter()
 smcarm.simulate(arm, smcarm.AFSTSMC(), settings=smcarm.Continuous(), t_final=0.01)
 print(t1 - t0, t2 - t1, time.perf_counter() - t2)

@@ -56,7 +56,7 @@ def panda():
 @pytest.mark.parametrize("label", ["smc", "stsmc", "afsmc", "afstsmc", "ctc", "pd"])
 def test_panda_torques_bit_for_bit(panda, label):
     settings = Sampled(rate=RATE)
-    run = panda.simulate(label, settings=settings, t_final=0.3)
+    run = smcarm.simulate_scenario(panda, label, settings=settings, t_final=0.3)
     assert run.ok
     dc = DiscreteController(panda.controllers[label], panda.plant, rate=RATE,
                             reference=panda.reference)
@@ -147,7 +147,7 @@ def test_built_from_a_scenario_as_its_run(name, label):
 
     sc = load_scenario(name, ["simulation.preset=hardware-1k", "simulation.t_final=0.3",
                               "noise.q_std=0", "noise.dq_std=0"])
-    run = sc.simulate(label)
+    run = smcarm.simulate_scenario(sc, label)
     assert run.ok
     dc = experiment.discrete_controller(sc, label)
     assert dc.rate == sc.settings.rate

@@ -393,6 +393,19 @@ def run_one(scenario: Scenario, label: str, settings: Continuous | Sampled | Non
     return run_job(plan(scenario, label, settings, setting))
 
 
+def simulate_scenario(scenario: Scenario, label: str,
+                      settings: Continuous | Sampled | None = None,
+                      t_final: float | None = None) -> Result:
+    """Run controller ``label`` on ``scenario``'s plant -- the path the CLI takes -- and
+    return its `smcarm.Result`; ``settings`` and ``t_final`` override the scenario's."""
+    from smcarm import _validate as v
+
+    v.choice("label", label, tuple(scenario.controllers))
+    if t_final is not None:
+        scenario = replace(scenario, t_final=v.positive("t_final", t_final))
+    return run_one(scenario, label, settings).result
+
+
 def _as_job(job) -> Job:
     if isinstance(job, Job):
         return job

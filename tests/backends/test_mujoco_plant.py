@@ -123,8 +123,8 @@ def test_validate_planar3_with_noise_draws_the_same_noise():
     assert a.ok, a.reason
     assert a.max_dq.shape == (3,) and a.max_dq.max() < 1e-4
     # another draw of the same noise moves the trajectory far more than the plants differ
-    other = from_dict({**data, "noise": {**data["noise"], "seed": 5}}).simulate("stsmc")
-    assert np.abs(other.q - from_dict(data).simulate("stsmc").q).max() > 30 * a.max_dq.max()
+    other = smcarm.simulate_scenario(from_dict({**data, "noise": {**data["noise"], "seed": 5}}), "stsmc")
+    assert np.abs(other.q - smcarm.simulate_scenario(from_dict(data), "stsmc").q).max() > 30 * a.max_dq.max()
 
 
 def test_validate_says_when_they_differ():
@@ -147,7 +147,7 @@ def test_validate_refuses_to_call_two_falling_arms_agreeing():
     from smcarm.scenario import load
     from smcarm.validate import compare
     sc = load("physical", ["simulation.t_final=3", "controllers.afstsmc.torque_limit=5"])
-    lost = sc.simulate("afstsmc")
+    lost = smcarm.simulate_scenario(sc, "afstsmc")
     assert lost.status == "lost-tracking"
     verdict = compare("afstsmc", lost, lost)  # the very same run: still not an agreement
     assert not verdict.ok and "lost tracking" in verdict.reason
@@ -169,7 +169,7 @@ def test_validate_refuses_with_one_line(args, match):
 
 def test_scenario_runs_on_the_mujoco_engine():
     sc = smcarm.load_scenario("physical", ["plant.engine=mujoco", "simulation.t_final=0.05"])
-    r = sc.simulate("afstsmc")
+    r = smcarm.simulate_scenario(sc, "afstsmc")
     assert r.ok and r.settings["engine"] == "mujoco" and r.t[-1] == pytest.approx(0.05)
     assert "plant" in sc.resolved() and sc.resolved()["plant"]["engine"] == "mujoco"
 

@@ -110,7 +110,7 @@ def test_the_terminal_sliding_mode_plugin_tracks(name):
     sc, added = load_adding(name, [*SHORT, "simulation.t_final=4",
                                    f"controllers.nftsmc-plugin.preset={name!r}".replace("'", '"')],
                             ["nftsmc-plugin"])
-    r = sc.simulate("nftsmc-plugin")
+    r = smcarm.simulate_scenario(sc, "nftsmc-plugin")
     assert r.ok, r.message
     late = r.t >= 2.0
     assert np.abs(r.e[late]).max() < 2e-3  # rad, every joint

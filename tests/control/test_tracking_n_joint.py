@@ -23,7 +23,7 @@ OMEGA = 30.0  # the presets' natural frequency for computed torque and PD
 
 def _runs(name):
     scenario = smcarm.load_scenario(name, ["simulation.t_final=4.0"])
-    return scenario, {label: scenario.simulate(label) for label in scenario.controllers}
+    return scenario, {label: smcarm.simulate_scenario(scenario, label) for label in scenario.controllers}
 
 
 @pytest.fixture(scope="module", params=["ur5", "panda"])

@@ -189,7 +189,7 @@ BOUND = {"ismc": 1e-3, "nftsmc": 1e-3, "agsta": 5e-3}  # rad, max |e| over t > 2
 def test_each_law_tracks_the_shipped_arms(law, preset):
     sc, _ = load_adding(preset, [f'controllers.{law}.preset="{preset}"', "simulation.t_final=4"],
                         [law])
-    r = sc.simulate(law)
+    r = smcarm.simulate_scenario(sc, law)
     assert r.ok, r.message
     err = np.abs(r.e[r.t > 2.0]).max()
     assert err < BOUND[law], (law, preset, err)

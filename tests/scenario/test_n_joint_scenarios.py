@@ -50,7 +50,7 @@ def test_urdf_path_is_relative_to_the_scenario_file(tmp_path, monkeypatch):
     scenario = load(str(path))
     assert scenario.n_joints == 6
     assert scenario.plant.joint_names[0] == "shoulder_pan_joint"
-    r = scenario.simulate("smc")
+    r = smcarm.simulate_scenario(scenario, "smc")
     assert r.ok and r.q.shape[1] == 6
 
 

@@ -108,7 +108,7 @@ def test_supply_energy_balance():
     """∫V i dt = ∫Ra i² dt + ½ La i(T)² + ∫kv N i dq dt: with kt = kv the last is the
     run's energy index (the motors' work at the joints), per joint."""
     sc = smcarm.load_scenario("physical-motors")
-    r = sc.simulate("afstsmc", t_final=2.0)
+    r = smcarm.simulate_scenario(sc, "afstsmc", t_final=2.0)
     assert r.ok
     la = 0.16273
     lhs = r.supply_energy[-1]
@@ -153,7 +153,7 @@ def test_motors_on_a_urdf_arm():
     """n joints: UR5 with a motor on each of its six joints tracks its preset reference."""
     sc = smcarm.load_scenario("ur5", ["motors.gear_ratio=50.0",
                                                   "motors.drive=\"current\""])
-    r = sc.simulate("smc", t_final=1.0)
+    r = smcarm.simulate_scenario(sc, "smc", t_final=1.0)
     assert r.ok, r.message
     assert r.current.shape == (r.t.size, 6) and r.voltage.shape == (r.t.size, 6)
     assert np.max(np.abs(r.e[r.t > 0.5])) < 0.05
@@ -162,7 +162,7 @@ def test_motors_on_a_urdf_arm():
 def test_without_motors_nothing_changes():
     """No [motors]: the run is the one of the direct-torque loop, bit for bit."""
     sc = smcarm.load_scenario("physical")
-    a = sc.simulate("afstsmc", t_final=0.5)
+    a = smcarm.simulate_scenario(sc, "afstsmc", t_final=0.5)
     b = smcarm.simulate(sc.plant, sc.controllers["afstsmc"], reference=sc.reference,
                         friction=sc.friction, settings=sc.settings, t_final=0.5, motors=None)
     assert np.array_equal(a.q, b.q) and a.voltage is None
@@ -171,7 +171,7 @@ def test_without_motors_nothing_changes():
 def test_saved_run_keeps_the_motor_and_measured_signals(tmp_path):
     sc = smcarm.load_scenario("physical-motors", ["sensors.encoder_counts=4096",
                                                   'sensors.velocity="difference"'])
-    r = sc.simulate("smc", t_final=0.1)
+    r = smcarm.simulate_scenario(sc, "smc", t_final=0.1)
     path, _ = r.save(tmp_path / "run")
     back = smcarm.Result.load(path)
     for name in ("voltage", "current", "supply_energy", "copper_loss", "q_measured",

@@ -156,7 +156,7 @@ def test_sensors_need_the_sampled_mode(tmp_path):
 def test_scenario_sensors_reach_the_run():
     sc = smcarm.load_scenario("physical", ["sensors.encoder_counts=1024", "sensors.velocity=difference",
                                            "simulation.t_final=0.1"])
-    r = sc.simulate("smc")
+    r = smcarm.simulate_scenario(sc, "smc")
     step = 2 * math.pi / 1024
     assert r.q_measured is not None and np.abs(r.q_measured - r.q).max() <= step / 2
     assert sc.resolved()["sensors"]["encoder_counts"] == 1024

@@ -77,7 +77,7 @@ def test_check_is_idempotent_and_gives_the_solvers_outcome_back(panda_lost):
 
 def test_physical_arm_with_a_5_Nm_limit_falls_and_is_lost_and_saturated():
     sc = load("physical", ["controllers.afstsmc.torque_limit=5"])
-    run = Run(sc, "afstsmc", sc.simulate("afstsmc"), sc.setting_name)
+    run = Run(sc, "afstsmc", smcarm.simulate_scenario(sc, "afstsmc"), sc.setting_name)
     r = run.result
     assert r.status == "lost-tracking"
     t_lost, joints = first_violation(r, np.ones(2), sc.metrics.transient)
@@ -218,14 +218,14 @@ def test_save_and_load_keep_status_types_and_limit(panda_lost, tmp_path):
 def test_scenario_bound_is_checked_and_judges_the_run():
     sc = load("thesis-corrected", ["simulation.preset=hardware-1k", "simulation.t_final=3"])
     assert sc.metrics.tracking_bound is None
-    run = Run(sc, "smc", sc.simulate("smc"), sc.setting_name)
+    run = Run(sc, "smc", smcarm.simulate_scenario(sc, "smc"), sc.setting_name)
     assert run.result.ok
     tight = load("thesis-corrected", ["simulation.preset=hardware-1k", "simulation.t_final=3",
                                       "metrics.tracking_bound=[1e-6, 1]"])
     lost = Run(tight, "smc", run.result, sc.setting_name)  # the same result, judged again
     assert lost.result.status == "lost-tracking" and "> 1e-06 rad" in lost.result.message
     assert same_records(lost.records(), run.records())  # its metrics stay
-    assert tight.simulate("smc").status == "lost-tracking"
+    assert smcarm.simulate_scenario(tight, "smc").status == "lost-tracking"
     assert load("thesis-corrected", ["metrics.tracking_bound=inf"]).metrics.tracking_bound == math.inf
     for bad, needle in (("0", "> 0"), ("-1", "> 0"), ("[1, -2]", "tracking_bound[1]"),
                         ("[1, 2, 3]", "one number per joint"), ("true", "number")):

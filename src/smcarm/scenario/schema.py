@@ -209,7 +209,8 @@ class Initial:
 
 @dataclass(frozen=True, kw_only=True)
 class Scenario:
-    """A validated experiment; build one with `load` or `from_dict`."""
+    """A validated experiment; build one with `load` or `from_dict`, run one of its
+    controllers with `smcarm.simulate_scenario` (`smcarm.experiment`)."""
 
     name: str
     description: str
@@ -244,18 +245,6 @@ class Scenario:
     @property
     def n_joints(self) -> int:
         return self.plant.n_joints
-
-    def simulate(self, label: str, settings: Continuous | Sampled | None = None,
-                 t_final: float | None = None):
-        """Run controller ``label`` on this scenario's plant -- the path the CLI takes --
-        and return its `smcarm.Result`; ``settings`` and ``t_final`` override the
-        scenario's."""
-        from smcarm.experiment import run_one
-
-        v.choice("label", label, tuple(self.controllers))
-        scenario = self if t_final is None else dataclasses.replace(
-            self, t_final=v.positive("t_final", t_final))
-        return run_one(scenario, label, settings).result
 
     def resolved(self, per_joint_lists: bool = False) -> dict:
         """The whole scenario with every default filled in, as TOML-ready data.
