@@ -26,7 +26,7 @@ _EXPORTS = {
     "Arm": "smcarm.model.arm",
     "Disturbance": "smcarm.model.disturbance", "Friction": "smcarm.model.friction",
     "Result": "smcarm.simulation.result", "SolverWarning": "smcarm.simulation.run",
-    "simulate_scenario": "smcarm.experiment",
+    "simulate_scenario": "smcarm.experiment", "plot": "smcarm.report.figures",
     "simulate": "smcarm.simulation.run", "simulate_batch": "smcarm.simulation.run",
     "Continuous": "smcarm.simulation.settings", "MeasurementNoise": "smcarm.simulation.settings",
     "Sampled": "smcarm.simulation.settings", "DiscreteController": "smcarm.deploy",

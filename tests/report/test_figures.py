@@ -409,27 +409,27 @@ def test_friction_figure_only_for_controllers_that_estimate_it():
     assert [line.get_label() for line in labelled_lines(ax)] == ["AF-STSMC (a)"]
 
 
-def test_result_plot_delegates_and_accepts_axes():
+def test_plot_delegates_and_accepts_axes():
     r = fake_result(2)
-    axes = r.plot()
+    axes = smcarm.plot(r)
     assert len(axes) == 2 and axes[0].get_ylabel() == "q₁ (rad)"
     host = Figure()
     mine = host.subplots(1, 2)
-    got = r.plot("torque", ax=mine)
+    got = smcarm.plot(r, "torque", ax=mine)
     assert list(got) == list(mine) and got[1].get_ylabel() == "τ₂ (N·m)"
     with pytest.raises(ValueError, match="one axes per joint"):
-        r.plot("error", ax=[mine[0]])
+        smcarm.plot(r, "error", ax=[mine[0]])
 
 
-def test_result_plot_is_a_pyplot_figure(tmp_path):
-    """r.plot() then plt.savefig saves what was drawn (pyplot tracks the figure), as a
+def test_plot_is_a_pyplot_figure(tmp_path):
+    """smcarm.plot(r) then plt.savefig saves what was drawn (pyplot tracks the figure), as a
     notebook cell shows it."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     r = fake_result(2)
-    axes = r.plot("error")
+    axes = smcarm.plot(r, "error")
     assert plt.gcf() is axes[0].figure
     path = tmp_path / "error.png"
     plt.savefig(path)

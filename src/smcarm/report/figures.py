@@ -485,7 +485,7 @@ def joint_axes(n_joints: int, *, fig=None, title: str | None = None, legend: boo
     height = top + 0.55 + (1.75 + named) * rows
     if fig is None:
         fig = new_figure((width, height))
-    else:  # a figure of the caller's (pyplot's, for `Result.plot`): sized as ours
+    else:  # a figure of the caller's (pyplot's, for `plot`): sized as ours
         fig.set_size_inches(width, height)
     grid = fig.subplots(rows, cols, sharex=True, squeeze=False)
     axes = grid.ravel()
@@ -564,6 +564,20 @@ def plot_joints(results, quantity: str = "tracking", *, axes=None, reduce: bool 
     return axes[:n]
 
 
+def plot(results, quantity: str = "tracking", *, ax=None):
+    """Draw one quantity of a `smcarm.Result` (or of several, as `plot_joints` takes
+    them) for every joint, one panel each; returns the axes (``smcarm.plot``).
+
+    ``quantity``: a key of `QUANTITIES` ("tracking", "error", "velocity", "torque",
+    "friction_estimate", "sliding_surface"). ``ax``: axes to draw into, one per joint;
+    None makes a new pyplot figure (``plt.gcf()``), so that ``plt.savefig``,
+    ``plt.show`` and a notebook show it as any other."""
+    if ax is not None:
+        return plot_joints(results, quantity, axes=ax)
+    import matplotlib.pyplot as plt
+    return plot_joints(results, quantity, fig=plt.figure())
+
+
 def line_colours(items) -> dict[str, str]:
     """label → colour for ``(label, result)`` pairs: the controller's own colour
     (`controller_colour`), or the first unused one where two labels share a
@@ -609,7 +623,7 @@ def joint_figure(results, quantity: str = "tracking", *, reduce: bool = True,
 
 
 #: The quantities `smcarm run` and `smcarm compare` draw (velocity is left to
-#: `Result.plot`: its error is the position error's derivative).
+#: `plot`: its error is the position error's derivative).
 REPORT_QUANTITIES = ("tracking", "error", "torque", "friction_estimate", "sliding_surface",
                      "voltage", "current")
 

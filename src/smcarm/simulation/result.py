@@ -127,20 +127,6 @@ class Result:
         iae = ", ".join(f"{x:.4g}" for x in self.integral("IAE"))
         return f"{head}, IAE [{iae}] rad·s)"
 
-    def plot(self, quantity: str = "tracking", *, ax=None):
-        """Draw one quantity for every joint (one panel each); returns the axes.
-
-        ``quantity``: one of `smcarm.report.figures.QUANTITIES` ("tracking", "error",
-        "velocity", "torque", "friction_estimate", "sliding_surface"). ``ax``: axes to
-        draw into, one per joint; None makes a new pyplot figure (``plt.gcf()``), so that
-        ``plt.savefig``, ``plt.show`` and a notebook show it as any other. See
-        `smcarm.report.figures.plot_joints`."""
-        from smcarm.report.figures import plot_joints
-        if ax is not None:
-            return plot_joints(self, quantity, axes=ax)
-        import matplotlib.pyplot as plt
-        return plot_joints(self, quantity, fig=plt.figure())
-
     @property
     def e(self) -> np.ndarray:
         """Tracking error e = q − q_d, (N, n)."""
