@@ -38,14 +38,14 @@ _EXPORTS = {
     "load_plugin": "smcarm.plugins",
     "suggest_gains": "smcarm.control.suggest",
     # sweeps and tuning run on Dask and Optuna: imported on first use, not with smcarm
-    "sweep": "smcarm.study", "tune": "smcarm.study",
+    "sweep": "smcarm.studies", "tune": "smcarm.studies",
 }
 
 #: Subpackages and modules reachable as attributes (``smcarm.scenario.SETTINGS``,
 #: ``smcarm.metrics.chatter``), imported on first use like the names above.
 _SUBMODULES = ("backends", "control", "deploy", "estimation", "experiment", "metrics",
-               "model", "report", "scenario", "simulation", "store", "study", "thesis",
-               "validate")
+               "model", "report", "scenario", "simulation", "store", "studies", "study",
+               "thesis", "validate")
 
 __all__ = sorted(_EXPORTS)
 __version__ = "0.1.0"

@@ -67,7 +67,7 @@ def test_run_sweep_and_tune_compute_the_same_run(name, overrides, tmp_path, clie
     # a sweep whose one sample sets a field to the value it has
     payload = runner.leaves(sc.resolved())["mismatch.payload"]
     table = sweep(sc, vary=[f"mismatch.payload=choice({payload!r})"], samples=1,
-                  scheduler=client, progress=False, report=False)
+                  scheduler=client, progress=False)
     assert sorted(table["controller"]) == sorted(labels)
     status = dict(zip(table["controller"], table["status"]))
     for _, row in table.iterrows():
@@ -127,7 +127,7 @@ def test_automatic_gains_sweep_and_tune_as_they_run(tmp_path, client, monkeypatc
     sc = smcarm.load_scenario(path)
     picked = sc.controllers["afstsmc"].k_int
     table = sweep(sc, vary=[f"controllers.afstsmc.k_int[0]=choice({picked!r})"], samples=1,
-                  scheduler=client, progress=False, report=False)
+                  scheduler=client, progress=False)
     row = table.iloc[0]
     assert row["status"] == "ok", row["message"]
     for (_label, col), value in ran.items():

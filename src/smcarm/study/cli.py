@@ -112,7 +112,7 @@ def _whole(text: str, low: int) -> int:
 def cmd_sweep(args) -> int:
     from smcarm.scenario.schema import adding_note, load_adding
     from smcarm.store import default_out
-    from smcarm.study.montecarlo import sweep
+    from smcarm.studies import sweep
 
     sc, added = load_adding(args.scenario, args.overrides, args.controller or ())
     if added:
@@ -140,7 +140,7 @@ def cmd_sweep(args) -> int:
 def cmd_tune(args) -> int:
     from smcarm.scenario.schema import adding_note, load_adding
     from smcarm.store import default_out
-    from smcarm.study.tuning import tune
+    from smcarm.studies import tune
 
     sc, added = load_adding(args.scenario, args.overrides, [args.controller])
     if added:

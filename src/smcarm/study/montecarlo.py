@@ -1,11 +1,13 @@
-"""Monte Carlo sweeps of a scenario on a Dask cluster, resumable, with their own report.
+"""Monte Carlo sweeps of a scenario on a Dask cluster, resumable.
 
 `sweep` validates the specification (`smcarm.study.spec`), draws the samples, checks
 the output folder (`smcarm.study.store`), then runs the samples not yet done in chunks
 -- each chunk one compiled `simulate_batch` call on a worker, for one controller
 (`smcarm.study.runner`) -- writing each finished chunk as it arrives. A worker that dies
 loses only its chunk, which Dask reruns elsewhere; an interrupted sweep leaves every
-finished chunk in place for ``resume=True``.
+finished chunk in place for ``resume=True``. The report is written by the caller's
+``report`` (`smcarm.sweep` passes `smcarm.report.study.sweep_report`): this layer does
+not import the report layer.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ def sweep(scenario, *, vary: Sequence[str] = (), samples: int | None = None,
           overrides: Sequence[str] = (), workers: int | None = None, scheduler=None,
           tls_config=None, plain_tcp: bool = False, out=None, resume: bool = False,
           chunk_size: int | None = None,
-          retries: int = 2, progress: bool | None = None, report: bool = True):
+          retries: int = 2, progress: bool | None = None, report=None):
     """Run a Monte Carlo sweep; return its table (one row per sample and controller).
 
     Parameters
@@ -58,8 +60,12 @@ def sweep(scenario, *, vary: Sequence[str] = (), samples: int | None = None,
         Times Dask reruns a chunk whose task raised.
     progress : bool, optional
         A progress bar on stderr; default: when stderr is a terminal, else one final line.
-    report : bool
-        Write ``summary.csv``, ``report.md``, ``report.html`` and ``worst/*.toml``.
+    report : callable, optional
+        Writes the sweep's report in ``out`` once the table is complete, the folder still
+        locked: ``report(scenario, spec, table, stats, worst, worst_files, root)``, called
+        after ``summary.csv`` and ``worst/*.toml`` are written
+        (`smcarm.study.summary.write_findings`). None, or a temporary folder: none of
+        them is written.
 
     Returns
     -------
@@ -83,7 +89,8 @@ def sweep(scenario, *, vary: Sequence[str] = (), samples: int | None = None,
         with OutputFolder(root, folder_identity("sweep", sc)):
             return _sweep(sc, sp, root, workers=workers, scheduler=scheduler,
                           tls_config=tls_config, resume=resume, chunk_size=chunk_size,
-                          retries=retries, progress=progress, report=report and not temporary)
+                          retries=retries, progress=progress,
+                          report=None if temporary else report)
     except Exception as exc:
         if not disk_full(exc):
             raise
@@ -122,9 +129,9 @@ def _sweep(sc, sp, root, *, workers, scheduler, tls_config, resume, chunk_size, 
         run(sc, sp, design, todo, store, total=total, workers=workers, scheduler=scheduler,
             tls_config=tls_config, chunk_size=chunk_size, retries=retries, progress=progress)
     table = store.gather(sp.paths)
-    if report:
-        from smcarm.study.summary import write_report
-        write_report(sc, sp, table, root)
+    if report is not None:
+        from smcarm.study.summary import write_findings
+        report(sc, sp, table, *write_findings(sc, sp, table, root), root)
     return table
 
 

@@ -115,10 +115,9 @@ def write_worst(sc: Scenario, sp: SweepSpec, worst, root) -> list[Path]:
     return out
 
 
-def write_report(sc: Scenario, sp: SweepSpec, table, root) -> dict[str, Path]:
-    """summary.csv, worst/*.toml, figures/ and report.md/.html in ``root``."""
-    from smcarm.report import study as render
-
+def write_findings(sc: Scenario, sp: SweepSpec, table, root) -> tuple:
+    """summary.csv and worst/*.toml in ``root``; returns what a report draws from them:
+    the statistics (`summary`), the worst samples (`worst_samples`) and their files."""
     root = Path(root)
     stats = summary(table, sp)
     atomic_text(root / "summary.csv", stats.to_csv(index=False, float_format="%.10g"))
@@ -126,8 +125,7 @@ def write_report(sc: Scenario, sp: SweepSpec, table, root) -> dict[str, Path]:
     from smcarm.store import listed_files, remove_listed
     # an earlier session's worst samples (smcarm's: the folder's manifest lists them)
     remove_listed([p for p in listed_files(root) if p.parent == root / "worst"], root)
-    files = write_worst(sc, sp, worst, root)
-    return render.sweep_report(sc, sp, table, stats, worst, files, root)
+    return stats, worst, write_worst(sc, sp, worst, root)
 
 
 def _python(value):

@@ -489,13 +489,16 @@ def tune(scenario, *, controller: str, trials: int | None = None, objective: str
          robust: int | None = None, seed: int | None = None, overrides=(),
          workers: int | None = None, scheduler=None, tls_config=None, plain_tcp: bool = False,
          out=None,
-         resume: bool = False, retries: int = 2, progress: bool | None = None):
+         resume: bool = False, retries: int = 2, progress: bool | None = None, report=None):
     """Tune ``controller``'s gains on ``scenario``; return the trials as a DataFrame.
 
     Parameters as `smcarm.study.montecarlo.sweep`, and: ``controller``, the label to
     tune; ``trials``, ``objective``, ``robust``, ``seed`` over the ``[tune]`` table (see
     the module docstring). ``out``: the folder (study.db, best.toml, trials.csv,
-    report) -- default a temporary one, removed afterwards.
+    pareto/, report) -- default a temporary one, removed afterwards. ``report``:
+    ``report(tuning, root)`` writes the report (a `Tuning`) once trials.csv, best.toml
+    and pareto/ are written, the folder still locked (`smcarm.tune` passes
+    `smcarm.report.study.tune_report`); None: no report.
 
     Returns
     -------
@@ -526,7 +529,7 @@ def tune(scenario, *, controller: str, trials: int | None = None, objective: str
                 atomic_text(root / "tune.json", json.dumps(manifest, indent=1, sort_keys=True))
             result = _tune(sc, ts, root, workers=workers, scheduler=scheduler,
                            tls_config=tls_config, retries=retries, progress=progress,
-                           write=not temporary)
+                           write=not temporary, report=report)
     except Exception as exc:
         if not disk_full(exc):
             raise
@@ -571,7 +574,7 @@ def _open(sc, ts: TuneSpec, root: Path, resume: bool) -> dict:
 
 
 def _tune(sc, ts: TuneSpec, root: Path, *, workers, scheduler, tls_config, retries, progress,
-          write):
+          write, report):
     import optuna
 
     from smcarm.study.cluster import connect
@@ -609,6 +612,8 @@ def _tune(sc, ts: TuneSpec, root: Path, *, workers, scheduler, tls_config, retri
         result = _result(sc, ts, study, preset, first["values"])
         if write:
             _write(sc, ts, result, root)
+            if report is not None:
+                report(result, root)
         return result
     finally:  # the database closed now, not when collected (a full disk leaves it locked)
         storage.engine.dispose()
@@ -699,8 +704,6 @@ def tuned_scenario(sc: Scenario, ts: TuneSpec, params: dict) -> Scenario:
 def _write(sc, ts, result: Tuning, root: Path):
     import tomli_w
 
-    from smcarm.report.study import tune_report
-
     table = result.trials
     atomic_text(root / "trials.csv", table.to_csv(index=False, float_format="%.10g"))
     extra = {k: sc.raw[k] for k in ("sweep",) if isinstance(sc.raw.get(k), dict)}
@@ -723,4 +726,3 @@ def _write(sc, ts, result: Tuning, root: Path):
             params = {name: float(row[name]) for name in ts.space}
             atomic_text(root / "pareto" / f"trial-{number:04d}.toml",
                         toml(params, number, "on the Pareto front"))
-    tune_report(result, root)

@@ -78,7 +78,7 @@ def robustness(presets, samples: int, overrides=(), out=None, workers=None, sche
                progress=None) -> list[Comparison]:
     """Sweep each preset with a [sweep] table and AF-STSMC over ``samples`` samples."""
     from smcarm.report.study import _label
-    from smcarm.study.montecarlo import sweep
+    from smcarm.studies import sweep
     from smcarm.study.store import StoreError
 
     out = Path(out)
