@@ -17,6 +17,8 @@ import threading
 import time
 from pathlib import Path
 
+from smcarm.cli_errors import UsageError
+
 EPILOG = ("SCENARIO is a shipped preset (thesis-code, thesis-corrected, physical, "
           "physical-motors, ur5, panda, ur5-pick-place, panda-pick-place) "
           "or a path to a .toml file. --set KEY=VALUE overrides any field, e.g. "
@@ -30,10 +32,6 @@ OUT_HELP = ("Each run is saved as DIR/runs/LABEL.npz (uncompressed NumPy arrays,
 
 FORMATS = ("png", "svg", "pdf")
 EXPORTS = ("csv", "mat")
-
-
-class UsageError(Exception):
-    pass
 
 
 class Interrupted(Exception):

@@ -36,7 +36,7 @@ def register(sub) -> None:
 
 
 def _check(args):
-    from smcarm.cli import UsageError
+    from smcarm.cli_errors import UsageError
     if not 1 <= args.trials <= 100_000:
         raise UsageError(f"--trials must be 1 to 100000, got {args.trials}")
     if not (math.isfinite(args.cycle_time) and 1.0 < args.cycle_time <= 10.0):
@@ -47,7 +47,7 @@ def _check(args):
 
 def cmd_plan(args) -> int:
     from smcarm import __version__, store
-    from smcarm.cli import UsageError
+    from smcarm.cli_errors import UsageError
     from smcarm.scenario.schema import load
     from smcarm.simulation.settings import Sampled
     from smcarm.task.optimise import optimise
