@@ -32,15 +32,15 @@ class AdaptiveFuzzy:
         object.__setattr__(self, "gamma", v.per_joint("gamma", self.gamma, v.positive))
         object.__setattr__(self, "theta0", v.per_joint("theta0", self.theta0))
 
-    def state_size(self, n=2):
+    def state_size(self, n):
         return (self.twisting_states + self.basis.size) * n
 
-    def state_labels(self, n=2):
+    def state_labels(self, n):
         nb = self.basis.size
         return ([f"z{j + 1}" for j in range(self.twisting_states * n)]
                 + [f"theta{j + 1}_{l + 1}" for j in range(n) for l in range(nb)])
 
-    def initial_state(self, n=2):
+    def initial_state(self, n):
         x = np.zeros(self.state_size(n))
         # each joint's weights start at its theta0
         x[self.twisting_states * n:] = np.repeat(self._joint("theta0", n), self.basis.size)

@@ -110,13 +110,13 @@ class AGSTA(api.Controller):
         # alpha0 below alpha_min is no error: the law uses max(α, alpha_min), and α rises
         # at eta until it reaches the floor (so a tune may vary the two independently)
 
-    def state_size(self, n=2):
+    def state_size(self, n):
         return 2 * n
 
-    def state_labels(self, n=2):
+    def state_labels(self, n):
         return [f"v{j + 1}" for j in range(n)] + [f"alpha{j + 1}" for j in range(n)]
 
-    def initial_state(self, n=2):
+    def initial_state(self, n):
         return np.array([0.0] * n + list(self._joint("alpha0", n)))
 
     def _gains(self, n):

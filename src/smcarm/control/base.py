@@ -216,14 +216,14 @@ class Controller:
             scaled[name] = tuple((value * m if power > 0 else value / m).tolist())
         return replace(self, units="torque", pose=None, **scaled)
 
-    def state_size(self, n: int = 2) -> int:
+    def state_size(self, n: int) -> int:
         """Entries of the internal state for an n-joint arm."""
         return 0
 
-    def state_labels(self, n: int = 2) -> list[str]:
+    def state_labels(self, n: int) -> list[str]:
         return []
 
-    def initial_state(self, n: int = 2) -> np.ndarray:
+    def initial_state(self, n: int) -> np.ndarray:
         return np.zeros(self.state_size(n))
 
     def initial_state_at(self, n: int, q0: np.ndarray, dq0: np.ndarray) -> np.ndarray:

@@ -91,10 +91,10 @@ class ISMC(api.Controller):
         object.__setattr__(self, "rho", api.per_joint("rho", self.rho, api.nonnegative))
         object.__setattr__(self, "phi", api.nonnegative("phi", self.phi))
 
-    def state_size(self, n=2):
+    def state_size(self, n):
         return n
 
-    def state_labels(self, n=2):
+    def state_labels(self, n):
         return [f"z{j + 1}" for j in range(n)]
 
     def initial_state_at(self, n, q0, dq0):

@@ -43,10 +43,10 @@ class PID(Controller):
         if not isinstance(self.gravity_compensation, bool):
             raise ValueError(f"gravity_compensation must be true or false, got {self.gravity_compensation!r}")
 
-    def state_size(self, n=2):
+    def state_size(self, n):
         return n
 
-    def state_labels(self, n=2):
+    def state_labels(self, n):
         return [f"int_e{j + 1}" for j in range(n)]
 
     def _gains(self, n):

@@ -50,10 +50,10 @@ class STSMC(Controller):
         object.__setattr__(self, "c", v.per_joint("c", self.c, v.positive))
         twisting_gains(self)
 
-    def state_size(self, n=2):
+    def state_size(self, n):
         return n
 
-    def state_labels(self, n=2):
+    def state_labels(self, n):
         return [f"z{j + 1}" for j in range(n)]
 
     @classmethod

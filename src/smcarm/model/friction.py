@@ -79,7 +79,7 @@ class Friction:
         """15 dq + 6 sgn(dq) per joint (appendix code); ``law="sin"`` for the text's."""
         return cls(viscous=(15.0, 15.0), coulomb=(6.0, 6.0), law=law)
 
-    def pack(self, n: int = 2) -> np.ndarray:
+    def pack(self, n: int) -> np.ndarray:
         """The packed parameter vector of the compiled kernel, for n joints."""
         return np.array([LAWS[self.law], self.epsilon, n,
                          *v.broadcast("friction.viscous", self.viscous, n),

@@ -136,7 +136,7 @@ def _axes(ax, figsize=FIGSIZE):
     return ax.figure, ax
 
 
-def _joint(joint, n: int = 2) -> int:
+def _joint(joint, n: int) -> int:
     if isinstance(joint, bool) or not isinstance(joint, (int, np.integer)) or not 1 <= joint <= n:
         allowed = "1 or 2" if n == 2 else f"1 to {n}"
         raise ValueError(f"joint must be {allowed}, got {joint!r}")
@@ -706,7 +706,7 @@ def thesis_figure_name(number, slug: str | None = None, joint: int | None = None
     if slug is None:
         function, kwargs = THESIS_FIGURES[_number(number)]
         slug, joint = function.__name__, kwargs.get("joint", joint)
-    return f"fig{number}_{slug}" + ("" if joint is None else f"_link{_joint(joint)}")
+    return f"fig{number}_{slug}" + ("" if joint is None else f"_link{_joint(joint, 2)}")
 
 
 def thesis_figure(number, results, *, basis: FuzzyBasis | None = None,

@@ -85,7 +85,7 @@ class Result:
 
     @classmethod
     def from_rows(cls, controller, rows, stats_vec, labels, settings, message, stats_names,
-                  n_joints=2, joint_names=(), joint_types=(), torque_limit=None):
+                  n_joints, joint_names=(), joint_types=(), torque_limit=None):
         count = int(stats_vec[stats_names.index("rows")])
         r = rows[:count]
         lay = row_layout(n_joints, len(labels))
