@@ -85,7 +85,7 @@ class Result:
 
     @classmethod
     def from_rows(cls, controller, rows, stats_vec, labels, settings, message, stats_names,
-                  n_joints=2, joint_names=(), joint_types=(), torque_limit=None):
+                  n_joints, joint_names=(), joint_types=(), torque_limit=None):
         count = int(stats_vec[stats_names.index("rows")])
         r = rows[:count]
         lay = row_layout(n_joints, len(labels))
@@ -126,20 +126,6 @@ class Result:
             return f"{head}, {self.message!r})"
         iae = ", ".join(f"{x:.4g}" for x in self.integral("IAE"))
         return f"{head}, IAE [{iae}] rad·s)"
-
-    def plot(self, quantity: str = "tracking", *, ax=None):
-        """Draw one quantity for every joint (one panel each); returns the axes.
-
-        ``quantity``: one of `smcarm.report.figures.QUANTITIES` ("tracking", "error",
-        "velocity", "torque", "friction_estimate", "sliding_surface"). ``ax``: axes to
-        draw into, one per joint; None makes a new pyplot figure (``plt.gcf()``), so that
-        ``plt.savefig``, ``plt.show`` and a notebook show it as any other. See
-        `smcarm.report.figures.plot_joints`."""
-        from smcarm.report.figures import plot_joints
-        if ax is not None:
-            return plot_joints(self, quantity, axes=ax)
-        import matplotlib.pyplot as plt
-        return plot_joints(self, quantity, fig=plt.figure())
 
     @property
     def e(self) -> np.ndarray:
