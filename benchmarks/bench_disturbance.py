@@ -35,6 +35,7 @@ def _clock(fn):
 
 
 def per_run(repeat: int) -> None:
+    from smcarm.experiment import simulate_scenario
     from smcarm.scenario import load
 
     kinds = ("none", "sinusoid", "noise")
@@ -42,11 +43,11 @@ def per_run(repeat: int) -> None:
                                       f"disturbance.kind={k}", "disturbance.amplitude=[5.4, 4.2]",
                                       "disturbance.frequency=5.0"]) for k in kinds}
     for sc in scenarios.values():
-        sc.simulate("afstsmc")  # compiled and warm
+        simulate_scenario(sc, "afstsmc")  # compiled and warm
     times = {k: [] for k in kinds}
     for _ in range(repeat):
         for k in kinds:
-            wall, cpu, _ = _clock(lambda sc=scenarios[k]: sc.simulate("afstsmc"))
+            wall, cpu, _ = _clock(lambda sc=scenarios[k]: simulate_scenario(sc, "afstsmc"))
             times[k].append((wall, cpu))
     print(f"1. per run (physical, AF-STSMC, 1 kHz RK4, 10 s), median of {repeat}")
     print(f"   {'disturbance':<12} {'wall ms':>8} {'CPU ms':>8} {'CPU / none':>11}")
