@@ -108,10 +108,6 @@ def _at(t, y, times) -> np.ndarray:
     return np.stack([np.interp(times, t, y[:, k]) for k in range(y.shape[1])], axis=1)
 
 
-#: What `cycle_table` gives per cycle, for the arm and (``joints``) for each joint.
-CYCLE_QUANTITIES = ("work", "supply_energy", "copper_loss", "peak_power", "peak_supply_power")
-
-
 def cycle_table(plan, result, motors) -> list[dict]:
     """One row per completed cycle: cycle, start, duration (s), work, supply_energy,
     copper_loss (J; None without motors), peak_power, peak_supply_power (W) of the
@@ -137,15 +133,20 @@ def cycle_table(plan, result, motors) -> list[dict]:
     power = np.sum(joint_power, axis=1)
     joint_supply = None if result.voltage is None else result.voltage * result.current
     supply = None if joint_supply is None else np.sum(joint_supply, axis=1)
+    # the samples of cycle c, t in [done[c], done[c + 1]] (t is increasing)
+    first = np.searchsorted(t, done, side="left")
+    last = np.searchsorted(t, done, side="right")
     rows = []
     for c in range(len(done) - 1):
-        sel = (t >= done[c]) & (t <= done[c + 1])
+        sel = slice(first[c], last[c + 1])
+        peak = np.max(np.abs(joint_power[sel]), axis=0)
+        peak_supply = None if joint_supply is None else np.max(joint_supply[sel], axis=0)
         joints = [{"work": float(Wj[c + 1, j] - Wj[c, j]),
                    "supply_energy": None if Ej is None else float(Ej[c + 1, j] - Ej[c, j]),
                    "copper_loss": None if Cj is None else float(Cj[c + 1, j] - Cj[c, j]),
-                   "peak_power": float(np.max(np.abs(joint_power[sel, j]))),
-                   "peak_supply_power": None if joint_supply is None else
-                   float(np.max(joint_supply[sel, j]))} for j in range(n)]
+                   "peak_power": float(peak[j]),
+                   "peak_supply_power": None if peak_supply is None else float(peak_supply[j])}
+                  for j in range(n)]
         rows.append({"cycle": c + 1, "start": float(done[c]),
                      "duration": float(done[c + 1] - done[c]),
                      "work": float(W[c + 1] - W[c]),
