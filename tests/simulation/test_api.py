@@ -427,3 +427,38 @@ def test_export_csv_and_mat(afstsmc_run, tmp_path):
     assert [str(x[0]) for x in loadmat(other)["joint_names"].ravel()] == ["shoulder", "elbow"]
     other.unlink()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv", "run.mat"]
+
+
+def test_to_xarray_names_the_joints():
+    """The run as a Dataset: (t, joint) signals with the arm's joint names as
+    coordinates, the integrals, the controller's states by label; the values are the
+    result's arrays, unchanged."""
+    pytest.importorskip("xarray")
+    arm = smcarm.Arm(robot="panda")
+    reference = smcarm.Sinusoid(amplitude=0.1, frequency=0.5)
+    r = smcarm.simulate(arm, smcarm.CTC(Kp=100.0, Kd=20.0), reference=reference, t_final=0.05)
+    assert r.ok, r.message
+    ds = r.to_xarray()
+    assert list(ds["joint"].values) == list(arm.joint_names) and len(arm.joint_names) == 7
+    assert ds["q"].dims == ("t", "joint") and ds.sizes["t"] == r.t.size
+    np.testing.assert_array_equal(ds["t"], r.t)
+    np.testing.assert_array_equal(ds["tau"], r.tau)
+    np.testing.assert_array_equal(ds["e"].sel(joint=arm.joint_names[3]), r.q[:, 3] - r.qd[:, 3])
+    np.testing.assert_array_equal(ds["int_ISE"], r.integrals[:, 2 * 7:3 * 7])
+    assert ds.attrs["status"] == "ok" and ds.attrs["controller"] == r.controller
+    frame = ds["q"].to_pandas()
+    assert list(frame.columns) == list(arm.joint_names)
+    np.testing.assert_array_equal(frame[arm.joint_names[6]].to_numpy(), r.q[:, 6])
+
+
+def test_to_xarray_keeps_the_controller_states_and_the_motor_signals(afstsmc_run):
+    pytest.importorskip("xarray")
+    ds = afstsmc_run.to_xarray()
+    assert list(ds["state"].values) == list(afstsmc_run.state_labels)
+    np.testing.assert_array_equal(ds["controller_state"], afstsmc_run.controller_state)
+    assert "current" not in ds  # a run without motors has no motor signals
+    r = smcarm.load_scenario("physical-motors")
+    run = smcarm.experiment.run_one(dataclasses.replace(r, t_final=0.05), "smc").result
+    ds = run.to_xarray()
+    np.testing.assert_array_equal(ds["current"], run.current)
+    np.testing.assert_array_equal(ds["supply_energy"], run.supply_energy)

@@ -329,8 +329,44 @@ class Result:
         return cols
 
     def to_pandas(self):
+        """The run as a table: one row per output time, the columns of `columns` (t,
+        then q1, dq1, ... numbered by joint, as the CSV export writes them). For
+        signals labelled by the arm's joint names, use `to_xarray`
+        (``r.to_xarray()["q"].to_pandas()``: a t × joint DataFrame)."""
         import pandas as pd
         return pd.DataFrame(self.columns())
+
+    def to_xarray(self):
+        """The run as an `xarray.Dataset` with dimensions ``t`` and ``joint`` (the
+        arm's joint names as coordinates, ``joint_type`` beside them), and ``state``
+        for the controller's states (`state_labels`).
+
+        Data variables: q, dq, qd, dqd, e, s, tau, fhat, friction and, where the run
+        has them, q_measured, dq_measured, voltage, current, supply_energy,
+        copper_loss, each (t, joint); the running index integrals ``int_IAE``, ...
+        (`smcarm.simulation.layout.QUAD`), (t, joint); ``controller_state`` (t,
+        state). Attributes: controller, status, message and the settings (as JSON).
+        Needs the ``xarray`` package (``pip install smcarm[xarray]``)."""
+        try:
+            import xarray as xr
+        except ImportError:
+            raise ImportError("Result.to_xarray needs the xarray package: pip install "
+                              "'smcarm[xarray]' (or pip install xarray)") from None
+        n = self.n_joints
+        joint = ("t", "joint")
+        data = {name: (joint, getattr(self, name)) for name in
+                ("q", "dq", "qd", "dqd", "e", "s", "tau", "fhat", "friction")}
+        data.update({name: (joint, getattr(self, name)) for name in OPTIONAL_SIGNALS
+                     if getattr(self, name) is not None})
+        data.update({f"int_{name}": (joint, self.integrals[:, k * n:(k + 1) * n])
+                     for k, name in enumerate(QUAD)})
+        data["controller_state"] = (("t", "state"), self.controller_state)
+        coords = {"t": self.t, "joint": list(self.joint_names),
+                  "joint_type": ("joint", list(self.joint_types or ("revolute",) * n)),
+                  "state": list(self.state_labels)}
+        attrs = {"controller": self.controller, "status": self.status, "message": self.message,
+                 "settings": json.dumps(finite_json(self.settings), sort_keys=True)}
+        return xr.Dataset(data, coords=coords, attrs=attrs)
 
     def save(self, path, *, key: str | None = None) -> tuple[Path, Path]:
         """Write the trajectories to ``path`` (.npz) and the metrics beside it
