@@ -149,12 +149,15 @@ class DiscreteController:
         extended Kalman filter on the controller's model
         (`smcarm.simulation.estimators.EKF`; it needs its measurement noise, e.g.
         ``EKF(encoder_counts=4096)``, so ``"ekf"`` alone is refused with that call).
+    payloads : smcarm.task.payload.PayloadSchedule or None
+        Picks and places the controller is told of: from each event's time (the ``t``
+        of `step`) its model carries the payload picked, until it is placed.
 
     All joint vectors have shape (n,), n = ``arm.n_joints``, dtype float64.
     """
 
     def __init__(self, controller: Controller, arm: Arm, *, rate: float,
-                 reference: Reference | None = None, estimator=None):
+                 reference: Reference | None = None, estimator=None, payloads=None):
         if not isinstance(controller, Controller):
             raise ValueError(f"controller must be an smcarm controller, got {type(controller).__name__}")
         if not isinstance(arm, Arm):
@@ -170,7 +173,7 @@ class DiscreteController:
         self.n_joints, self._nc, self._ws = n, nc, work_size(n)
         self._code = int(controller.code)
         self._run = controller.in_torque_units(arm)  # what the loop runs: torque-unit gains
-        self._cp = self._run.pack(arm)
+        self._cp = self._run.pack(arm, schedule=payloads)
         self._rp = reference.pack(arm) if reference is not None else np.empty(0)
         self.reference = reference
         self.estimator = est.resolve(estimator, n)

@@ -273,6 +273,7 @@ class RunInputs:
     tracking_bound: object = None  # metrics.tracking_bound: what makes a run lost
     transient: float = 2.0         # metrics.transient: when the bound starts to apply
     payloads: object | None = None  # the task's picks and places (PayloadSchedule)
+    payloads_in_model: bool = False  # the controller's model carries them too
     obstacles: tuple = ()           # the task's obstacles: a run that touches one collides
 
     def batches_with(self, other: "RunInputs") -> bool:
@@ -284,6 +285,7 @@ class RunInputs:
                 and self.tracking_bound == other.tracking_bound
                 and self.transient == other.transient
                 and (self.payloads is None) == (other.payloads is None)
+                and self.payloads_in_model == other.payloads_in_model
                 and type(self.controller) is type(other.controller)
                 and self.arm.n_joints == other.arm.n_joints)
 
@@ -297,6 +299,7 @@ def inputs(job: Job) -> RunInputs:
     the motors."""
     sc, settings = job.scenario, job.settings
     sampled = isinstance(settings, Sampled)
+    payloads = sc.plan.schedule if sc.plan is not None and sc.plan.schedule.active else None
     return RunInputs(
         arm=sc.plant, controller=sc.controllers[job.label], reference=sc.reference,
         friction=sc.friction, disturbance=sc.disturbance,
@@ -306,7 +309,8 @@ def inputs(job: Job) -> RunInputs:
         motors=sc.motors if sampled and not sc.engine.mujoco else None,
         engine=sc.engine if sc.engine.mujoco else None,
         tracking_bound=sc.metrics.tracking_bound, transient=sc.metrics.transient,
-        payloads=sc.plan.schedule if sc.plan is not None and sc.plan.schedule.active else None,
+        payloads=payloads,
+        payloads_in_model=payloads is not None and sc.task.payload_in_model,
         obstacles=sc.task.obstacles if sc.task is not None else ())
 
 
@@ -339,7 +343,8 @@ def simulate_inputs(runs: list[RunInputs]) -> list[Result]:
                 settings=first.settings, t_final=first.t_final, x0=[r.x0 for r in batch],
                 sensors=first.sensors, motors=motors, tracking_bound=first.tracking_bound,
                 transient=first.transient,
-                payloads=None if first.payloads is None else [r.payloads for r in batch])
+                payloads=None if first.payloads is None else [r.payloads for r in batch],
+                payloads_in_model=first.payloads_in_model)
             for i, result in zip(group, out):
                 results[i] = result
     if any(run.obstacles for run in runs):
@@ -367,7 +372,8 @@ def discrete_controller(scenario: Scenario, label: str, settings: Sampled | None
     if run.sensors is not None:
         estimator = run.sensors.estimator(scenario.n_joints, scenario.noise.q_std)
     return DiscreteController(run.controller, run.arm, rate=settings.rate,
-                              reference=run.reference, estimator=estimator)
+                              reference=run.reference, estimator=estimator,
+                              payloads=run.payloads if run.payloads_in_model else None)
 
 
 def _simulate_mujoco(run: RunInputs) -> Result:

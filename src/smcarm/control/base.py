@@ -10,10 +10,16 @@ float vector ``cp``, laid out by `layout`::
     cp[2], cp[3], cp[4]   where the model, the torque limits and the gains start
     cp[5]                 a plugin law's machine-code address (`smcarm.control.law`;
                           0 for a built-in controller)
+    cp[6], cp[7]          where the model's schedule starts (0: none) and which of
+                          its packs the model holds (`refresh_model`)
     cp[model:limits]      the controller's model of the arm (`smcarm.Arm.pack`), which
                           may differ from the plant's -- that is how parameter
                           mismatch is studied
-    cp[limits:gains]      per-joint torque limits (inf: none)
+    cp[limits:limits+n]   per-joint torque limits (inf: none)
+    cp[schedule:gains]    with payloads the controller is told of, its model with each
+                          payload and without (a schedule of packs,
+                          `smcarm.model.arm_dynamics`); the dispatch copies the one in
+                          force into cp[model:limits] before each step
     cp[gains:]            the controller's own gains (`Controller._gains`)
 
 Kernel contract (one module per built-in controller, dispatched in
@@ -42,8 +48,12 @@ from smcarm._jit import kernel
 from smcarm.model import arm_dynamics
 from smcarm.model.arm import Arm
 
-HEAD = 6
-N_AT, QUIRKS_AT, MODEL_AT, LIMITS_AT, GAINS_AT, LAW_AT = range(HEAD)
+HEAD = 8
+#: The head of a controller's pack: joint count, quirk bits, where the model, the
+#: torque limits and the gains start, a plugin law's address, where the model's
+#: schedule starts (0: none; a payload the controller is told of) and which of its
+#: packs the model holds now.
+N_AT, QUIRKS_AT, MODEL_AT, LIMITS_AT, GAINS_AT, LAW_AT, SCHEDULE_AT, SEGMENT_AT = range(HEAD)
 UNITS = ("torque", "acceleration")
 #: The controller code of every plugin law: the dispatch calls ``cp[LAW_AT]``.
 PLUGIN_CODE = 1000
@@ -73,6 +83,25 @@ def work_size(n: int) -> int:
 def model_of(cp):
     """The controller's packed arm model, a view of ``cp``."""
     return cp[int(cp[MODEL_AT]):int(cp[LIMITS_AT])]
+
+
+@kernel(inline="always")
+def refresh_model(cp, t):
+    """With a scheduled model (`Controller.pack` with ``schedule``), put the model in
+    force at time t in the model's place (`model_of`), where every law and the EKF
+    read it: a copy when its segment changes, one comparison otherwise."""
+    at = int(cp[SCHEDULE_AT])
+    if at == 0:
+        return
+    schedule = cp[at:int(cp[GAINS_AT])]
+    i = arm_dynamics.segment_at(schedule, t)
+    if i == cp[SEGMENT_AT]:
+        return
+    start = at + arm_dynamics.segment_start(schedule, i)
+    m0 = int(cp[MODEL_AT])
+    for x in range(int(cp[LIMITS_AT]) - m0):
+        cp[m0 + x] = cp[start + x]
+    cp[SEGMENT_AT] = i
 
 
 @kernel(inline="always")
@@ -240,10 +269,12 @@ class Controller:
         """Per-joint gain ``name`` as n numbers (its length checked against the arm)."""
         return v.broadcast(name, getattr(self, name), n)
 
-    def pack(self, plant: Arm, *, law: bool = True) -> np.ndarray:
+    def pack(self, plant: Arm, *, law: bool = True, schedule=None) -> np.ndarray:
         """Packed parameters ``cp`` for the compiled kernels; ``plant`` if no own model.
         ``law=False`` leaves a plugin law's address 0 (a check of the gains' packing that
-        compiles nothing, as the scenario schema makes)."""
+        compiles nothing, as the scenario schema makes). ``schedule``: payload events
+        the controller is told of (a `smcarm.task.payload.PayloadSchedule`): its model
+        carries each payload from its pick to its place (`refresh_model`)."""
         model = self.model if self.model is not None else plant
         n = plant.n_joints
         if model.n_joints != n:
@@ -257,12 +288,16 @@ class Controller:
         limits = (self._joint("torque_limit", n) if self.torque_limit is not None
                   else (math.inf,) * n)
         gains = self._gains(n)
+        timed = () if schedule is None or not schedule.events else schedule.pack(model)
         m0 = HEAD
         l0 = m0 + mp.size
-        g0 = l0 + n
+        s0 = l0 + n if len(timed) else 0
+        g0 = l0 + n + len(timed)
         bits = sum(QUIRKS[q] for q in self.quirks)
         address = 0.0
         if self.code == PLUGIN_CODE and law:
             from smcarm.control.law import law_address
             address = float(law_address(type(self).compiled_law()))  # < 2**47: exact
-        return np.array([n, bits, m0, l0, g0, address, *mp, *limits, *gains], dtype=float)
+        # the model before the first event is schedule segment 0, model.pack() itself
+        return np.array([n, bits, m0, l0, g0, address, s0, 0, *mp, *limits, *timed, *gains],
+                        dtype=float)

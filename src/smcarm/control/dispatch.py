@@ -14,7 +14,7 @@ import numpy as np
 
 from smcarm._jit import kernel
 from smcarm.control import afsmc, afstsmc, ctc, pid, smc, stsmc
-from smcarm.control.base import LAW_AT, LIMITS_AT, PLUGIN_CODE
+from smcarm.control.base import LAW_AT, LIMITS_AT, PLUGIN_CODE, refresh_model
 from smcarm.control.law import call_law
 
 
@@ -31,6 +31,7 @@ def _clip(x, limit):
 def controller_step(code, cp, t, q, dq, ref, z, dz, u, w):
     """The applied (saturated) torque into u[0:n], F̂ into u[n:2n], s into u[2n:3n],
     and the controller-state derivative into dz. False for an unknown code."""
+    refresh_model(cp, t)
     if code == smc.CODE:
         smc.step(cp, t, q, dq, ref, z, dz, u, w)
     elif code == stsmc.CODE:

@@ -44,18 +44,30 @@ def work_size_k(n):
 
 
 @kernel(inline="always")
+def segment_at(pp, t):
+    """Which pack of a schedule ``pp`` is in force at time t: the last whose event
+    time has come (0 before the first event)."""
+    k = int(pp[2])
+    i = 0
+    while i < k - 1 and t >= pp[4 + i]:
+        i += 1
+    return i
+
+
+@kernel(inline="always")
+def segment_start(pp, i):
+    """Where pack i of a schedule ``pp`` starts in it (each is ``pp[3]`` long)."""
+    return 4 + (int(pp[2]) - 1) + i * int(pp[3])
+
+
+@kernel(inline="always")
 def plant_at(pp, t):
     """The arm's pack in force at time t: ``pp`` itself, or of a schedule the pack
     whose time has come (module docstring)."""
     if pp[0] != SCHEDULED:
         return pp[0:pp.shape[0]]
-    k = int(pp[2])
-    size = int(pp[3])
-    i = 0
-    while i < k - 1 and t >= pp[4 + i]:
-        i += 1
-    start = 4 + (k - 1) + i * size
-    return pp[start:start + size]
+    start = segment_start(pp, segment_at(pp, t))
+    return pp[start:start + int(pp[3])]
 
 
 @kernel(inline="always")

@@ -53,7 +53,8 @@ def simulate(arm: Arm, controller: Controller, *, reference: Reference | None = 
              noise: MeasurementNoise | None = None,
              settings: Continuous | Sampled | None = None, t_final: float = 10.0,
              x0=None, sensors: Sensors | None = None, motors: Motors | None = None,
-             tracking_bound=None, transient: float = 2.0, payloads=None) -> Result:
+             tracking_bound=None, transient: float = 2.0, payloads=None,
+             payloads_in_model: bool = False) -> Result:
     """Simulate one closed loop from ``x0`` (q then dq, 2n entries; default rest at 0).
 
     Defaults: the thesis reference, no friction, no disturbance, no measurement
@@ -61,14 +62,15 @@ def simulate(arm: Arm, controller: Controller, *, reference: Reference | None = 
     ``tracking_bound`` (one number or one per joint; default 1 rad for a revolute
     joint, 0.5 m for a prismatic one; ``math.inf``: no bound) at some t >=
     ``transient`` has status "lost-tracking" (`Result.check_tracking`). ``payloads``:
-    a `smcarm.task.payload.PayloadSchedule` of picks and places (the plant changes,
-    the controller's model does not).
+    a `smcarm.task.payload.PayloadSchedule` of picks and places: the plant changes,
+    and the controller's model too with ``payloads_in_model`` (it is not told by
+    default).
     """
     return simulate_batch([arm], [controller], reference=reference, friction=friction,
                           disturbance=disturbance, noise=noise, settings=settings,
                           t_final=t_final, x0=None if x0 is None else [x0], sensors=sensors,
                           motors=motors, tracking_bound=tracking_bound, transient=transient,
-                          payloads=payloads)[0]
+                          payloads=payloads, payloads_in_model=payloads_in_model)[0]
 
 
 def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] | Controller, *,
@@ -76,7 +78,8 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
                    settings: Continuous | Sampled | None = None, t_final: float = 10.0,
                    x0=None, sensors: Sensors | None = None,
                    motors: Motors | None = None, tracking_bound=None,
-                   transient: float = 2.0, payloads=None) -> list[Result]:
+                   transient: float = 2.0, payloads=None,
+                   payloads_in_model: bool = False) -> list[Result]:
     """Run a batch in one compiled call; each argument is one value or a sequence of
     length B (one per run). All arms must have one joint count, all controllers one
     class and state size. ``sensors`` (one for the whole batch; sampled-data mode):
@@ -85,8 +88,9 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
     `smcarm.simulation.drive.Motors`; the plant arms get the rotors' reflected
     inertia. A controller without a model of its own knows the plant exactly, rotors
     included; one with a model knows what it is given (`Motors.with_rotors` adds
-    them). ``tracking_bound`` (one for the batch), ``transient`` and ``payloads`` (one
-    schedule, or one per run): as `simulate`."""
+    them). ``tracking_bound`` (one for the batch), ``transient``, ``payloads`` (one
+    schedule, or one per run) and ``payloads_in_model`` (one for the batch): as
+    `simulate`."""
     settings = Sampled() if settings is None else settings
     if not isinstance(settings, (Continuous, Sampled)):
         raise ValueError("settings must be smcarm.Continuous or smcarm.Sampled, "
@@ -142,7 +146,12 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
             X0[b, :2 * n] = v.vector("x0", x0s[b], 2 * n)
         X0[b, layout["controller"]] = controllers[b].initial_state_at(
             n, X0[b, :n].copy(), X0[b, n:2 * n].copy())
+    if payloads_in_model not in (True, False):
+        raise ValueError(f"payloads_in_model must be true or false, got {payloads_in_model!r}")
     if payloads is None:
+        if payloads_in_model:
+            raise ValueError("payloads_in_model goes with payloads (a PayloadSchedule)")
+        schedules = [None] * size
         pp = _stack([a.pack() for a in plants])
     else:
         schedules = _broadcast(_as_list(payloads, "payloads"), size, "payloads")
@@ -151,7 +160,8 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
         pp = _stack([sc.pack(a) for sc, a in zip(schedules, plants)])
     fp = np.array([f.pack(n) for f in frics])
     dp = np.array([d.pack(n) for d in dists])
-    cp = np.array([c.pack(p) for c, p in zip(controllers, plants)])
+    cp = _stack([c.pack(p, schedule=sc if payloads_in_model else None)
+                 for c, p, sc in zip(controllers, plants, schedules)])
     rp = _stack([r.pack(a) for r, a in zip(refs, arms)])
     stats = np.zeros((size, len(k.STATS)))
     code = first.code

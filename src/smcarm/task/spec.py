@@ -22,6 +22,8 @@ scenario schema turns into its one-line error with the file's line.
 
     [task.payloads.box]
     mass = 2.0                     # kg; com (tip frame, m) and inertia optional
+    # payload_in_model = true: the controllers' model carries each payload from its
+    # pick to its place as the plant does (default false: the model is not told)
 
     [[task.obstacles]]
     shape = "box"                  # box, sphere, cylinder (`smcarm.task.obstacles`)
@@ -43,7 +45,7 @@ from smcarm.task.payload import Payload
 TIMINGS = ("time-optimal", "jerk-limited", "quintic", "recorded")
 TASK_KEYS = ("timing", "cycles", "settle", "velocity_limit", "acceleration_limit",
              "torque_limit", "jerk_limit", "durations", "csv", "rate", "waypoints",
-             "payloads", "obstacles", "avoid", "clearance")
+             "payloads", "obstacles", "avoid", "clearance", "payload_in_model")
 WAYPOINT_KEYS = ("name", "position", "rpy", "q", "dwell", "pick", "place")
 PAYLOAD_KEYS = ("mass", "com", "inertia")
 MAX_WAYPOINTS = 1000
@@ -96,6 +98,7 @@ class Task:
     obstacles: tuple = ()
     avoid: bool = False      # insert via points above an obstacle a move would touch
     clearance: float = 0.0   # m: a planned move must keep more than this from obstacles
+    payload_in_model: bool = False  # the controllers' model carries the payloads too
 
 
 
@@ -280,6 +283,12 @@ def from_table(raw: dict, n: int, *, base_dir: Path | None = None) -> Task:
     if (avoid or "clearance" in raw) and not obstacles:
         raise TaskError("task.avoid" if avoid else "task.clearance",
                         "goes with obstacles ([[task.obstacles]])")
+    told = raw.get("payload_in_model", False)
+    if not isinstance(told, bool):
+        raise TaskError("task.payload_in_model", f"must be true or false, got {told!r}")
+    if told and not any(w.pick is not None for w in waypoints):
+        raise TaskError("task.payload_in_model", "goes with a payload picked at a waypoint "
+                        "(pick = NAME)")
     carrying = None
     for i, w in enumerate(waypoints):
         if w.pick is not None:
@@ -296,7 +305,8 @@ def from_table(raw: dict, n: int, *, base_dir: Path | None = None) -> Task:
                         f"before the cycle returns to its first waypoint")
     return Task(timing=timing, waypoints=waypoints, cycles=cycles, settle=settle,
                 durations=durations, csv=csv, rate=rate, payloads=payloads or None,
-                obstacles=tuple(obstacles), avoid=avoid, clearance=margin, **limits)
+                obstacles=tuple(obstacles), avoid=avoid, clearance=margin,
+                payload_in_model=told, **limits)
 
 
 def limits_for(task: Task, arm) -> dict:
