@@ -60,7 +60,8 @@ def noise_layout(n):
 _noise_at = kernel(inline="always")(noise_layout)
 
 
-@kernel(inline="always")
+@kernel  # not inlined: called once per grid point, and inlined at every call site of
+# joint_disturbance it would multiply the compiled code (and the first compile's time)
 def _move_phasors(dp, g, n):
     """Set the held phasors to grid point g: the phasors of g are those of its anchor
     a (ANCHOR ⌊g / ANCHOR⌋, from sin and cos) rotated g - a times, one rotation at a
@@ -91,7 +92,7 @@ def _move_phasors(dp, g, n):
     dp[go] = g
 
 
-@kernel(inline="always")
+@kernel  # not inlined (as `_move_phasors`): one call per joint and stage
 def _noise_mean(dp, t, n, j):
     """The mean over the NOISE_TERMS terms of sin(omega_k t + phase_jk), as
     Im(phasor(g) × e^(i omega_k δ)) with g the grid point nearest t and δ = t - gΔ,
