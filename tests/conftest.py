@@ -22,3 +22,17 @@ def thesis_arm() -> smcarm.Arm:
 def thesis_friction() -> smcarm.Friction:
     """The appendix code's friction, 15 dq + 6 sgn(dq) per joint, `smcarm.Friction.thesis()`."""
     return smcarm.Friction.thesis()
+
+
+@pytest.fixture
+def no_simulation(monkeypatch):
+    """Fail the test if anything is simulated: by a command (`smcarm.experiment`'s one
+    path), a sweep's or a tune's runner, or a tune's check of its objectives."""
+    from smcarm import experiment
+    from smcarm.study import runner, tuning
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("something was simulated")
+    for owner, name in ((experiment, "run_job"), (experiment, "simulate_inputs"),
+                        (runner, "simulate_scenarios"), (tuning, "check_objectives")):
+        monkeypatch.setattr(owner, name, refuse)

@@ -130,14 +130,6 @@ def test_a_bad_value_is_refused_naming_its_field(preset, key, bad):
     assert _names_the_field(message, key, bad), message
 
 
-@pytest.fixture
-def no_simulation(monkeypatch):
-    def refuse(*args, **kwargs):
-        raise AssertionError("something was simulated")
-    monkeypatch.setattr(experiment, "run_job", refuse)
-    monkeypatch.setattr(experiment, "simulate_inputs", refuse)
-
-
 @pytest.mark.parametrize("preset,key,bad", [c for c in CASES if c.values[0] == "physical"])
 def test_the_command_line_refuses_it_in_one_line(preset, key, bad, tmp_path, no_simulation):
     out = tmp_path / "out"

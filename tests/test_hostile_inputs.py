@@ -25,24 +25,13 @@ from pathlib import Path
 
 import pytest
 
-from smcarm import experiment, store
+from smcarm import store
 from smcarm.scenario import load, preset_names
 from smcarm.scenario.schema import NAME_MAX, default_name, name_problem
 from cluster_helpers import external_cluster
 from test_cli import SMC_ONLY, call, one_line_error, scenario_file
 
 SHORT_STUDY = ["--set", "simulation.preset=hardware-1k", "--set", "simulation.t_final=1"]
-
-
-@pytest.fixture
-def no_simulation(monkeypatch):
-    """Fail the test if anything is simulated (by a command or a study)."""
-    def refuse(*args, **kwargs):
-        raise AssertionError("something was simulated")
-    monkeypatch.setattr(experiment, "run_job", refuse)
-    from smcarm.study import runner, tuning
-    monkeypatch.setattr(runner, "simulate_scenarios", refuse)
-    monkeypatch.setattr(tuning, "check_objectives", refuse)
 
 
 def refused(argv, *fields) -> str:

@@ -25,14 +25,6 @@ OTHER = TWO.replace('name = "two"', 'name = "other"').replace("viscous = [15.0, 
                                                               "viscous = [10.0, 10.0]")
 
 
-@pytest.fixture
-def no_simulation(monkeypatch):
-    """Fail the test if anything is simulated."""
-    def refuse(job):
-        raise AssertionError(f"{job.label} was simulated")
-    monkeypatch.setattr(experiment, "run_job", refuse)
-
-
 def refused(argv) -> str:
     rc, stdout, err = call(argv)
     assert rc == 2, (stdout, err)
