@@ -476,6 +476,29 @@ def test_a_urdf_sweep_is_the_same_from_any_working_directory(tmp_path, monkeypat
     assert (tables[0]["status"] == "ok").all()
 
 
+def test_an_impossible_urdf_inertia_is_one_warning_line(tmp_path):
+    """On the command line: ``smcarm: warning: ...`` naming the link, and the command runs."""
+    text = two_link_urdf(1.0, 1.5).replace(
+        'ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>'
+        '<joint name="j2"',
+        'ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.03"/></inertial></link>'
+        '<joint name="j2"', 1)
+    (tmp_path / "good.urdf").write_text(text)
+    path = tmp_path / "arm.toml"
+    path.write_text(URDF_SCENARIO)
+    rc, out, err = call(["show", path])
+    assert rc == 0, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f"smcarm: warning: {tmp_path / 'good.urdf'}: link 'a': principal "
+                               f"moments of inertia 0.01, 0.01, 0.03 kg m^2 break the triangle "
+                               f"inequality"), lines[0]
+    rc, out, err = call(["show", scenario_file(tmp_path, URDF_SCENARIO.replace(
+        "good.urdf", str(Path(__file__).resolve().parent / "data" / "arms" / "ur3_robot.urdf")).replace(
+        'base = "base"\ntip = "b"\n', ""), "ur3")])
+    assert rc == 0 and err == "", err  # a sound arm: not a word
+
+
 # -- round trips -----------------------------------------------------------------------------
 
 TUNE = ["tune.trials=7", 'tune.objective="IAE,TV"', 'tune.space.afstsmc.c="uniform(1, 50)"']

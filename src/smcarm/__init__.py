@@ -23,7 +23,7 @@ _EXPORTS = {
     "CONTROLLERS": "smcarm.control.registry", "SMC": "smcarm.control.smc",
     "STSMC": "smcarm.control.stsmc", "ISMC": "smcarm.control.ismc",
     "NFTSMC": "smcarm.control.nftsmc", "AGSTA": "smcarm.control.agsta",
-    "Arm": "smcarm.model.arm",
+    "Arm": "smcarm.model.arm", "InertiaWarning": "smcarm.model.chain",
     "Disturbance": "smcarm.model.disturbance", "Friction": "smcarm.model.friction",
     "Result": "smcarm.simulation.result", "SolverWarning": "smcarm.simulation.run",
     "simulate_scenario": "smcarm.experiment", "plot": "smcarm.report.figures",

@@ -15,6 +15,7 @@ import sys
 import textwrap
 import threading
 import time
+import warnings
 from pathlib import Path
 
 from smcarm.cli_errors import UsageError
@@ -146,7 +147,9 @@ def main(argv: list[str] | None = None) -> int:
             from smcarm.report.writer import warm_up
             # the figure workers' server imports matplotlib while we simulate
             warm_up(mathtext=args.command == "reproduce")
-        return (getattr(args, "handler", None) or COMMANDS[args.command])(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = _warning_line(warnings.showwarning)
+            return (getattr(args, "handler", None) or COMMANDS[args.command])(args)
     except (UsageError, ValueError) as exc:  # ScenarioError, OutputError, parameter checks
         print(f"smcarm: error: {_one_line(exc)}", file=sys.stderr)
         return 2
@@ -195,6 +198,18 @@ def console() -> None:
 
 def _one_line(exc) -> str:
     return " ".join(str(exc).split())
+
+
+def _warning_line(show):
+    """``warnings.showwarning`` that writes smcarm's own warnings (an impossible inertia,
+    what a xacro file says) as one line, ``smcarm: warning: ...``, and hands the others
+    to ``show``."""
+    def showwarning(message, category, filename, lineno, file=None, line=None):
+        if category.__module__.split(".")[0] == "smcarm":
+            print(f"smcarm: warning: {_one_line(message)}", file=sys.stderr)
+        else:
+            show(message, category, filename, lineno, file, line)
+    return showwarning
 
 
 # -- shared pieces -----------------------------------------------------------------------------

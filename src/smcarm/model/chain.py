@@ -43,6 +43,7 @@ joint's armature.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -80,6 +81,17 @@ J_TYPE, J_ROTATION, J_TRANSLATION, J_MASS, J_FIRST_MOMENT, J_INERTIA, J_ARMATURE
 #: rotations come from rpy angles printed to ~1e-11, inertias from six numbers.
 ROTATION_TOL = 1e-9
 INERTIA_TOL = 1e-12
+#: How far a body's principal moments may break the triangle inequality, relative to
+#: the largest, before `check_triangle` warns: I1 + I2 >= I3 (1 - TRIANGLE_TOL) passes,
+#: so that a body on the boundary (a thin plate, I1 + I2 = I3) written to five
+#: significant digits does.
+TRIANGLE_TOL = 1e-4
+
+
+class InertiaWarning(UserWarning):
+    """A body's inertia that no rigid body has: its principal moments break the
+    triangle inequality (`check_triangle`). The chain is built as given; MuJoCo refuses
+    such a body."""
 
 
 def packed_size(n: int) -> int:
@@ -117,6 +129,24 @@ def check_inertia(name: str, inertia: np.ndarray):
     if np.linalg.eigvalsh(inertia).min() < -INERTIA_TOL * scale:
         raise ValueError(f"{name} must be positive semi-definite, got eigenvalues "
                          f"{np.linalg.eigvalsh(inertia).tolist()}")
+
+
+def check_triangle(name: str, inertia: np.ndarray) -> bool:
+    """Warn (`InertiaWarning`) when the principal moments I1 <= I2 <= I3 of
+    ``inertia`` (symmetric, positive semi-definite: `check_inertia`) break the
+    triangle inequality I1 + I2 >= I3 by more than ``TRIANGLE_TOL`` I3: every rigid
+    body's moments satisfy it (in principal axes I1 + I2 - I3 = 2 sum m z^2 >= 0),
+    and MuJoCo refuses a body whose moments do not. ``name`` begins the message (the
+    link). Returns whether the moments pass."""
+    moments = np.sort(np.linalg.eigvalsh(np.asarray(inertia, dtype=float)))
+    if moments[0] + moments[1] >= moments[2] * (1.0 - TRIANGLE_TOL):
+        return True
+    a, b, c = (f"{x:.6g}" for x in moments)
+    warnings.warn(f"{name}: principal moments of inertia {a}, {b}, {c} kg m^2 break the "
+                  f"triangle inequality ({a} + {b} < {c}): no rigid body has them, and MuJoCo "
+                  f"refuses such a body; check its <inertia> (a mistyped digit or decimal "
+                  f"point?)", InertiaWarning, stacklevel=2)
+    return False
 
 
 def _skew_square(c: np.ndarray) -> np.ndarray:

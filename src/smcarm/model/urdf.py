@@ -26,6 +26,10 @@ Semantics (those of MoveIt's and KDL's kinematic chains)
   joint-axis specialisation of `smcarm.model.chain`); the tip frame keeps the
   orientation of the tip link.
 * Visual and collision geometry, transmissions and the like are ignored.
+* A link whose principal moments of inertia break the triangle inequality
+  (I1 + I2 < I3, beyond `smcarm.model.chain.TRIANGLE_TOL`) is read, with an
+  `smcarm.model.chain.InertiaWarning` naming it: no rigid body has such moments, and
+  MuJoCo refuses them.
 """
 
 from __future__ import annotations
@@ -36,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from smcarm.model.chain import Chain, check_inertia, lump
+from smcarm.model.chain import Chain, check_inertia, check_triangle, lump
 
 MOVING = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic"}
 KNOWN = (*MOVING, "fixed")
@@ -54,6 +58,11 @@ def chain_from_urdf(path, base: str | None = None, tip: str | None = None,
         Link names (module docstring for the defaults).
     gravity : float or (3,) array
         A magnitude (m/s^2, along -z of the base frame) or a vector in the base frame.
+
+    Warns
+    -----
+    InertiaWarning
+        A link whose principal moments break the triangle inequality, named.
 
     Raises
     ------
@@ -170,7 +179,7 @@ def _build(path: Path, robot, base, tip, gravity) -> Chain:
     chain_joints = [j for j in path_joints if j.type in MOVING]
     if not chain_joints:
         raise ValueError(f"no revolute or prismatic joint between links {base!r} and {tip!r}")
-    return _assemble(robot, links, below, base, tip, chain_joints, gravity)
+    return _assemble(path, robot, links, below, base, tip, chain_joints, gravity)
 
 
 def _subtree(base: str, below) -> set[str]:
@@ -197,7 +206,7 @@ def _default_tip(base: str, below, subtree) -> str:
     return leaves[0] if len(leaves) == 1 else ends[0]
 
 
-def _assemble(robot, links, below, base, tip, chain_joints, gravity) -> Chain:
+def _assemble(path, robot, links, below, base, tip, chain_joints, gravity) -> Chain:
     index = {j.name: k for k, j in enumerate(chain_joints)}
     n = len(chain_joints)
     axes = [_z_to(_axis(j)) for j in chain_joints]
@@ -213,7 +222,7 @@ def _assemble(robot, links, below, base, tip, chain_joints, gravity) -> Chain:
             tip_pose = pose
         inertial = links[name].inertial
         if owner >= 0 and inertial is not None:
-            parts[owner].append(_inertial(name, inertial, pose))
+            parts[owner].append(_inertial(path, name, inertial, pose))
         for joint in below[name]:
             child_pose = pose @ _origin(joint)
             if joint.name in index:
@@ -260,8 +269,9 @@ def _assemble(robot, links, below, base, tip, chain_joints, gravity) -> Chain:
                  velocity_limits=speed, effort_limits=effort)
 
 
-def _inertial(link: str, inertial, pose: np.ndarray):
-    """(mass, com, inertia about the com) of one link's <inertial> in the owner's frame."""
+def _inertial(path, link: str, inertial, pose: np.ndarray):
+    """(mass, com, inertia about the com) of one link's <inertial> in the owner's frame;
+    an InertiaWarning for moments no rigid body has."""
     mass = float(inertial.mass or 0.0)
     if not np.isfinite(mass) or mass < 0.0:
         raise ValueError(f"link {link!r} mass must be a finite number >= 0, got {inertial.mass!r}")
@@ -269,6 +279,7 @@ def _inertial(link: str, inertial, pose: np.ndarray):
     if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
         raise ValueError(f"link {link!r} inertia must be 6 finite numbers, got {inertia.tolist()}")
     check_inertia(f"link {link!r} inertia", inertia)
+    check_triangle(f"{path}: link {link!r}", inertia)
     frame = pose @ _origin(inertial)
     rotation = frame[:3, :3]
     return mass, frame[:3, 3], rotation @ inertia @ rotation.T
