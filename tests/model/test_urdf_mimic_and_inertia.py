@@ -1,7 +1,14 @@
-"""A URDF link whose moments of inertia no rigid body has is named in a warning:
-principal moments I1 <= I2 <= I3 with I1 + I2 < I3 (beyond TRIANGLE_TOL) warn with the
-link's name and moments (MuJoCo refuses such a body); what check_inertia refuses (not
-symmetric, not positive semi-definite) is still refused.
+"""A URDF's mimic joints are never read as independent, and a link whose moments of
+inertia no rigid body has is named in a warning.
+
+Mimic: a chain's joints are independent, so a mimic joint on the chain -- or off it,
+following a joint on it, where it would be locked at 0 while its leader moves -- is
+refused in one line naming both joints and a tip that ends the chain above them; one
+off the chain following another off it is locked and lumped like any other.
+
+Inertia: principal moments I1 <= I2 <= I3 with I1 + I2 < I3 (beyond TRIANGLE_TOL) warn
+with the link's name and moments (MuJoCo refuses such a body); what check_inertia
+refuses (not symmetric, not positive semi-definite) is still refused.
 """
 
 from __future__ import annotations
@@ -29,6 +36,80 @@ def joint(name, kind, parent, child, xyz="0 0 0", axis="0 0 1", extra=""):
     limit = '<limit lower="-1" upper="1" effort="10" velocity="1"/>'
     return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
             f'<origin xyz="{xyz}"/><axis xyz="{axis}"/>{limit}{extra}</joint>')
+
+
+#: A Panda-like arm: two revolute joints, a hand on a fixed joint, and two fingers on
+#: prismatic joints, the second mimicking the first (as franka_description writes them).
+FINGERS = ('<?xml version="1.0"?><robot name="gripper"><link name="base"/>'
+           + joint("j1", "revolute", "base", "link1")
+           + f'<link name="link1">{inertial(2.0, 0.02, 0.02, 0.01, xyz="0 0 0.1")}</link>'
+           + joint("j2", "revolute", "link1", "link2", xyz="0 0 0.3", axis="0 1 0")
+           + f'<link name="link2">{inertial(1.5, 0.01, 0.01, 0.005, xyz="0 0 0.15")}</link>'
+           + '<joint name="hand_joint" type="fixed"><parent link="link2"/><child link="hand"/>'
+             '<origin xyz="0 0 0.3"/></joint>'
+           + f'<link name="hand">{inertial(0.73, 0.001, 0.0025, 0.0017, xyz="0 0 0.03")}</link>'
+           + joint("finger_joint1", "prismatic", "hand", "left_finger", xyz="0 0 0.0584",
+                   axis="0 1 0")
+           + joint("finger_joint2", "prismatic", "hand", "right_finger", xyz="0 0 0.0584",
+                   axis="0 -1 0", extra='<mimic joint="finger_joint1" multiplier="1" offset="0"/>')
+           + f'<link name="left_finger">{inertial(0.015, 2e-6, 2e-6, 1e-6)}</link>'
+           + f'<link name="right_finger">{inertial(0.015, 2e-6, 2e-6, 1e-6)}</link>'
+           + "</robot>")
+
+
+@pytest.fixture
+def fingers(tmp_path) -> Path:
+    path = tmp_path / "gripper.urdf"
+    path.write_text(FINGERS)
+    return path
+
+
+def test_a_mimic_joint_on_the_chain_is_refused(fingers):
+    with pytest.raises(ValueError) as info:
+        chain_from_urdf(fingers, tip="right_finger")
+    assert str(info.value) == (
+        f"{fingers}: joint 'finger_joint2' on the chain from 'base' to 'right_finger' mimics "
+        f"joint 'finger_joint1' (q = 1 q[finger_joint1] + 0); smcarm's chains have "
+        f"independent joints only: end the chain above it: tip = 'hand'")
+
+
+def test_a_joint_off_the_chain_cannot_follow_one_on_it(fingers):
+    with pytest.raises(ValueError) as info:
+        chain_from_urdf(fingers, tip="left_finger")
+    message = str(info.value)
+    assert "\n" not in message
+    assert message == (
+        f"{fingers}: joint 'finger_joint2' mimics joint 'finger_joint1' of the chain from "
+        f"'base' to 'left_finger' (q = 1 q[finger_joint1] + 0) but is off the chain, locked at "
+        f"0; smcarm's chains have independent joints only: end the chain above "
+        f"'finger_joint1': tip = 'hand'")
+
+
+def test_the_arm_above_the_fingers_carries_them_locked(fingers):
+    """The tip the messages suggest: both fingers off the chain, at q = 0, lumped."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        chain = chain_from_urdf(fingers, tip="hand")
+    assert chain.joint_names == ("j1", "j2")
+    assert chain.masses[-1] == pytest.approx(1.5 + 0.73 + 2 * 0.015, rel=1e-15)
+
+
+def test_a_mimic_of_a_joint_off_the_chain_stays_locked(tmp_path):
+    """A mimic joint that follows a joint below the tip, itself below the tip."""
+    text = FINGERS.replace('<mimic joint="finger_joint1"', '<mimic joint="j3"').replace(
+        "</robot>", joint("j3", "revolute", "left_finger", "knuckle")
+        + f'<link name="knuckle">{inertial(0.01, 1e-6, 1e-6, 1e-6)}</link></robot>')
+    path = tmp_path / "gripper.urdf"
+    path.write_text(text)
+    assert chain_from_urdf(path, tip="hand").joint_names == ("j1", "j2")
+    with pytest.raises(ValueError, match="'finger_joint2' mimics joint 'j3' of the chain"):
+        chain_from_urdf(path, tip="knuckle")
+
+
+def test_a_mimic_joint_right_below_the_base_has_no_chain_above_it(fingers):
+    with pytest.raises(ValueError, match=r"mimics joint 'finger_joint1' .*: no chain from 'hand' "
+                                         r"can include 'finger_joint2'$"):
+        chain_from_urdf(fingers, base="hand", tip="right_finger")
 
 
 # -- the triangle inequality of the principal moments -----------------------------------------

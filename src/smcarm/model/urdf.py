@@ -26,6 +26,10 @@ Semantics (those of MoveIt's and KDL's kinematic chains)
   joint-axis specialisation of `smcarm.model.chain`); the tip frame keeps the
   orientation of the tip link.
 * Visual and collision geometry, transmissions and the like are ignored.
+* A joint on the chain that mimics another (``<mimic joint multiplier offset>``) is
+  refused, and so is a joint off the chain that mimics one on it: a chain's joints are
+  independent, and one locked at 0 cannot follow one that moves. A mimic joint off the
+  chain that follows another off it is locked at 0 like any other.
 * A link whose principal moments of inertia break the triangle inequality
   (I1 + I2 < I3, beyond `smcarm.model.chain.TRIANGLE_TOL`) is read, with an
   `smcarm.model.chain.InertiaWarning` naming it: no rigid body has such moments, and
@@ -69,8 +73,8 @@ def chain_from_urdf(path, base: str | None = None, tip: str | None = None,
     ValueError
         One line naming the file and the problem: missing or unreadable file,
         not XML, not a URDF, an unknown link (with the closest names), a tip not
-        below the base, a floating, planar or unknown joint on the chain, or no
-        mass on the chain.
+        below the base, a floating, planar or unknown joint on the chain, a mimic
+        joint on it (or off it, following one on it), or no mass on the chain.
     """
     path = Path(path)
     robot = _load(path)
@@ -179,7 +183,37 @@ def _build(path: Path, robot, base, tip, gravity) -> Chain:
     chain_joints = [j for j in path_joints if j.type in MOVING]
     if not chain_joints:
         raise ValueError(f"no revolute or prismatic joint between links {base!r} and {tip!r}")
+    _check_mimic(robot, base, tip, chain_joints)
     return _assemble(path, robot, links, below, base, tip, chain_joints, gravity)
+
+
+def _check_mimic(robot, base: str, tip: str, chain_joints) -> None:
+    """Refuse a mimic joint on the chain, and one off it that follows a joint on it: a
+    chain's joints are independent (module docstring)."""
+    on_chain = {j.name: j for j in chain_joints}
+
+    def above(joint) -> str:
+        if joint.parent == base:
+            return f"no chain from {base!r} can include {joint.name!r}"
+        return f"end the chain above it: tip = {joint.parent!r}"
+
+    for joint in robot.joints:
+        mimic = getattr(joint, "mimic", None)
+        if mimic is None or joint.type not in MOVING:
+            continue
+        law = (f"q = {float(mimic.multiplier if mimic.multiplier is not None else 1.0):g} "
+               f"q[{mimic.joint}] + {float(mimic.offset or 0.0):g}")
+        if joint.name in on_chain:
+            raise ValueError(f"joint {joint.name!r} on the chain from {base!r} to {tip!r} mimics "
+                             f"joint {mimic.joint!r} ({law}); smcarm's chains have independent "
+                             f"joints only: {above(joint)}")
+        if mimic.joint in on_chain:
+            followed = on_chain[mimic.joint]
+            raise ValueError(f"joint {joint.name!r} mimics joint {mimic.joint!r} of the chain from "
+                             f"{base!r} to {tip!r} ({law}) but is off the chain, locked at 0; "
+                             f"smcarm's chains have independent joints only: end the chain above "
+                             f"{followed.name!r}" + (f": tip = {followed.parent!r}"
+                                                     if followed.parent != base else ""))
 
 
 def _subtree(base: str, below) -> set[str]:
