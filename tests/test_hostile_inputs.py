@@ -9,6 +9,8 @@ output folder, nothing smcarm did not write is lost, and every refusal is one li
   clearing remove only the files the manifest lists;
 * paths in a scenario are relative to the scenario file, kept absolute, on every
   rebuild (a sweep's samples) and in every working directory;
+* a xacro file (``[arm] urdf``) is data too: expanded with only what cannot run code or
+  read outside its folder, a hostile one refused in one line, having run nothing;
 * ``smcarm show`` writes the ``[sweep]`` and ``[tune]`` tables, so the shown file
   sweeps and tunes the same;
 * limits are refused at once.
@@ -474,6 +476,185 @@ def test_a_urdf_sweep_is_the_same_from_any_working_directory(tmp_path, monkeypat
     pd.testing.assert_frame_equal(tables[0], tables[1])
     pd.testing.assert_frame_equal(tables[0], tables[2])
     assert (tables[0]["status"] == "ok").all()
+
+
+# -- a xacro file is data: expanded, never run -------------------------------------------------
+
+XACRO_DATA = Path(__file__).resolve().parent / "data" / "xacro"
+XACRO_HEAD = '<?xml version="1.0"?>\n<robot name="t" xmlns:xacro="http://www.ros.org/wiki/xacro">\n'
+XACRO_SCENARIO = """\
+name = "xacro-arm"
+[arm]
+urdf = "xacro/arm3.urdf.xacro"
+xacro_args = {tool_mass = "0.7"}
+[reference]
+kind = "sinusoid"
+amplitude = 0.1
+[simulation]
+preset = "hardware-1k"
+t_final = 0.5
+[controllers.smc]
+K = 5.0
+"""
+
+
+def xacro_scenario(tmp_path, text=XACRO_SCENARIO) -> Path:
+    import shutil
+    pytest.importorskip("xacro")
+    shutil.copytree(XACRO_DATA, tmp_path / "xacro")
+    path = tmp_path / "arm.toml"
+    path.write_text(text)
+    return path
+
+
+def test_a_xacro_urdf_scenario_expands_with_its_arguments(tmp_path):
+    sc = load(str(xacro_scenario(tmp_path)))
+    assert sc.arm.urdf == str(tmp_path / "xacro" / "arm3.urdf.xacro")
+    assert sc.arm.xacro_args == {"tool_mass": "0.7"}
+    assert sc.arm.chain.masses[-1] == 0.8 + 0.7
+    assert set(sc.files["arm.urdf.xacro"]) == {"arm3.urdf.xacro", "parts/box_link.xacro",
+                                               "parts/limits.yaml"}
+    # the resolved scenario loads back the same, its arguments a table
+    shown = tmp_path / "shown.toml"
+    rc, out, err = call(["show", tmp_path / "arm.toml"])
+    assert rc == 0, err
+    shown.write_text(out)
+    again = load(str(shown))
+    assert again.arm == sc.arm and again.files == sc.files
+
+
+def test_the_xacro_files_are_in_the_urdf_scenario_key(tmp_path):
+    """The expansion's URDF and every file it read: a changed include is another
+    scenario, even where the URDF it gives is the same (a comment)."""
+    from smcarm.study.store import scenario_hash
+    path = xacro_scenario(tmp_path)
+    sc = load(str(path))
+    keys = {store.scenario_key(sc)}
+    hashes = {scenario_hash(sc.resolved(), sc.files)}
+    box = tmp_path / "xacro" / "parts" / "box_link.xacro"
+    box.write_text(box.read_text().replace("<robot", "<!-- a comment -->\n<robot"))
+    commented = load(str(path))
+    assert commented.files["arm.urdf"] == sc.files["arm.urdf"]  # the same URDF
+    limits = tmp_path / "xacro" / "parts" / "limits.yaml"
+    limits.write_text(limits.read_text().replace("-170", "-160"))
+    for changed in (commented, load(str(path)),
+                    load(str(path), ['arm.xacro_args={tool_mass = "0.9"}'])):
+        keys.add(store.scenario_key(changed))
+        hashes.add(scenario_hash(changed.resolved(), changed.files))
+    assert len(keys) == len(hashes) == 4
+
+
+@pytest.mark.parametrize("value, message", [
+    ('"0.7"', 'arm.xacro_args must be a table of strings (name = "value"), got \'0.7\''),
+    ("{tool_mass = 0.7}", "arm.xacro_args.tool_mass must be a string"),
+    ('{"two words" = "1"}', "arm.xacro_args names 'two words', which is no xacro argument name"),
+])
+def test_bad_xacro_args_are_refused_naming_the_field(tmp_path, value, message):
+    path = xacro_scenario(tmp_path, XACRO_SCENARIO.replace('{tool_mass = "0.7"}', value))
+    line = refused(["show", path], message)
+    assert line.startswith("smcarm: error: arm.toml:4: arm.xacro_args"), line
+
+
+def test_xacro_args_without_a_xacro_urdf_are_refused(tmp_path):
+    path = xacro_scenario(tmp_path, XACRO_SCENARIO.replace("arm3.urdf.xacro", "arm3.urdf"))
+    refused(["show", path], "arm.xacro_args apply to a xacro file")
+
+
+def test_a_failing_xacro_urdf_is_one_line_naming_the_field_and_file(tmp_path):
+    path = xacro_scenario(tmp_path, XACRO_SCENARIO.replace('{tool_mass = "0.7"}', "{}"))
+    (tmp_path / "xacro" / "parts" / "box_link.xacro").write_text(XACRO_HEAD + "<xacro:oops/></robot>")
+    line = refused(["show", path], f"arm.urdf ({tmp_path / 'xacro' / 'arm3.urdf.xacro'}): xacro: "
+                                   f"unknown macro name: xacro:oops")
+    assert line.endswith(" (in parts/box_link.xacro)"), line
+
+
+MARKER = "smcarm-xacro-ran"
+#: xacro expressions and substitutions that reach outside the file, each refused by
+#: smcarm with the reason; each would run or read with xacro 2.2.0 alone
+HOSTILE_XACRO = {
+    # $(eval) is Python's eval with the real builtins: this one writes a file
+    "eval": ('<xacro:property name="p" value="${\'open%c\\\'' + MARKER + '\\\', \\\'w\\\'%c.write%c\\\'x'
+             '\\\'%c\' % (40, 41, 40, 41)}"/><link name="$(eval ${p})"/>', "$(eval open("),
+    # ${...} reaches every class of the process
+    "subclasses": ('<link name="${len(python.vars(python.type)[\'_\' + \'_subclasses__\']'
+                   '(python.type(0).mro()[-1]))}"/>', "calling 'vars' is not allowed"),
+    "type": ('<link name="${python.type(0)}"/>', "calling 'type' is not allowed"),
+    "attribute": ('<link name="${\'a\'.upper()}"/>', "'.upper' on a str"),
+    "dunder": ('<link name="${__import__}"/>', "the name '__import__' is not allowed"),
+    "lambda": ('<link name="${(lambda: 1)()}"/>', "a lambda is not allowed"),
+    "comprehension": ('<link name="${[x for x in [1]]}"/>', "a comprehension is not allowed"),
+    "function argument": ('<link name="${sorted([1], key=python.abs)}"/>',
+                          "a function as an argument is not allowed"),
+    "huge string": ('<link name="${\'x\' * 10**9}"/>', "a value of more than 1,000,000 items"),
+    "huge number": ('<link name="${10**10**10}"/>', "a value of more than 1,000,000 items"),
+    "find": ('<xacro:include filename="$(find some_robot)/urdf/arm.xacro"/>',
+             "$(find some_robot) is not allowed: smcarm reads no ROS package"),
+    "env": ('<link name="$(env HOME)"/>', "$(env HOME) is not allowed"),
+    "optenv": ('<link name="$(optenv HOME x)"/>', "$(optenv HOME x) is not allowed"),
+    "cwd": ('<link name="$(cwd)"/>', "$(cwd) is not allowed"),
+    "absolute include": ('<xacro:include filename="/etc/passwd"/>',
+                         "xacro:include of '/etc/passwd' is outside the xacro file's folder"),
+    "include above": ('<xacro:include filename="../secret.xacro"/>',
+                      "xacro:include of '../secret.xacro' is outside the xacro file's folder"),
+    "include through a link": ('<xacro:include filename="out/secret.xacro"/>',
+                               "xacro:include of 'out/secret.xacro' is outside"),
+    "wildcard include": ('<xacro:include filename="*.xacro"/>', "wildcards are not allowed"),
+    "yaml outside": ('<link name="${xacro.load_yaml(\'/etc/hostname\')}"/>',
+                     "xacro.load_yaml of '/etc/hostname' is outside the xacro file's folder"),
+    "entities": ('<link name="&x;"/>', "a <!DOCTYPE> is not allowed in a xacro file"),
+}
+
+
+@pytest.mark.parametrize("case", HOSTILE_XACRO)
+def test_a_hostile_xacro_urdf_is_refused_and_runs_nothing(tmp_path, monkeypatch, case):
+    """Refused in one line naming the field, the file and what is not allowed; no file
+    written, nothing of the file outside the folder read, xacro left as it was."""
+    pytest.importorskip("xacro")
+    import xacro
+    body, reason = HOSTILE_XACRO[case]
+    project = tmp_path / "project"
+    project.mkdir()
+    (tmp_path / "secret.xacro").write_text(XACRO_HEAD + '<link name="secret"/></robot>')
+    (project / "out").symlink_to(tmp_path)
+    head = XACRO_HEAD
+    if case == "entities":
+        head = head.replace("\n<robot", '\n<!DOCTYPE robot [<!ENTITY x "secret">]>\n<robot', 1)
+    (project / "arm.urdf.xacro").write_text(head + body + "\n</robot>\n")
+    path = scenario_file(project, '[arm]\nurdf = "arm.urdf.xacro"\n[controllers.smc]\n', "hostile")
+    monkeypatch.chdir(tmp_path)  # where a relative write would land
+    before = (xacro.safe_eval, xacro.eval_extension, xacro.parse, xacro.get_include_files)
+    line = refused(["show", path], f"arm.urdf ({project / 'arm.urdf.xacro'}): xacro: ", reason)
+    assert "secret" not in line.replace("secret.xacro", "")
+    assert not (tmp_path / MARKER).exists() and not (project / MARKER).exists()
+    assert (xacro.safe_eval, xacro.eval_extension, xacro.parse, xacro.get_include_files) == before
+
+
+def test_the_hostile_eval_runs_with_xacro_alone(tmp_path, monkeypatch):
+    """The payload above is live: xacro 2.2.0 on its own runs it (and writes the file)."""
+    pytest.importorskip("xacro")
+    import xacro
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "arm.xacro").write_text(XACRO_HEAD + HOSTILE_XACRO["eval"][0] + "</robot>")
+    xacro.process_file(str(tmp_path / "arm.xacro"), verbosity=0)
+    assert (tmp_path / MARKER).read_text() == "x"
+    (tmp_path / "reach.xacro").write_text(XACRO_HEAD + HOSTILE_XACRO["subclasses"][0] + "</robot>")
+    text = xacro.process_file(str(tmp_path / "reach.xacro"), verbosity=0).toprettyxml()
+    assert int(text.split('link name="')[1].split('"')[0]) > 100  # every class of the process
+
+
+def test_a_xacro_urdf_that_expands_without_end_is_stopped(tmp_path, monkeypatch):
+    """A macro that calls another twice, 30 deep: 2**30 links, refused at the budget."""
+    pytest.importorskip("xacro")
+    from smcarm.model import xacro_expand
+    monkeypatch.setattr(xacro_expand, "MAX_ELEMENTS", 2_000)
+    body = '<xacro:macro name="m0"><link name="x"/></xacro:macro>' + "".join(
+        f'<xacro:macro name="m{i}"><xacro:m{i - 1}/><xacro:m{i - 1}/></xacro:macro>'
+        for i in range(1, 31)) + "<xacro:m30/>"
+    (tmp_path / "arm.urdf.xacro").write_text(XACRO_HEAD + body + "</robot>")
+    path = scenario_file(tmp_path, '[arm]\nurdf = "arm.urdf.xacro"\n[controllers.smc]\n', "bomb")
+    start = time.perf_counter()
+    refused(["show", path], "xacro: the expansion evaluates more than 2,000 elements")
+    assert time.perf_counter() - start < 10.0
 
 
 def test_an_impossible_urdf_inertia_is_one_warning_line(tmp_path):

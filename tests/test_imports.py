@@ -17,7 +17,9 @@ import smcarm
 
 SRC = str(Path(smcarm.__file__).resolve().parents[1])
 HEAVY = ("control", "scipy.signal", "matplotlib", "dask", "distributed", "optuna", "pandas",
-         "pyarrow", "numba")
+         "pyarrow", "numba",
+         # not heavy, but importing it changes xml.dom.minidom's printing: only for a .xacro
+         "xacro")
 
 
 def fresh(code: str, *args: str) -> subprocess.CompletedProcess:

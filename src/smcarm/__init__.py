@@ -24,6 +24,7 @@ _EXPORTS = {
     "STSMC": "smcarm.control.stsmc", "ISMC": "smcarm.control.ismc",
     "NFTSMC": "smcarm.control.nftsmc", "AGSTA": "smcarm.control.agsta",
     "Arm": "smcarm.model.arm", "InertiaWarning": "smcarm.model.chain",
+    "XacroWarning": "smcarm.model.xacro_expand",
     "Disturbance": "smcarm.model.disturbance", "Friction": "smcarm.model.friction",
     "Result": "smcarm.simulation.result", "SolverWarning": "smcarm.simulation.run",
     "simulate_scenario": "smcarm.experiment", "plot": "smcarm.report.figures",

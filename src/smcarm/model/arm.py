@@ -59,7 +59,11 @@ class Arm:
         A shipped model by name (`smcarm.model.robots.SHIPPED`).
     urdf, base, tip : str, optional
         A URDF file and the links that start and end the chain (defaults: the
-        root link, the single end of the chain of moving joints).
+        root link, the single end of the chain of moving joints). A file whose name
+        ends in ``.xacro`` is expanded first (`smcarm.model.xacro_expand`).
+    xacro_args : dict of str to str, optional
+        A xacro file's arguments, name -> value (``$(arg NAME)``); only with a xacro
+        ``urdf``.
     armature : float or n floats, kg·m² (kg for a prismatic joint), >= 0
         Any arm: the rotor inertia reflected through each joint's gear, N² J_rotor,
         added to the mass matrix's diagonal, M(q) + diag(armature) -- MuJoCo's joint
@@ -83,6 +87,7 @@ class Arm:
     urdf: str | None = None
     base: str | None = None
     tip: str | None = None
+    xacro_args: dict[str, str] | None = None
     armature: float | tuple[float, ...] = v.per_joint_field(0.0)
     # the chain of a URDF or shipped arm after any payload or scaling (not a field a
     # user sets: `with_payload` and `scaled` make it)
@@ -118,6 +123,13 @@ class Arm:
             raise ValueError("arm: gravity as a vector and mount apply to a URDF or shipped "
                              "arm; a planar arm's gravity is a magnitude along its −y")
         v.choice("model", self.model, tuple(dyn.MODELS))
+        if self.xacro_args is not None:
+            from smcarm.model.xacro_expand import check_args, is_xacro
+
+            object.__setattr__(self, "xacro_args", check_args("xacro_args", self.xacro_args))
+            if self.urdf is None or not is_xacro(self.urdf):
+                raise ValueError(f"xacro_args apply to a xacro file (urdf = \"NAME.xacro\"); "
+                                 f"this arm's urdf is {self.urdf!r}")
         armature = v.per_joint("armature", self.armature, v.nonnegative)
         object.__setattr__(self, "armature", armature)
         if self.chain is None and sources:
@@ -163,12 +175,14 @@ class Arm:
 
     @classmethod
     def from_urdf(cls, path, *, base: str | None = None, tip: str | None = None,
-                  gravity: float = 9.81, armature=0.0) -> "Arm":
+                  gravity: float = 9.81, armature=0.0, xacro_args=None) -> "Arm":
         """The chain from link ``base`` to link ``tip`` of a URDF file (MoveIt/KDL
         convention): joints off the chain locked at 0, fixed joints merged, every body
         that hangs from the chain kept where it hangs, geometry ignored. A URDF has
-        no rotor inertia: ``armature`` gives it (class docstring)."""
-        return cls(urdf=str(path), base=base, tip=tip, gravity=gravity, armature=armature)
+        no rotor inertia: ``armature`` gives it (class docstring). A ``.xacro`` file
+        is expanded first, with ``xacro_args``."""
+        return cls(urdf=str(path), base=base, tip=tip, gravity=gravity, armature=armature,
+                   xacro_args=xacro_args)
 
     @classmethod
     def shipped(cls, name: str) -> "Arm":
@@ -205,7 +219,7 @@ class Arm:
         try:
             return chain_from_urdf(path, base=self.base, tip=self.tip,
                                    gravity=self.gravity_in_base() if self._oriented
-                                   else self.gravity)
+                                   else self.gravity, xacro_args=self.xacro_args)
         except ValueError as exc:  # "PATH: why" -> "urdf (PATH): why", the field first
             message = str(exc)
             if message.startswith(f"{path}:"):

@@ -34,34 +34,42 @@ Semantics (those of MoveIt's and KDL's kinematic chains)
   (I1 + I2 < I3, beyond `smcarm.model.chain.TRIANGLE_TOL`) is read, with an
   `smcarm.model.chain.InertiaWarning` naming it: no rigid body has such moments, and
   MuJoCo refuses them.
+
+A file whose name ends in ``.xacro`` is expanded first, with ``xacro_args``
+(`smcarm.model.xacro_expand`: what it allows, and why it runs nothing the file says).
 """
 
 from __future__ import annotations
 
 import difflib
+import io
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 
 from smcarm.model.chain import Chain, check_inertia, check_triangle, lump
+from smcarm.model.xacro_expand import is_xacro
 
 MOVING = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic"}
 KNOWN = (*MOVING, "fixed")
 
 
 def chain_from_urdf(path, base: str | None = None, tip: str | None = None,
-                    gravity=9.81) -> Chain:
+                    gravity=9.81, *, xacro_args=None) -> Chain:
     """The `Chain` of movable joints from link ``base`` to link ``tip`` of a URDF.
 
     Parameters
     ----------
     path : str or Path
-        The URDF file; meshes it names need not exist.
+        The URDF file; meshes it names need not exist. A name ending in ``.xacro``:
+        a xacro file, expanded first (`smcarm.model.xacro_expand`).
     base, tip : str, optional
         Link names (module docstring for the defaults).
     gravity : float or (3,) array
         A magnitude (m/s^2, along -z of the base frame) or a vector in the base frame.
+    xacro_args : dict of str to str, optional
+        A xacro file's arguments (``$(arg NAME)``); only for a xacro file.
 
     Warns
     -----
@@ -74,10 +82,11 @@ def chain_from_urdf(path, base: str | None = None, tip: str | None = None,
         One line naming the file and the problem: missing or unreadable file,
         not XML, not a URDF, an unknown link (with the closest names), a tip not
         below the base, a floating, planar or unknown joint on the chain, a mimic
-        joint on it (or off it, following one on it), or no mass on the chain.
+        joint on it (or off it, following one on it), no mass on the chain; for a
+        xacro file, what its expansion refuses or fails on.
     """
     path = Path(path)
-    robot = _load(path)
+    robot = _load(path, xacro_args)
     try:
         return _build(path, robot, base, tip, gravity)
     except ValueError as e:
@@ -88,25 +97,78 @@ def chain_from_urdf(path, base: str | None = None, tip: str | None = None,
 # -- parsing ----------------------------------------------------------------------------
 
 
-def _load(path: Path):
+def urdf_tree(path: Path, xacro_args=None) -> tuple[ET.Element, bytes | None]:
+    """The URDF's root element, and its text when it is a xacro file's expansion (None:
+    the file itself); ValueError of one line naming the file."""
+    path = Path(path)
     if not path.is_file():
         raise ValueError(f"{path}: no such file")
+    if is_xacro(path):
+        from smcarm.model.xacro_expand import expand
+
+        text = expand(path, xacro_args).text.encode()
+        try:
+            root = ET.fromstring(text)
+        except ET.ParseError as e:
+            raise ValueError(f"{path}: its xacro expansion is not XML ({e})") from None
+        if root.tag != "robot":
+            raise ValueError(f"{path}: its xacro expansion is not a URDF (root element "
+                             f"<{root.tag}>, expected <robot>)")
+        return root, text
+    if xacro_args:
+        raise ValueError(f"{path}: xacro_args apply to a xacro file (a name ending in .xacro), "
+                         f"not to {path.name!r}")
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as e:
-        raise ValueError(f"{path}: not an XML file ({e})") from None
+        hint = ("; a xacro file? its name must end in .xacro to be expanded"
+                if "unbound prefix" in str(e) else "")
+        raise ValueError(f"{path}: not an XML file ({e}{hint})") from None
     except OSError as e:
         raise ValueError(f"{path}: cannot be read ({e.strerror or e})") from None
     if root.tag != "robot":
         raise ValueError(f"{path}: not a URDF (root element <{root.tag}>, expected <robot>)")
+    used = _xacro_used(root)
+    if used:
+        raise ValueError(f"{path}: a xacro file ({used}) with a name that does not end in "
+                         f".xacro: name it {path.stem}.urdf.xacro to have it expanded, or "
+                         f"expand it first (xacro {path.name} > {path.stem}-expanded.urdf)")
+    return root, None
+
+
+def _xacro_used(root: ET.Element) -> str | None:
+    """The first xacro element in a URDF's tree (<xacro:macro>...), if any."""
+    for element in root.iter():
+        if isinstance(element.tag, str) and element.tag.startswith("{") \
+                and element.tag[1:].split("}")[0].rstrip("/").endswith("ros.org/wiki/xacro"):
+            return f"<xacro:{element.tag.split('}')[1]}>"
+    return None
+
+
+def _load(path: Path, xacro_args=None):
+    _, text = urdf_tree(path, xacro_args)
     import yourdfpy  # imports trimesh: ~1 s, paid only by URDF users
 
     try:
-        return yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False,
+        return yourdfpy.URDF.load(str(path) if text is None else io.BytesIO(text),
+                                  load_meshes=False, build_scene_graph=False,
                                   build_collision_scene_graph=False,
                                   load_collision_meshes=False).robot
     except Exception as e:  # yourdfpy raises what its element parsers raise
-        raise ValueError(f"{path}: not a valid URDF ({type(e).__name__}: {e})") from None
+        hint = ("; ${...} is xacro: name the file .xacro to have it expanded"
+                if "${" in str(e) or "$(" in str(e) else "")
+        raise ValueError(f"{path}: not a valid URDF ({type(e).__name__}: {e}{hint})") from None
+
+
+def urdf_version(path: Path, xacro_args=None) -> tuple:
+    """What changes when the URDF read from ``path`` may have: a plain file's
+    modification time and size, a xacro expansion's digest."""
+    if is_xacro(path):
+        from smcarm.model.xacro_expand import expand
+
+        return ("xacro", expand(path, xacro_args).digest)
+    st = Path(path).stat()
+    return (st.st_mtime_ns, st.st_size)
 
 
 def _closest(name: str, links) -> str:

@@ -13,7 +13,9 @@ Sections::
                                 controller labels: they become file names
     [arm]                       smcarm.Arm fields (the nominal plant): planar masses,
                                 lengths, inertias; or urdf (path relative to the
-                                scenario file, kept absolute), base, tip; or robot (a shipped model);
+                                scenario file, kept absolute; a .xacro file is
+                                expanded, with xacro_args), base, tip; or robot (a
+                                shipped model);
                                 armature (rotor inertia per joint) for any of them
     [friction]                  smcarm.Friction fields
     [disturbance]               smcarm.Disturbance fields
@@ -520,11 +522,7 @@ def from_dict(data: dict, *, source: str = "<dict>", text: str = "",
     arm = ctx.build(Arm, arm_raw, "arm", raw=ctx.section(data, "arm"),
                     defaults=dict(masses=(1.0, 1.5), lengths=(1.0, 0.8)) if planar else None)
     if arm.urdf is not None:
-        try:
-            files["arm.urdf"] = hashlib.sha256(Path(arm.urdf).read_bytes()).hexdigest()
-        except OSError as exc:
-            raise ctx.error("arm.urdf", f"arm.urdf ({arm.urdf}): cannot be read "
-                            f"({exc.strerror or exc})") from None
+        files.update(_urdf_digests(ctx, arm))
     n = arm.n_joints
     friction = ctx.build(Friction, ctx.section(data, "friction"), "friction")
     disturbance = ctx.build(Disturbance, ctx.section(data, "disturbance"), "disturbance")
@@ -976,6 +974,26 @@ def _fields(obj, skip=()) -> dict:
             value = list(value)
         out[f.name] = value
     return out
+
+
+def _urdf_digests(ctx, arm: Arm) -> dict:
+    """SHA-256 of what the arm was read from, for the scenario's key: the URDF file; for
+    a xacro file, the URDF it expands to and each file the expansion read (a changed
+    include is another scenario), by its path relative to the xacro file."""
+    from smcarm.model.xacro_expand import expand, is_xacro
+
+    if is_xacro(arm.urdf):
+        try:
+            expansion = expand(arm.urdf, arm.xacro_args)  # the arm's own, kept
+        except ValueError as exc:
+            raise ctx.error("arm.urdf", f"arm.urdf ({arm.urdf}): "
+                            f"{str(exc).removeprefix(f'{arm.urdf}: ')}") from None
+        return {"arm.urdf": expansion.digest, "arm.urdf.xacro": dict(expansion.sources)}
+    try:
+        return {"arm.urdf": hashlib.sha256(Path(arm.urdf).read_bytes()).hexdigest()}
+    except OSError as exc:
+        raise ctx.error("arm.urdf", f"arm.urdf ({arm.urdf}): cannot be read "
+                        f"({exc.strerror or exc})") from None
 
 
 def _reference_kind(ref) -> str:

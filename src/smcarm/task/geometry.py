@@ -55,7 +55,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -414,16 +413,18 @@ def arm_geometry(arm, *, radius: float = DEFAULT_RADIUS) -> ArmGeometry:
         return _planar_geometry(chain, radius)
     # the URDF read once per file version and kinematic chain (a run's checks and its
     # report ask for it again; a payload changes the chain's inertia, not its shapes)
-    st = path.stat()
+    from smcarm.model.urdf import urdf_version
+
+    args = getattr(arm, "xacro_args", None)
     c = arm.chain
-    key = (str(path.resolve()), st.st_mtime_ns, st.st_size, radius, c.base, c.tip,
-           c.joint_names, c.joint_types, *(np.asarray(a).tobytes() for a in (
+    key = (str(path.resolve()), urdf_version(path, args), tuple(sorted((args or {}).items())),
+           radius, c.base, c.tip, c.joint_names, c.joint_types, *(np.asarray(a).tobytes() for a in (
                c.rotations, c.translations, c.tip_rotation, c.tip_translation)))
     geometry = _URDF_GEOMETRY.get(key)
     if geometry is None:
         if len(_URDF_GEOMETRY) >= 32:
             _URDF_GEOMETRY.pop(next(iter(_URDF_GEOMETRY)))
-        geometry = _URDF_GEOMETRY[key] = _urdf_geometry(path, c, radius)
+        geometry = _URDF_GEOMETRY[key] = _urdf_geometry(path, c, radius, args)
     return geometry if geometry.chain is c else dataclasses.replace(geometry, chain=c)
 
 
@@ -474,15 +475,15 @@ def _planar_geometry(chain, radius: float) -> ArmGeometry:
     return ArmGeometry(chain=chain, shapes=shapes, links=links, radius=radius)
 
 
-def _urdf_geometry(path: Path, chain, radius: float) -> ArmGeometry:
-    from smcarm.model.urdf import _axis, _load, _origin, _z_to
+def _urdf_geometry(path: Path, chain, radius: float, xacro_args=None) -> ArmGeometry:
+    from smcarm.model.urdf import _axis, _load, _origin, _z_to, urdf_tree
 
-    robot = _load(path)
+    robot = _load(path, xacro_args)
     below = {link.name: [] for link in robot.links}
     for joint in robot.joints:
         below[joint.parent].append(joint)
     index = {name: k for k, name in enumerate(chain.joint_names)}
-    collisions = _collisions(path)
+    collisions = _collisions(path, urdf_tree(path, xacro_args)[0])
     n = chain.n_joints
 
     # depth-first from the base: each link's owner body, its pose in F_owner, whether it
@@ -561,9 +562,9 @@ def _hand_capsules(names, links, below, hand, chain, radius) -> list[LinkShape]:
 _SIZES = {"sphere": ("radius",), "cylinder": ("radius", "length")}
 
 
-def _collisions(path: Path) -> dict[str, list]:
-    """link name -> its ``<collision>`` shapes in the link frame (None for a mesh)."""
-    root = ET.parse(path).getroot()
+def _collisions(path: Path, root) -> dict[str, list]:
+    """link name -> its ``<collision>`` shapes in the link frame (None for a mesh), read
+    from the URDF's root element ``root`` (`smcarm.model.urdf.urdf_tree`)."""
     out = {}
     for link in root.findall("link"):
         name = link.get("name")
