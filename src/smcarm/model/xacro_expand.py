@@ -27,7 +27,8 @@ evaluator and everything in it that reaches outside the file:
     math's (not factorial, comb, perm), the pure builtins xacro offers (abs, all, any,
     bool, dict, divmod, enumerate, float, int, len, list, max, min, ord, range, repr,
     reversed, round, slice, sorted, str, sum, tuple, zip) and ``xacro.arg``,
-    ``xacro.load_yaml``, ``xacro.dotify``, ``xacro.tokenize``, ``xacro.abs_filename``,
+    ``xacro.load_yaml``, ``xacro.dotify``, ``xacro.tokenize`` (separators without ``[``,
+    ``]``, ``\\``: they go into a regular expression), ``xacro.abs_filename``,
     ``xacro.fatal``, ``xacro.message``/``warning``/``error`` (`XacroWarning`).
     Refused: any other call or attribute, a function passed as an argument, names
     starting ``__``, lambdas, comprehensions, f-strings, sets (their order changes from
@@ -194,7 +195,8 @@ class _Expander:
         self.x = xacro
         self.path = path
         self.root = Path(os.path.realpath(path.parent))
-        self.files: list[tuple[str, str, str | None]] = []  # (absolute, relative, sha256)
+        # (relative path, sha256 or None, its stamp when read: absolute path, mtime, size)
+        self.files: list[tuple[str, str | None, tuple]] = []
         self.said: list[str] = []
         self.refused: str | None = None
         self.elements = self.chars = self.steps = 0
@@ -243,9 +245,8 @@ class _Expander:
         if len(text.encode()) > MAX_BYTES:
             raise ValueError(f"{where}: xacro: its expansion has more than {MAX_BYTES:,} "
                              f"bytes; a URDF read by smcarm is at most that")
-        files = tuple(self.files)
-        expansion = Expansion(text=text, sources=tuple((rel, digest) for _, rel, digest in files),
-                              stamps=_stamps([p for p, _, _ in files]))
+        expansion = Expansion(text=text, sources=tuple((rel, digest) for rel, digest, _ in self.files),
+                              stamps=tuple(stamp for _, _, stamp in self.files))
         return expansion, self.said
 
     def reason(self, exc) -> str:
@@ -315,7 +316,7 @@ class _Expander:
         try:
             st = os.stat(real)
         except OSError:
-            self.files.append((real, self.relative(real), None))
+            self.files.append((self.relative(real), None, (real, None, None)))
             raise
         if not os.path.isfile(real):
             self.refuse(f"{self.relative(real)} is not a regular file")
@@ -326,8 +327,8 @@ class _Expander:
             data = f.read(MAX_BYTES + 1)
         if len(data) > MAX_BYTES:
             self.refuse(f"{self.relative(real)} has more than {MAX_BYTES:,} bytes")
-        self.files.append((real, self.relative(real) if filename != str(self.path)
-                           else self.path.name, hashlib.sha256(data).hexdigest()))
+        self.files.append((self.relative(real) if filename != str(self.path) else self.path.name,
+                           hashlib.sha256(data).hexdigest(), (real, st.st_mtime_ns, st.st_size)))
         return data
 
     def parse(self, inp, filename=None):
@@ -435,8 +436,15 @@ class _Expander:
                                                                              "perm"):
                 allow(obj)
         ns = g["xacro"]
-        for name in ("arg", "fatal", "tokenize", "dotify", "abs_filename"):
+
+        def tokenize(s, sep=",; ", skip_empty=True):  # sep goes into a regex's [...]
+            if not isinstance(sep, str) or re.search(r"[\[\]\\]", sep):
+                self.refuse(f"xacro.tokenize with separators {sep!r} (no [, ] or \\)")
+            return ns["tokenize"](s, sep, skip_empty)
+
+        for name in ("arg", "fatal", "dotify", "abs_filename"):
             allow(ns[name])
+        allow(ns["tokenize"], tokenize)
         allow(g["dotify"], ns["dotify"])
         allow(g["abs_filename"], ns["abs_filename"])
         allow(ns["load_yaml"], self.load_yaml)
@@ -453,10 +461,10 @@ class _Expander:
         except SyntaxError as e:
             raise self.x.XacroException(f"invalid expression ${{{text}}} ({e.msg})") from None
         value = _Evaluate(self, symbols, text).visit(tree.body)
-        self.bounded(value)
+        self.bounded(value, text)
         return value
 
-    def bounded(self, value):
+    def bounded(self, value, expression: str | None = None):
         """Refuse a value larger than MAX_ITEMS (strings count their characters, containers
         their items, shared ones each time they appear)."""
         budget, stack = MAX_ITEMS, [value]
@@ -474,7 +482,8 @@ class _Expander:
             else:
                 budget -= 1
             if budget < 0:
-                self.refuse(f"a value of more than {MAX_ITEMS:,} items")
+                where = "" if expression is None else f"${{{expression}}}: "
+                self.refuse(f"{where}a value of more than {MAX_ITEMS:,} items")
 
 
 _BINARY = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
@@ -602,6 +611,8 @@ class _Evaluate(ast.NodeVisitor):
     def visit_BinOp(self, node):
         a, b = self.visit(node.left), self.visit(node.right)
         self.plain(a, b)
+        self.e.bounded(a, self.text)  # what '%' or sum() would print or copy item by item
+        self.e.bounded(b, self.text)
         op = type(node.op)
         self.check_size(op, a, b)
         return _BINARY[op](a, b)
@@ -643,4 +654,7 @@ class _Evaluate(ast.NodeVisitor):
         for value in (*args, *kwargs.values()):
             if callable(value):
                 self.refuse("a function as an argument")
-        return allowed[1](*args, **kwargs)
+            self.e.bounded(value, self.text)
+        result = allowed[1](*args, **kwargs)
+        self.e.bounded(result, self.text)
+        return result
