@@ -26,45 +26,67 @@ Semantics (those of MoveIt's and KDL's kinematic chains)
   joint-axis specialisation of `smcarm.model.chain`); the tip frame keeps the
   orientation of the tip link.
 * Visual and collision geometry, transmissions and the like are ignored.
+* A joint on the chain that mimics another (``<mimic joint multiplier offset>``) is
+  refused, and so is a joint off the chain that mimics one on it: a chain's joints are
+  independent, and one locked at 0 cannot follow one that moves. A mimic joint off the
+  chain that follows another off it is locked at 0 like any other.
+* A link whose principal moments of inertia break the triangle inequality
+  (I1 + I2 < I3, beyond `smcarm.model.chain.TRIANGLE_TOL`) is read, with an
+  `smcarm.model.chain.InertiaWarning` naming it: no rigid body has such moments, and
+  MuJoCo refuses them.
+
+A file whose name ends in ``.xacro`` is expanded first, with ``xacro_args``
+(`smcarm.model.xacro_expand`: what it allows, and why it runs nothing the file says).
 """
 
 from __future__ import annotations
 
 import difflib
+import io
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 
-from smcarm.model.chain import Chain, check_inertia, lump
+from smcarm.model.chain import Chain, check_inertia, check_triangle, lump
+from smcarm.model.xacro_expand import is_xacro
 
 MOVING = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic"}
 KNOWN = (*MOVING, "fixed")
 
 
 def chain_from_urdf(path, base: str | None = None, tip: str | None = None,
-                    gravity=9.81) -> Chain:
+                    gravity=9.81, *, xacro_args=None) -> Chain:
     """The `Chain` of movable joints from link ``base`` to link ``tip`` of a URDF.
 
     Parameters
     ----------
     path : str or Path
-        The URDF file; meshes it names need not exist.
+        The URDF file; meshes it names need not exist. A name ending in ``.xacro``:
+        a xacro file, expanded first (`smcarm.model.xacro_expand`).
     base, tip : str, optional
         Link names (module docstring for the defaults).
     gravity : float or (3,) array
         A magnitude (m/s^2, along -z of the base frame) or a vector in the base frame.
+    xacro_args : dict of str to str, optional
+        A xacro file's arguments (``$(arg NAME)``); only for a xacro file.
+
+    Warns
+    -----
+    InertiaWarning
+        A link whose principal moments break the triangle inequality, named.
 
     Raises
     ------
     ValueError
         One line naming the file and the problem: missing or unreadable file,
         not XML, not a URDF, an unknown link (with the closest names), a tip not
-        below the base, a floating, planar or unknown joint on the chain, or no
-        mass on the chain.
+        below the base, a floating, planar or unknown joint on the chain, a mimic
+        joint on it (or off it, following one on it), no mass on the chain; for a
+        xacro file, what its expansion refuses or fails on.
     """
     path = Path(path)
-    robot = _load(path)
+    robot = _load(path, xacro_args)
     try:
         return _build(path, robot, base, tip, gravity)
     except ValueError as e:
@@ -75,25 +97,78 @@ def chain_from_urdf(path, base: str | None = None, tip: str | None = None,
 # -- parsing ----------------------------------------------------------------------------
 
 
-def _load(path: Path):
+def urdf_tree(path: Path, xacro_args=None) -> tuple[ET.Element, bytes | None]:
+    """The URDF's root element, and its text when it is a xacro file's expansion (None:
+    the file itself); ValueError of one line naming the file."""
+    path = Path(path)
     if not path.is_file():
         raise ValueError(f"{path}: no such file")
+    if is_xacro(path):
+        from smcarm.model.xacro_expand import expand
+
+        text = expand(path, xacro_args).text.encode()
+        try:
+            root = ET.fromstring(text)
+        except ET.ParseError as e:
+            raise ValueError(f"{path}: its xacro expansion is not XML ({e})") from None
+        if root.tag != "robot":
+            raise ValueError(f"{path}: its xacro expansion is not a URDF (root element "
+                             f"<{root.tag}>, expected <robot>)")
+        return root, text
+    if xacro_args:
+        raise ValueError(f"{path}: xacro_args apply to a xacro file (a name ending in .xacro), "
+                         f"not to {path.name!r}")
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as e:
-        raise ValueError(f"{path}: not an XML file ({e})") from None
+        hint = ("; a xacro file? its name must end in .xacro to be expanded"
+                if "unbound prefix" in str(e) else "")
+        raise ValueError(f"{path}: not an XML file ({e}{hint})") from None
     except OSError as e:
         raise ValueError(f"{path}: cannot be read ({e.strerror or e})") from None
     if root.tag != "robot":
         raise ValueError(f"{path}: not a URDF (root element <{root.tag}>, expected <robot>)")
+    used = _xacro_used(root)
+    if used:
+        raise ValueError(f"{path}: a xacro file ({used}) with a name that does not end in "
+                         f".xacro: name it {path.stem}.urdf.xacro to have it expanded, or "
+                         f"expand it first (xacro {path.name} > {path.stem}-expanded.urdf)")
+    return root, None
+
+
+def _xacro_used(root: ET.Element) -> str | None:
+    """The first xacro element in a URDF's tree (<xacro:macro>...), if any."""
+    for element in root.iter():
+        if isinstance(element.tag, str) and element.tag.startswith("{") \
+                and element.tag[1:].split("}")[0].rstrip("/").endswith("ros.org/wiki/xacro"):
+            return f"<xacro:{element.tag.split('}')[1]}>"
+    return None
+
+
+def _load(path: Path, xacro_args=None):
+    _, text = urdf_tree(path, xacro_args)
     import yourdfpy  # imports trimesh: ~1 s, paid only by URDF users
 
     try:
-        return yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False,
+        return yourdfpy.URDF.load(str(path) if text is None else io.BytesIO(text),
+                                  load_meshes=False, build_scene_graph=False,
                                   build_collision_scene_graph=False,
                                   load_collision_meshes=False).robot
     except Exception as e:  # yourdfpy raises what its element parsers raise
-        raise ValueError(f"{path}: not a valid URDF ({type(e).__name__}: {e})") from None
+        hint = ("; ${...} is xacro: name the file .xacro to have it expanded"
+                if "${" in str(e) or "$(" in str(e) else "")
+        raise ValueError(f"{path}: not a valid URDF ({type(e).__name__}: {e}{hint})") from None
+
+
+def urdf_version(path: Path, xacro_args=None) -> tuple:
+    """What changes when the URDF read from ``path`` may have: a plain file's
+    modification time and size, a xacro expansion's digest."""
+    if is_xacro(path):
+        from smcarm.model.xacro_expand import expand
+
+        return ("xacro", expand(path, xacro_args).digest)
+    st = Path(path).stat()
+    return (st.st_mtime_ns, st.st_size)
 
 
 def _closest(name: str, links) -> str:
@@ -170,7 +245,37 @@ def _build(path: Path, robot, base, tip, gravity) -> Chain:
     chain_joints = [j for j in path_joints if j.type in MOVING]
     if not chain_joints:
         raise ValueError(f"no revolute or prismatic joint between links {base!r} and {tip!r}")
-    return _assemble(robot, links, below, base, tip, chain_joints, gravity)
+    _check_mimic(robot, base, tip, chain_joints)
+    return _assemble(path, robot, links, below, base, tip, chain_joints, gravity)
+
+
+def _check_mimic(robot, base: str, tip: str, chain_joints) -> None:
+    """Refuse a mimic joint on the chain, and one off it that follows a joint on it: a
+    chain's joints are independent (module docstring)."""
+    on_chain = {j.name: j for j in chain_joints}
+
+    def above(joint) -> str:
+        if joint.parent == base:
+            return f"no chain from {base!r} can include {joint.name!r}"
+        return f"end the chain above it: tip = {joint.parent!r}"
+
+    for joint in robot.joints:
+        mimic = getattr(joint, "mimic", None)
+        if mimic is None or joint.type not in MOVING:
+            continue
+        law = (f"q = {float(mimic.multiplier if mimic.multiplier is not None else 1.0):g} "
+               f"q[{mimic.joint}] + {float(mimic.offset or 0.0):g}")
+        if joint.name in on_chain:
+            raise ValueError(f"joint {joint.name!r} on the chain from {base!r} to {tip!r} mimics "
+                             f"joint {mimic.joint!r} ({law}); smcarm's chains have independent "
+                             f"joints only: {above(joint)}")
+        if mimic.joint in on_chain:
+            followed = on_chain[mimic.joint]
+            raise ValueError(f"joint {joint.name!r} mimics joint {mimic.joint!r} of the chain from "
+                             f"{base!r} to {tip!r} ({law}) but is off the chain, locked at 0; "
+                             f"smcarm's chains have independent joints only: end the chain above "
+                             f"{followed.name!r}" + (f": tip = {followed.parent!r}"
+                                                     if followed.parent != base else ""))
 
 
 def _subtree(base: str, below) -> set[str]:
@@ -197,7 +302,7 @@ def _default_tip(base: str, below, subtree) -> str:
     return leaves[0] if len(leaves) == 1 else ends[0]
 
 
-def _assemble(robot, links, below, base, tip, chain_joints, gravity) -> Chain:
+def _assemble(path, robot, links, below, base, tip, chain_joints, gravity) -> Chain:
     index = {j.name: k for k, j in enumerate(chain_joints)}
     n = len(chain_joints)
     axes = [_z_to(_axis(j)) for j in chain_joints]
@@ -213,7 +318,7 @@ def _assemble(robot, links, below, base, tip, chain_joints, gravity) -> Chain:
             tip_pose = pose
         inertial = links[name].inertial
         if owner >= 0 and inertial is not None:
-            parts[owner].append(_inertial(name, inertial, pose))
+            parts[owner].append(_inertial(path, name, inertial, pose))
         for joint in below[name]:
             child_pose = pose @ _origin(joint)
             if joint.name in index:
@@ -260,8 +365,9 @@ def _assemble(robot, links, below, base, tip, chain_joints, gravity) -> Chain:
                  velocity_limits=speed, effort_limits=effort)
 
 
-def _inertial(link: str, inertial, pose: np.ndarray):
-    """(mass, com, inertia about the com) of one link's <inertial> in the owner's frame."""
+def _inertial(path, link: str, inertial, pose: np.ndarray):
+    """(mass, com, inertia about the com) of one link's <inertial> in the owner's frame;
+    an InertiaWarning for moments no rigid body has."""
     mass = float(inertial.mass or 0.0)
     if not np.isfinite(mass) or mass < 0.0:
         raise ValueError(f"link {link!r} mass must be a finite number >= 0, got {inertial.mass!r}")
@@ -269,6 +375,7 @@ def _inertial(link: str, inertial, pose: np.ndarray):
     if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
         raise ValueError(f"link {link!r} inertia must be 6 finite numbers, got {inertia.tolist()}")
     check_inertia(f"link {link!r} inertia", inertia)
+    check_triangle(f"{path}: link {link!r}", inertia)
     frame = pose @ _origin(inertial)
     rotation = frame[:3, :3]
     return mass, frame[:3, 3], rotation @ inertia @ rotation.T
