@@ -145,7 +145,7 @@ def _figure(sc, results, out, measure):
     import matplotlib.pyplot as plt
 
     from smcarm._io import atomic_write
-    from smcarm.report.figures import controller_colour
+    from smcarm.report.figures import controller_colour, display_label
 
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     for label, r in results.items():
@@ -155,7 +155,7 @@ def _figure(sc, results, out, measure):
                    color=colour)
         front = sorted((t for t in ok if t["front"]), key=lambda t: t["cycle_time"])
         ax.plot([t["cycle_time"] for t in front], [t["energy"] for t in front], "-o", ms=3,
-                color=colour, label=label)
+                color=colour, label=display_label(label, sc.controllers[label].name))
         best = r["at_cycle_time"]["best"]
         if best is not None:
             ax.plot(best["cycle_time"], best["energy"], "*", ms=12, color=colour,
