@@ -370,12 +370,8 @@ def two_link_urdf(m1: float, m2: float) -> str:
             + link("b", m2) + "</robot>")
 
 
-URDF_SCENARIO = """\
-name = "urdf-arm"
-[arm]
-urdf = "good.urdf"
-base = "base"
-tip = "b"
+#: What the URDF and xacro scenarios share after their [arm]: a short SMC run.
+SHORT_SMC_RUN = """\
 [reference]
 kind = "sinusoid"
 amplitude = 0.1
@@ -384,6 +380,14 @@ preset = "hardware-1k"
 t_final = 0.5
 [controllers.smc]
 K = 5.0
+"""
+URDF_SCENARIO = """\
+name = "urdf-arm"
+[arm]
+urdf = "good.urdf"
+base = "base"
+tip = "b"
+""" + SHORT_SMC_RUN + """\
 [sweep]
 samples = 3
 [sweep.vary]
@@ -476,15 +480,7 @@ name = "xacro-arm"
 [arm]
 urdf = "xacro/arm3.urdf.xacro"
 xacro_args = {tool_mass = "0.7"}
-[reference]
-kind = "sinusoid"
-amplitude = 0.1
-[simulation]
-preset = "hardware-1k"
-t_final = 0.5
-[controllers.smc]
-K = 5.0
-"""
+""" + SHORT_SMC_RUN
 
 
 def xacro_scenario(tmp_path, text=XACRO_SCENARIO) -> Path:

@@ -114,7 +114,16 @@ def cycle_table(plan, result, motors) -> list[dict]:
     whole arm, and ``joints``: the same five for each joint (a list of n dicts; a
     joint's peak power is its own, |tau_j dq_j|, so the arm's is at most their sum).
     ``motors``: the run's `smcarm.Motors` or None; with motors the joint torque is
-    the motors' N kt i, as in the work integral, not the controller's command."""
+    the motors' N kt i, as in the work integral, not the controller's command.
+    Computed once per result, cycle boundaries and motors (the records, the report's
+    tables and its figure all read it); each call returns its own copy."""
+    key = ("cycles", np.asarray(plan.cycle_starts).tobytes(), motors)
+    if key not in result._metrics:
+        result._metrics[key] = _cycle_table(plan, result, motors)
+    return [{**row, "joints": [dict(j) for j in row["joints"]]} for row in result._metrics[key]]
+
+
+def _cycle_table(plan, result, motors) -> list[dict]:
     t = result.t
     n = result.n_joints
     k = QUAD.index("work")
