@@ -27,9 +27,11 @@ from study_helpers import SHORT, call, one_line_error, scheduler_args
 SRC = Path(smcarm.__file__).resolve().parent.parent
 VARY = ["arm.masses[1]=uniform(1.2,1.8)", "friction.coulomb=uniform(4,8)",
         "disturbance.seed=choice(1, 2, 3)"]
-#: Runs long enough (10 kHz, 4 s, with thesis-corrected's [sweep.set] noise disturbance:
-#: about 0.1 s each) that a sweep can be stopped while it runs.
-SLOW_RUNS = ["simulation.preset=converged", "simulation.t_final=4"]
+#: Runs long enough (10 kHz, 10 s, with thesis-corrected's [sweep.set] noise disturbance:
+#: about 0.13 s each) that a sweep can be stopped while it runs: at 4 s (0.05 s each
+#: since the noise costs what it must) 40 runs could end before a SIGINT sent at the
+#: first chunk arrived.
+SLOW_RUNS = ["simulation.preset=converged", "simulation.t_final=10"]
 
 
 def sweep(out, *, overrides=SHORT, samples=12, controllers=("smc", "afstsmc"), **kw):
