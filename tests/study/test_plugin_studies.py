@@ -32,10 +32,12 @@ def test_sweep_and_tune_run_a_plugin_on_the_local_workers(client):
                          scheduler=client, progress=False, report=False)
     assert (table.status == "ok").all()
     _rows_equal(table, "smc", "smc-plugin")
-    a = smcarm.tune(sc, controller="smc", trials=3, objective="IAE", seed=1, scheduler=client,
+    # one worker each: with two, the sampler's third point depends on which of the first
+    # two trials finished first, and two studies need not propose the same points
+    a = smcarm.tune(sc, controller="smc", trials=3, objective="IAE", seed=1, workers=1,
                     progress=False)
-    b = smcarm.tune(sc, controller="smc-plugin", trials=3, objective="IAE", seed=1,
-                    scheduler=client, progress=False)
+    b = smcarm.tune(sc, controller="smc-plugin", trials=3, objective="IAE", seed=1, workers=1,
+                    progress=False)
     assert a.attrs["preset_values"] == b.attrs["preset_values"]
     pd.testing.assert_series_equal(a["value"], b["value"])
 
