@@ -211,3 +211,18 @@ def test_api_page_covers_every_public_module():
                  if not any(d == f"smcarm.{name}" or d.startswith(f"smcarm.{name}.")
                             for d in directives)]
     assert not unreached, f"subpackages without a section: {unreached}"
+
+
+def test_controllers_page_gains_tables_are_the_classes():
+    """Every gains table of docs/guide/controllers.md is what the classes declare
+    (`smcarm.control.gains.fill`); run ``python -m smcarm.control.gains
+    docs/guide/controllers.md`` after changing a gain. Every built-in has its table."""
+    from smcarm.control.gains import MARKER, fill
+    from smcarm.control.registry import BUILT_IN
+
+    page = DOCS / "guide" / "controllers.md"
+    text = page.read_text()
+    assert fill(text) == text, ("docs/guide/controllers.md's gains tables differ from the "
+                                "classes: run python -m smcarm.control.gains "
+                                "docs/guide/controllers.md")
+    assert sorted(m.group(2) for m in MARKER.finditer(text)) == sorted(BUILT_IN)

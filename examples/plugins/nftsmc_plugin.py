@@ -29,7 +29,6 @@ nonlinear dynamical systems", Int. J. Robust Nonlinear Control 21 (16), 1865–1
         --set controllers.nftsmc-plugin.preset=panda
 """
 
-import math
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -38,11 +37,13 @@ from smcarm.control import api
 
 def nftsmc_step(cp, t, q, dq, ref, z, dz, u, w):
     n = q.shape[0]
-    g = api.gains_at(cp)                 # k1 (n), k2 (n), rho (n), kappa (n), l1, l2, phi
-    l1, l2, phi = cp[g + 4 * n], cp[g + 4 * n + 1], cp[g + 4 * n + 2]
+    g = api.gains_at(cp)
+    l1, l2 = cp[g + api.offset(LAMBDA1_AT, n)], cp[g + api.offset(LAMBDA2_AT, n)]
+    phi = cp[g + api.offset(PHI_AT, n)]
     a = w[:n]
     for j in range(n):
-        k1, k2, rho, kappa = cp[g + j], cp[g + n + j], cp[g + 2 * n + j], cp[g + 3 * n + j]
+        k1, k2 = cp[g + api.offset(K1_AT, n) + j], cp[g + api.offset(K2_AT, n) + j]
+        rho, kappa = cp[g + api.offset(RHO_AT, n) + j], cp[g + api.offset(KAPPA_AT, n) + j]
         e = q[j] - ref[j]
         de = dq[j] - ref[n + j]
         s = e + k1 * abs(e) ** l1 * api.sgn(e) + k2 * abs(de) ** l2 * api.sgn(de)
@@ -56,10 +57,9 @@ def nftsmc_step(cp, t, q, dq, ref, z, dz, u, w):
 
 @dataclass(frozen=True, kw_only=True)
 class NFTSMC(api.Controller):
-    """Surface gains ``k1`` (rad^(1−λ1)) and ``k2`` (s^λ2 rad^(1−λ2)) per joint,
-    exponents ``lambda1`` > ``lambda2`` with 1 < ``lambda2`` < 2; reaching gains ``rho``
-    (rad/s², switching) and ``kappa`` (1/s², proportional) per joint; boundary layer
-    ``phi`` (rad, >= 0; 0 = sgn)."""
+    """Surface gains ``k1``, ``k2`` per joint, exponents ``lambda1`` > ``lambda2`` with
+    1 < ``lambda2`` < 2; reaching gains ``rho``, ``kappa`` per joint; boundary layer
+    ``phi``."""
 
     name: ClassVar[str] = "nftsmc-plugin"
     label: ClassVar[str] = "NFTSMC (plugin)"
@@ -70,31 +70,21 @@ class NFTSMC(api.Controller):
         "panda": dict(rho=[7.5, 5.8, 6.3, 6.4, 22.0, 18.0, 112.0], phi=1e-3)}
     law: ClassVar = nftsmc_step
 
-    k1: float | tuple[float, ...] = api.per_joint_field(1.0)
-    k2: float | tuple[float, ...] = api.per_joint_field(0.05)
-    rho: float | tuple[float, ...] = api.per_joint_field(5.0)
-    kappa: float | tuple[float, ...] = api.per_joint_field(50.0)
-    lambda1: float = 2.0
-    lambda2: float = 1.5
-    phi: float = 1e-3
+    k1 = api.gain(1.0, "rad^(1−λ1)", "weight of |e|^λ1", check="positive")
+    k2 = api.gain(0.05, "s^λ2 rad^(1−λ2)", "weight of |ė|^λ2", check="positive")
+    rho = api.gain(5.0, "rad/s²", "switching gain", check="nonnegative")
+    kappa = api.gain(50.0, "1/s²", "proportional reaching gain", check="nonnegative")
+    lambda1 = api.gain(2.0, "—", "exponent of e (> lambda2)", per_joint=False)
+    lambda2 = api.gain(1.5, "—", "exponent of ė", per_joint=False, low=1.0, high=2.0,
+                       low_open=True, high_open=True)
+    phi = api.gain(1e-3, "rad", "boundary layer; 0: sgn", check="nonnegative", per_joint=False)
 
     def __post_init__(self):
         super().__post_init__()
-        for name in ("k1", "k2"):
-            object.__setattr__(self, name, api.per_joint(name, getattr(self, name), api.positive))
-        for name in ("rho", "kappa"):
-            object.__setattr__(self, name, api.per_joint(name, getattr(self, name),
-                                                         api.nonnegative))
-        object.__setattr__(self, "lambda2", api.finite("lambda2", self.lambda2, low=1.0, high=2.0,
-                                                       low_open=True, high_open=True))
-        object.__setattr__(self, "lambda1", api.finite("lambda1", self.lambda1))
         if not self.lambda1 > self.lambda2:
             raise ValueError(f"lambda1 must be > lambda2 = {self.lambda2:g} (Yang & Yang 2011), "
                              f"got {self.lambda1:g}")
-        object.__setattr__(self, "phi", api.nonnegative("phi", self.phi))
-        if not math.isfinite(self.lambda1):
-            raise ValueError("lambda1 must be finite")
 
-    def _gains(self, n):
-        return [*self._joint("k1", n), *self._joint("k2", n), *self._joint("rho", n),
-                *self._joint("kappa", n), self.lambda1, self.lambda2, self.phi]
+
+K1_AT, K2_AT, RHO_AT, KAPPA_AT, LAMBDA1_AT, LAMBDA2_AT, PHI_AT = NFTSMC.offsets(
+    "k1", "k2", "rho", "kappa", "lambda1", "lambda2", "phi")

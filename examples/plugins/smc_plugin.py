@@ -17,19 +17,19 @@ from smcarm.control import api
 
 def smc_step(cp, t, q, dq, ref, z, dz, u, w):
     n = q.shape[0]
-    g = api.gains_at(cp)            # the gains, in the order of _gains: c (n), K (n), phi
+    g = api.gains_at(cp)            # where the gains start; each at api.offset(..._AT, n)
     tau, s = u[:n], u[2 * n:]
-    api.equivalent_control(cp, g, q, dq, ref, tau, s, w)   # M ddq_r + C dq_r + G, and s
-    phi = cp[g + 2 * n]
+    api.equivalent_control(cp, g + api.offset(C_AT, n), q, dq, ref, tau, s, w)  # and s
+    phi = cp[g + api.offset(PHI_AT, n)]
+    k = g + api.offset(K_AT, n)
     for j in range(n):
-        tau[j] = tau[j] - cp[g + n + j] * api.sat(s[j], phi)
+        tau[j] = tau[j] - cp[k + j] * api.sat(s[j], phi)
         u[n + j] = 0.0              # no friction estimate
 
 
 @dataclass(frozen=True, kw_only=True)
 class SMCPlugin(api.Controller):
-    """Surface slope ``c`` (1/s, > 0) and switching gain ``K`` (N·m, >= 0) per joint;
-    boundary layer ``phi`` (>= 0; 0 = sgn)."""
+    """tau = M ddq_r + C dq_r + G - K sat(s / phi), s = de + c e."""
 
     name: ClassVar[str] = "smc-plugin"
     label: ClassVar[str] = "SMC (plugin)"
@@ -37,15 +37,11 @@ class SMCPlugin(api.Controller):
     presets: ClassVar[dict] = {"table-5.4": dict(c=10.0, K=20.0)}
     law: ClassVar = smc_step
 
-    c: float | tuple[float, ...] = api.per_joint_field(10.0)
-    K: float | tuple[float, ...] = api.per_joint_field(20.0)
-    phi: float = 0.0
+    c = api.gain(10.0, "1/s", "slope of the sliding surface", check="positive")
+    K = api.gain(20.0, "N·m", "switching gain", check="nonnegative", inertia=1,
+                 acceleration_unit="rad/s²")
+    phi = api.gain(0.0, "rad/s", "boundary layer; 0: sgn(s)", check="nonnegative",
+                   per_joint=False)
 
-    def __post_init__(self):
-        super().__post_init__()
-        object.__setattr__(self, "c", api.per_joint("c", self.c, api.positive))
-        object.__setattr__(self, "K", api.per_joint("K", self.K, api.nonnegative))
-        object.__setattr__(self, "phi", api.nonnegative("phi", self.phi))
 
-    def _gains(self, n):
-        return [*self._joint("c", n), *self._joint("K", n), self.phi]
+C_AT, K_AT, PHI_AT = SMCPlugin.offsets("c", "K", "phi")

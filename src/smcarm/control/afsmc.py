@@ -10,14 +10,23 @@ from typing import ClassVar
 
 import numpy as np
 
-from smcarm import _validate as v
 from smcarm._jit import kernel
 from smcarm.control.base import Q_ADAPTIVE_DE, Q_ADAPTIVE_INPUTS, Controller, gains_at, quirk_bits
 from smcarm.control.fuzzy import (FUZZY_HEAD, FuzzyBasis, adapt, adaptive_law_inputs,
                                   compensate_and_adapt, compensation, pack_fuzzy)
+from smcarm.control.gains import gain, offset
+from smcarm.control.smc import LAYER, SLOPE, SWITCHING
 from smcarm.control.surface import equivalent_control, sat
 
 CODE = 2
+
+#: The adaptive law's gains, shared by AF-SMC and AF-STSMC (packed in the fuzzy block,
+#: `smcarm.control.fuzzy.pack_fuzzy`, after the declared gains).
+GAMMA = gain(1e-4, "rad/(N·m)", "Γ of the adaptive law dθ/dt = −Γ⁻¹ s ξ(dq): the "
+             "adaptation gain is Γ⁻¹", check="positive", inertia=-1,
+             acceleration_unit="s²", packed=False)
+THETA0 = gain(0.1, "N·m", "every initial weight θ(0) of the joint", inertia=1,
+              acceleration_unit="rad/s²", packed=False)
 
 
 class AdaptiveFuzzy:
@@ -26,11 +35,10 @@ class AdaptiveFuzzy:
 
     twisting_states = 0
 
-    def _check_fuzzy(self):
+    def __post_init__(self):
+        super().__post_init__()
         if not isinstance(self.basis, FuzzyBasis):
             raise ValueError(f"basis must be an smcarm FuzzyBasis, got {type(self.basis).__name__}")
-        object.__setattr__(self, "gamma", v.per_joint("gamma", self.gamma, v.positive))
-        object.__setattr__(self, "theta0", v.per_joint("theta0", self.theta0))
 
     def state_size(self, n):
         return (self.twisting_states + self.basis.size) * n
@@ -46,8 +54,10 @@ class AdaptiveFuzzy:
         x[self.twisting_states * n:] = np.repeat(self._joint("theta0", n), self.basis.size)
         return x
 
-    def _fuzzy(self, n):
-        return pack_fuzzy(self.basis, self._joint("gamma", n), self._joint("theta0", n)[0])
+    def _gains(self, n):
+        """The declared gains, then the fuzzy block (`pack_fuzzy`)."""
+        return [*super()._gains(n),
+                *pack_fuzzy(self.basis, self._joint("gamma", n), self._joint("theta0", n)[0])]
 
 
 @kernel
@@ -74,30 +84,22 @@ def _adapt2(cp, fz_at, s1, s2, x1, x2, dtheta):
 
 @dataclass(frozen=True, kw_only=True)
 class AFSMC(AdaptiveFuzzy, Controller):
-    """Parameters: ``c``, ``K``, ``phi`` as `SMC`; fuzzy ``basis``, adaptation gain
-    ``gamma`` (Γ per joint, > 0), initial weights ``theta0``. State: θ_1 … θ_n."""
+    """``c``, ``K``, ``phi`` as `SMC`; the fuzzy ``basis`` (a `FuzzyBasis`), ``gamma``
+    and ``theta0`` of the adaptive law. State: θ_1 … θ_n."""
 
     name: ClassVar[str] = "afsmc"
     label: ClassVar[str] = "AF-SMC"
     colour: ClassVar[str] = "C2"
     sliding: ClassVar[bool] = True
     code: ClassVar[int] = CODE
-    inertia_gains: ClassVar[dict] = {'K': 1, 'gamma': -1, 'theta0': 1}
     presets: ClassVar[dict] = {"table-5.4": dict(c=10.0, K=20.0)}
 
-    c: float | tuple[float, ...] = v.per_joint_field(10.0)
-    K: float | tuple[float, ...] = v.per_joint_field(20.0)
-    phi: float = 0.0
+    c = SLOPE
+    K = SWITCHING
+    phi = LAYER
     basis: FuzzyBasis = field(default_factory=FuzzyBasis.text)
-    gamma: float | tuple[float, ...] = v.per_joint_field(1e-4)
-    theta0: float | tuple[float, ...] = v.per_joint_field(0.1)
-
-    def __post_init__(self):
-        super().__post_init__()
-        object.__setattr__(self, "c", v.per_joint("c", self.c, v.positive))
-        object.__setattr__(self, "K", v.per_joint("K", self.K, v.nonnegative))
-        object.__setattr__(self, "phi", v.nonnegative("phi", self.phi))
-        self._check_fuzzy()
+    gamma = GAMMA
+    theta0 = THETA0
 
     @classmethod
     def suggested_gains(cls, *, bandwidth=10.0, disturbance=None):
@@ -107,8 +109,9 @@ class AFSMC(AdaptiveFuzzy, Controller):
         return dict(c=omega, K=2.0 * bound, phi=0.05 * bound / omega, gamma=1.0 / omega ** 2,
                     theta0=0.0)
 
-    def _gains(self, n):
-        return [*self._joint("c", n), *self._joint("K", n), self.phi, *self._fuzzy(n)]
+
+
+C_AT, K_AT, PHI_AT, FUZZY_AT = AFSMC.offsets("c", "K", "phi", "end")
 
 
 @kernel
@@ -116,8 +119,10 @@ def step(cp, t, q, dq, ref, z, dz, u, w):
     n = q.shape[0]
     g = gains_at(cp)
     tau, f, s = u[:n], u[n:2 * n], u[2 * n:]
-    equivalent_control(cp, g, q, dq, ref, tau, s, w)
-    fuzzy_terms(cp, g, g + 2 * n + 1, q, dq, ref, s, z, dz, f)
-    phi = cp[g + 2 * n]
+    c = g + offset(C_AT, n)
+    equivalent_control(cp, c, q, dq, ref, tau, s, w)
+    fuzzy_terms(cp, c, g + offset(FUZZY_AT, n), q, dq, ref, s, z, dz, f)
+    phi = cp[g + offset(PHI_AT, n)]
+    k = g + offset(K_AT, n)
     for j in range(n):
-        tau[j] = tau[j] + f[j] - cp[g + n + j] * sat(s[j], phi)
+        tau[j] = tau[j] + f[j] - cp[k + j] * sat(s[j], phi)

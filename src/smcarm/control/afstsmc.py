@@ -8,15 +8,16 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import ClassVar
 
-from smcarm import _validate as v
 from smcarm._jit import kernel
-from smcarm.control.afsmc import AdaptiveFuzzy, fuzzy_terms
+from smcarm.control.afsmc import GAMMA, THETA0, AdaptiveFuzzy, fuzzy_terms
 from smcarm.control.base import Controller, gains_at
 from smcarm.control.fuzzy import FuzzyBasis
-from smcarm.control.stsmc import twisting, twisting_gains
+from smcarm.control.gains import offset
+from smcarm.control.smc import SLOPE
+from smcarm.control.stsmc import K_INT, K_SQRT, PERTURBATION_BOUND, twisting, twisting_gains
 from smcarm.control.surface import equivalent_control
 
 CODE = 3
@@ -24,8 +25,8 @@ CODE = 3
 
 @dataclass(frozen=True, kw_only=True)
 class AFSTSMC(AdaptiveFuzzy, Controller):
-    """Parameters: ``c``, ``k_sqrt``, ``k_int``, ``perturbation_bound`` as `STSMC`; ``basis``, ``gamma``,
-    ``theta0`` as `AFSMC`. State: z (n), then θ_1 … θ_n."""
+    """``c``, ``k_sqrt``, ``k_int``, ``perturbation_bound`` as `STSMC`; ``basis``,
+    ``gamma``, ``theta0`` as `AFSMC`. State: z (n), then θ_1 … θ_n."""
 
     name: ClassVar[str] = "afstsmc"
     label: ClassVar[str] = "AF-STSMC"
@@ -33,8 +34,6 @@ class AFSTSMC(AdaptiveFuzzy, Controller):
     sliding: ClassVar[bool] = True
     code: ClassVar[int] = CODE
     twisting_states = 1
-    inertia_gains: ClassVar[dict] = {'k_sqrt': 1, 'k_int': 1, 'perturbation_bound': 1,
-                                     'gamma': -1, 'theta0': 1}
     presets: ClassVar[dict] = {
         # Table 5.3 read as eq. 4.7 does: k1 = 0.5 the sqrt gain, k2 = 2 the integral gain
         "table-5.3": dict(c=10.0, k_sqrt=0.5, k_int=2.0),
@@ -44,19 +43,18 @@ class AFSTSMC(AdaptiveFuzzy, Controller):
         "appendix": dict(c=10.0, k_sqrt=5.0, k_int=0.2, basis=FuzzyBasis.code()),
     }
 
-    c: float | tuple[float, ...] = v.per_joint_field(10.0)
-    k_sqrt: float | tuple[float, ...] = v.per_joint_field(0.5)
-    k_int: float | tuple[float, ...] = v.per_joint_field(2.0)
-    perturbation_bound: float | tuple[float, ...] | None = v.per_joint_field(None)
+    c = SLOPE
+    # Table 5.3 read as eq. 4.7 does
+    k_sqrt = replace(K_SQRT, default=0.5)
+    k_int = replace(K_INT, default=2.0)
+    perturbation_bound = PERTURBATION_BOUND
     basis: FuzzyBasis = field(default_factory=FuzzyBasis.text)
-    gamma: float | tuple[float, ...] = v.per_joint_field(1e-4)
-    theta0: float | tuple[float, ...] = v.per_joint_field(0.1)
+    gamma = GAMMA
+    theta0 = THETA0
 
     def __post_init__(self):
         super().__post_init__()
-        object.__setattr__(self, "c", v.per_joint("c", self.c, v.positive))
         twisting_gains(self)
-        self._check_fuzzy()
 
     @classmethod
     def suggested_gains(cls, *, bandwidth=10.0, disturbance=None):
@@ -66,9 +64,9 @@ class AFSTSMC(AdaptiveFuzzy, Controller):
         return dict(c=omega, k_sqrt=1.5 * bound ** 0.5, k_int=1.1 * bound,
                     perturbation_bound=bound, gamma=1.0 / omega ** 2, theta0=0.0)
 
-    def _gains(self, n):
-        return [*self._joint("c", n), *self._joint("k_sqrt", n), *self._joint("k_int", n),
-                *self._fuzzy(n)]
+
+
+C_AT, K_SQRT_AT, K_INT_AT, FUZZY_AT = AFSTSMC.offsets("c", "k_sqrt", "k_int", "end")
 
 
 @kernel
@@ -76,8 +74,9 @@ def step(cp, t, q, dq, ref, z, dz, u, w):
     n = q.shape[0]
     g = gains_at(cp)
     tau, f, s = u[:n], u[n:2 * n], u[2 * n:]
-    equivalent_control(cp, g, q, dq, ref, tau, s, w)
-    twisting(cp, g + n, s, z[:n], dz[:n], tau)
-    fuzzy_terms(cp, g, g + 3 * n, q, dq, ref, s, z[n:], dz[n:], f)
+    c = g + offset(C_AT, n)
+    equivalent_control(cp, c, q, dq, ref, tau, s, w)
+    twisting(cp, g + offset(K_SQRT_AT, n), g + offset(K_INT_AT, n), s, z[:n], dz[:n], tau)
+    fuzzy_terms(cp, c, g + offset(FUZZY_AT, n), q, dq, ref, s, z[n:], dz[n:], f)
     for j in range(n):
         tau[j] = tau[j] + f[j]

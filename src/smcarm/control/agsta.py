@@ -45,13 +45,15 @@ from smcarm.control import api
 
 def agsta_step(cp, t, q, dq, ref, z, dz, u, w):
     n = q.shape[0]
-    g = api.gains_at(cp)  # c, omega1, gamma1, mu, alpha_min, epsilon, lam (n each), eta, phi
-    eta, phi = cp[g + 7 * n], cp[g + 7 * n + 1]
+    g = api.gains_at(cp)
+    eta, phi = cp[g + api.offset(ETA_AT, n)], cp[g + api.offset(PHI_AT, n)]
     a = w[:n]
     for j in range(n):
-        c, rate = cp[g + j], cp[g + n + j] * math.sqrt(0.5 * cp[g + 2 * n + j])
-        mu, floor = cp[g + 3 * n + j], cp[g + 4 * n + j]
-        eps, lam = cp[g + 5 * n + j], cp[g + 6 * n + j]
+        c = cp[g + api.offset(C_AT, n) + j]
+        rate = (cp[g + api.offset(OMEGA1_AT, n) + j]
+                * math.sqrt(0.5 * cp[g + api.offset(GAMMA1_AT, n) + j]))
+        mu, floor = cp[g + api.offset(MU_AT, n) + j], cp[g + api.offset(ALPHA_MIN_AT, n) + j]
+        eps, lam = cp[g + api.offset(EPSILON_AT, n) + j], cp[g + api.offset(LAM_AT, n) + j]
         de = dq[j] - ref[n + j]
         s = de + c * (q[j] - ref[j])
         alpha = z[n + j]
@@ -67,12 +69,11 @@ def agsta_step(cp, t, q, dq, ref, z, dz, u, w):
 
 @dataclass(frozen=True, kw_only=True)
 class AGSTA(api.Controller):
-    """Per joint: surface slope ``c`` (1/s, > 0); adaptation rate constants ``omega1``
-    and ``gamma1`` (> 0; α changes at ω1 √(γ1/2), rad^½/s^(5/2)); band ``mu`` (rad/s,
-    > 0) of the real sliding mode; floor ``alpha_min`` and start ``alpha0`` of α
-    (rad^½/s^(3/2), > 0; a start below the floor acts as the floor); ``epsilon`` and ``lam`` (> 0, the ε and
-    λ of β = 2εα + λ + 4ε²). Scalars: the regrowth rate ``eta`` (> 0); boundary layer ``phi``
-    (rad/s, >= 0; 0 = sgn, as published). State: v (n), then α (n)."""
+    """Per joint: surface slope ``c``; adaptation rate constants ``omega1``, ``gamma1``
+    (α changes at ω1 √(γ1/2)); band ``mu`` of the real sliding mode; floor
+    ``alpha_min`` and start ``alpha0`` of α; ``epsilon`` and ``lam`` of β = 2εα + λ +
+    4ε². Scalars: the regrowth rate ``eta``; boundary layer ``phi``. State: v (n),
+    then α (n)."""
 
     name: ClassVar[str] = "agsta"
     label: ClassVar[str] = "AG-STA"
@@ -91,25 +92,22 @@ class AGSTA(api.Controller):
     }
     law: ClassVar = agsta_step
 
-    c: float | tuple[float, ...] = api.per_joint_field(10.0)
-    omega1: float | tuple[float, ...] = api.per_joint_field(50.0)
-    gamma1: float | tuple[float, ...] = api.per_joint_field(2.0)
-    mu: float | tuple[float, ...] = api.per_joint_field(1e-3)
-    alpha_min: float | tuple[float, ...] = api.per_joint_field(5.0)
-    alpha0: float | tuple[float, ...] = api.per_joint_field(10.0)
-    epsilon: float | tuple[float, ...] = api.per_joint_field(1.0)
-    lam: float | tuple[float, ...] = api.per_joint_field(50.0)
-    eta: float = 1.0
-    phi: float = 0.0
-
-    def __post_init__(self):
-        super().__post_init__()
-        for name in ("c", "omega1", "gamma1", "mu", "alpha_min", "alpha0", "epsilon", "lam"):
-            object.__setattr__(self, name, api.per_joint(name, getattr(self, name), api.positive))
-        object.__setattr__(self, "eta", api.positive("eta", self.eta))
-        object.__setattr__(self, "phi", api.nonnegative("phi", self.phi))
-        # alpha0 below alpha_min is no error: the law uses max(α, alpha_min), and α rises
-        # at eta until it reaches the floor (so a tune may vary the two independently)
+    c = api.gain(10.0, "1/s", "slope of σ = ė + c e", check="positive")
+    omega1 = api.gain(50.0, "—", "ω1: α changes at ω1 √(γ1/2) (rad^½/s^(5/2))",
+                      check="positive")
+    gamma1 = api.gain(2.0, "—", "γ1 of the rate ω1 √(γ1/2)", check="positive")
+    mu = api.gain(1e-3, "rad/s", "band |σ| ≤ μ of the real sliding mode", check="positive")
+    alpha_min = api.gain(5.0, "rad^½/s^(3/2)", "floor α_m of α", check="positive")
+    # alpha0 below alpha_min is no error: the law uses max(α, alpha_min), and α rises
+    # at eta until it reaches the floor (so a tune may vary the two independently)
+    alpha0 = api.gain(10.0, "rad^½/s^(3/2)", "α(0) (below alpha_min it acts as the floor)",
+                      check="positive", packed=False)
+    epsilon = api.gain(1.0, "rad^½/s^(3/2)", "ε of β = 2εα + λ + 4ε²", check="positive")
+    lam = api.gain(50.0, "rad/s³", "λ of β = 2εα + λ + 4ε²", check="positive")
+    eta = api.gain(1.0, "rad^½/s^(5/2)", "rate at which α regrows below the floor",
+                   check="positive", per_joint=False)
+    phi = api.gain(0.0, "rad/s", "boundary layer of sat(σ/φ) in v̇; 0: sgn, as published",
+                   check="nonnegative", per_joint=False)
 
     def state_size(self, n):
         return 2 * n
@@ -120,7 +118,7 @@ class AGSTA(api.Controller):
     def initial_state(self, n):
         return np.array([0.0] * n + list(self._joint("alpha0", n)))
 
-    def _gains(self, n):
-        return [*self._joint("c", n), *self._joint("omega1", n), *self._joint("gamma1", n),
-                *self._joint("mu", n), *self._joint("alpha_min", n), *self._joint("epsilon", n),
-                *self._joint("lam", n), self.eta, self.phi]
+
+(C_AT, OMEGA1_AT, GAMMA1_AT, MU_AT, ALPHA_MIN_AT, EPSILON_AT, LAM_AT, ETA_AT,
+ PHI_AT) = AGSTA.offsets("c", "omega1", "gamma1", "mu", "alpha_min", "epsilon", "lam", "eta",
+                         "phi")

@@ -4,11 +4,17 @@ A controller is a frozen, keyword-only dataclass subclassing `Controller`, with
 
 * ``name`` (its registry name, what a scenario's ``type = "..."`` says), ``label`` and
   ``colour`` (tables and figures), ``presets`` (named gain sets);
-* its gains as fields (`per_joint_field` for one number per joint or a list of n),
-  checked in ``__post_init__`` with `per_joint`, `positive`, `nonnegative`, `finite`
-  (each raises a one-line ``ValueError`` naming the field);
-* ``_gains(n)``: the gains as a flat list of numbers, which the step reads from
-  ``cp[gains_at(cp):]`` in the same order;
+* its gains, one line each: ``K = gain(20.0, "N·m", "switching gain",
+  check="nonnegative")`` (`smcarm.control.gains.gain`: unit, per joint or one number,
+  check, default, one line of meaning). From it come the dataclass field, its check
+  (a one-line ``ValueError`` naming the field), its place in the packed gains, tune's
+  default search space and the docs table; the step reads gain ``K`` at
+  ``cp[gains_at(cp) + offset(K_AT, n) + j]`` with ``C_AT, K_AT = MyLaw.offsets("c",
+  "K")`` at module level. Checks across gains go in ``__post_init__`` (after
+  ``super().__post_init__()``), with `positive`, `nonnegative`, `finite`;
+* (the older way, still accepted: plain dataclass fields, `per_joint_field` for a
+  per-joint one, checked in ``__post_init__``, and ``_gains(n)`` listing the numbers
+  the step reads from ``cp[gains_at(cp):]``; tune then needs its ranges given);
 * ``state_size(n)``, ``state_labels(n)``, ``initial_state(n)`` for a law with
   internal dynamics (integrated with the plant); ``initial_state_at(n, q0, dq0)``
   where that state depends on where the arm starts (integral sliding mode);
@@ -23,15 +29,13 @@ law computes what a built-in computes, to the bit.
 
 from smcarm._validate import finite, nonnegative, per_joint, per_joint_field, positive
 from smcarm.control.base import Controller, gains_at, model_of, work_size
+from smcarm.control.gains import gain, offset
 from smcarm.control.surface import equivalent_control, sat, sliding_variable, sqrt_sgn, surface
 from smcarm.model.arm_dynamics import (forward_dynamics, gravity, inverse_dynamics, mass_matrix,
                                        slotine_li)
 from smcarm.model.friction import sgn
 
-
-
-
-__all__ = ["Controller", "equivalent_control", "finite", "forward_dynamics", "gains_at", "gravity",
-           "inverse_dynamics", "mass_matrix", "model_of", "nonnegative", "per_joint",
-           "per_joint_field", "positive", "sat", "sgn", "sliding_variable",
+__all__ = ["Controller", "equivalent_control", "finite", "forward_dynamics", "gain", "gains_at",
+           "gravity", "inverse_dynamics", "mass_matrix", "model_of", "nonnegative", "offset",
+           "per_joint", "per_joint_field", "positive", "sat", "sgn", "sliding_variable",
            "slotine_li", "sqrt_sgn", "surface", "work_size"]

@@ -20,7 +20,8 @@ float vector ``cp``, laid out by `layout`::
                           payload and without (a schedule of packs,
                           `smcarm.model.arm_dynamics`); the dispatch copies the one in
                           force into cp[model:limits] before each step
-    cp[gains:]            the controller's own gains (`Controller._gains`)
+    cp[gains:]            the controller's own gains, in the order its class declares
+                          them (`smcarm.control.gains.gain`; `Controller._gains`)
 
 Kernel contract (one module per built-in controller, dispatched in
 `smcarm.control.dispatch`; a controller written outside the package sets ``law`` to
@@ -45,6 +46,8 @@ import numpy as np
 
 from smcarm import _validate as v
 from smcarm._jit import kernel
+from smcarm.control import gains as declared
+from smcarm.control.gains import Gain
 from smcarm.model import arm_dynamics
 from smcarm.model.arm import Arm
 
@@ -146,9 +149,14 @@ class Controller:
     #: a sliding-mode law: its ``s`` is a sliding variable, and reports show its reaching
     #: and phase portrait (`smcarm.lyapunov`)
     sliding: ClassVar[bool] = False
+    #: the declared gains, in packing order (`gains`)
+    _declared: ClassVar[tuple[Gain, ...]] = ()
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
+        cls._declared = declared.declare(cls, cls._declared)
+        if cls._declared and "inertia_gains" not in cls.__dict__:
+            cls.inertia_gains = {g.name: g.inertia for g in cls._declared if g.inertia}
         if not cls.__dict__.get("label") and "name" in cls.__dict__:
             cls.label = cls.name.upper()
         law = cls.__dict__.get("law")
@@ -156,6 +164,24 @@ class Controller:
             cls.law = staticmethod(getattr(law, "__func__", law))
             cls.code = PLUGIN_CODE
             cls._compiled = None
+
+    @classmethod
+    def gains(cls) -> tuple[Gain, ...]:
+        """The class's declared gains (`smcarm.control.gains.gain`), in packing order;
+        empty for a class that packs its own fields (`_gains`)."""
+        return cls._declared
+
+    @classmethod
+    def offsets(cls, *names: str) -> tuple[tuple[int, int], ...]:
+        """Where gains ``names`` start in the packed gains, each ``(a, b)``: the index
+        ``a n + b`` after `gains_at` (`smcarm.control.gains.offset` in a step);
+        ``"end"``: where a block packed after the declared gains starts."""
+        where = declared.layout(cls._declared)
+        for name in names:
+            if name not in where:
+                raise ValueError(f"{cls.__qualname__} packs no gain {name!r}; it packs "
+                                 f"{', '.join(where)}")
+        return tuple(where[name] for name in names)
 
     @classmethod
     def compiled_law(cls):
@@ -169,7 +195,8 @@ class Controller:
         return cls._compiled
 
     #: gains whose unit is a torque in ``units = "torque"``: field → +1 (multiplied by
-    #: the joint's model inertia in ``units = "acceleration"``) or −1 (divided by it)
+    #: the joint's model inertia in ``units = "acceleration"``) or −1 (divided by it);
+    #: made from the declared gains' ``inertia``
     inertia_gains: ClassVar[dict[str, int]] = {}
 
     model: Arm | None = None
@@ -200,6 +227,8 @@ class Controller:
         for q in quirks:
             v.choice("quirks", q, tuple(QUIRKS))
         object.__setattr__(self, "quirks", quirks)
+        for g in self._declared:
+            object.__setattr__(self, g.name, g.validate(getattr(self, g.name)))
 
     @classmethod
     def preset(cls, name: str, **overrides) -> "Controller":
@@ -268,7 +297,14 @@ class Controller:
         return self.initial_state(n)
 
     def _gains(self, n: int) -> list[float]:
-        return []
+        """The packed gains: the declared ones in order (a per-joint gain as n numbers);
+        a class that packs a block after them extends this list."""
+        out = []
+        for g in self._declared:
+            if g.packed:
+                value = getattr(self, g.name)
+                out.extend(self._joint(g.name, n) if g.per_joint else (float(value),))
+        return out
 
     def _joint(self, name: str, n: int) -> tuple[float, ...]:
         """Per-joint gain ``name`` as n numbers (its length checked against the arm)."""

@@ -9,9 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from smcarm import _validate as v
 from smcarm._jit import kernel
 from smcarm.control.base import Controller, gains_at, model_of
+from smcarm.control.gains import gain, offset
 from smcarm.model import arm_dynamics
 
 CODE = 5
@@ -19,8 +19,8 @@ CODE = 5
 
 @dataclass(frozen=True, kw_only=True)
 class CTC(Controller):
-    """Per-joint ``Kp`` (1/s², > 0) and ``Kd`` (1/s, >= 0); defaults give a critically
-    damped error with natural frequency 10 rad/s."""
+    """Per-joint ``Kp`` and ``Kd``; the defaults give a critically damped error with
+    natural frequency 10 rad/s. No state."""
 
     name: ClassVar[str] = "ctc"
     label: ClassVar[str] = "CTC"
@@ -28,16 +28,12 @@ class CTC(Controller):
     code: ClassVar[int] = CODE
     presets: ClassVar[dict] = {"critical-10": dict(Kp=100.0, Kd=20.0)}
 
-    Kp: float | tuple[float, ...] = v.per_joint_field(100.0)
-    Kd: float | tuple[float, ...] = v.per_joint_field(20.0)
+    Kp = gain(100.0, "1/s²", "stiffness of the error dynamics ë + Kd ė + Kp e = 0",
+              check="positive")
+    Kd = gain(20.0, "1/s", "damping of the error dynamics", check="nonnegative")
 
-    def __post_init__(self):
-        super().__post_init__()
-        object.__setattr__(self, "Kp", v.per_joint("Kp", self.Kp, v.positive))
-        object.__setattr__(self, "Kd", v.per_joint("Kd", self.Kd, v.nonnegative))
 
-    def _gains(self, n):
-        return [*self._joint("Kp", n), *self._joint("Kd", n)]
+KP_AT, KD_AT = CTC.offsets("Kp", "Kd")
 
 
 @kernel
@@ -46,7 +42,8 @@ def step(cp, t, q, dq, ref, z, dz, u, w):
     g = gains_at(cp)
     a = w[:n]
     for j in range(n):
-        a[j] = ref[2 * n + j] - cp[g + n + j] * (dq[j] - ref[n + j]) - cp[g + j] * (q[j] - ref[j])
+        a[j] = (ref[2 * n + j] - cp[g + offset(KD_AT, n) + j] * (dq[j] - ref[n + j])
+                - cp[g + offset(KP_AT, n) + j] * (q[j] - ref[j]))
         u[n + j] = 0.0
         u[2 * n + j] = 0.0
     arm_dynamics.inverse_dynamics(model_of(cp), q, dq, a, u[:n], w[n:])

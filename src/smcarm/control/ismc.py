@@ -47,14 +47,16 @@ from smcarm.control import api
 
 def ismc_step(cp, t, q, dq, ref, z, dz, u, w):
     n = q.shape[0]
-    g = api.gains_at(cp)            # Kp (n), Kd (n), rho (n), phi
-    phi = cp[g + 3 * n]
+    g = api.gains_at(cp)
+    phi = cp[g + api.offset(PHI_AT, n)]
+    kp, kd, rho = (g + api.offset(KP_AT, n), g + api.offset(KD_AT, n),
+                   g + api.offset(RHO_AT, n))
     a = w[:n]
     for j in range(n):
-        a0 = -cp[g + j] * (q[j] - ref[j]) - cp[g + n + j] * (dq[j] - ref[n + j])
+        a0 = -cp[kp + j] * (q[j] - ref[j]) - cp[kd + j] * (dq[j] - ref[n + j])
         s = dq[j] + z[j]
         dz[j] = -(ref[2 * n + j] + a0)
-        a[j] = ref[2 * n + j] + a0 - cp[g + 2 * n + j] * api.sat(s, phi)
+        a[j] = ref[2 * n + j] + a0 - cp[rho + j] * api.sat(s, phi)
         u[2 * n + j] = s
         u[n + j] = 0.0              # no friction estimate
     api.inverse_dynamics(api.model_of(cp), q, dq, a, u[:n], w[n:])
@@ -62,10 +64,8 @@ def ismc_step(cp, t, q, dq, ref, z, dz, u, w):
 
 @dataclass(frozen=True, kw_only=True)
 class ISMC(api.Controller):
-    """Nominal gains ``Kp`` (1/s², > 0) and ``Kd`` (1/s, > 0) per joint (the nominal
-    error dynamics ë + Kd ė + Kp e = 0); switching gain ``rho`` (rad/s², >= 0) per
-    joint, above the acceleration M⁻¹F the model lacks; boundary layer ``phi``
-    (rad/s, >= 0; 0 = sgn). State: the integral z (n), z(0) = −q̇(0)."""
+    """Nominal gains ``Kp``, ``Kd`` and switching gain ``rho`` per joint; boundary layer
+    ``phi``. State: the integral z (n), z(0) = −q̇(0)."""
 
     name: ClassVar[str] = "ismc"
     label: ClassVar[str] = "ISMC"
@@ -80,17 +80,14 @@ class ISMC(api.Controller):
     }
     law: ClassVar = ismc_step
 
-    Kp: float | tuple[float, ...] = api.per_joint_field(100.0)
-    Kd: float | tuple[float, ...] = api.per_joint_field(20.0)
-    rho: float | tuple[float, ...] = api.per_joint_field(5.0)
-    phi: float = 0.01
-
-    def __post_init__(self):
-        super().__post_init__()
-        for name in ("Kp", "Kd"):
-            object.__setattr__(self, name, api.per_joint(name, getattr(self, name), api.positive))
-        object.__setattr__(self, "rho", api.per_joint("rho", self.rho, api.nonnegative))
-        object.__setattr__(self, "phi", api.nonnegative("phi", self.phi))
+    Kp = api.gain(100.0, "1/s²", "stiffness of the nominal error dynamics ë + Kd ė + Kp e = 0",
+                  check="positive")
+    Kd = api.gain(20.0, "1/s", "damping of the nominal error dynamics (20: critically "
+                  "damped at 10 rad/s)", check="positive")
+    rho = api.gain(5.0, "rad/s²", "switching gain, above the acceleration M⁻¹F the model "
+                   "lacks", check="nonnegative")
+    phi = api.gain(0.01, "rad/s", "boundary layer of sat(s/φ); 0: sgn", check="nonnegative",
+                   per_joint=False)
 
     def state_size(self, n):
         return n
@@ -102,5 +99,5 @@ class ISMC(api.Controller):
         """z(0) = −σ0(x(0)) = −q̇(0): s(0) = 0 (Utkin & Shi 1996)."""
         return -np.asarray(dq0, dtype=float)
 
-    def _gains(self, n):
-        return [*self._joint("Kp", n), *self._joint("Kd", n), *self._joint("rho", n), self.phi]
+
+KP_AT, KD_AT, RHO_AT, PHI_AT = ISMC.offsets("Kp", "Kd", "rho", "phi")

@@ -9,9 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from smcarm import _validate as v
 from smcarm._jit import kernel
 from smcarm.control.base import Controller, gains_at, model_of
+from smcarm.control.gains import gain, offset
 from smcarm.model import arm_dynamics
 
 CODE = 4
@@ -19,8 +19,8 @@ CODE = 4
 
 @dataclass(frozen=True, kw_only=True)
 class PID(Controller):
-    """Per-joint gains ``Kp`` (N·m/rad), ``Kd`` (N·m·s/rad), ``Ki`` (N·m/(rad·s)), all
-    >= 0, and ``gravity_compensation`` (add G(q) of the controller's model)."""
+    """Per-joint gains ``Kp``, ``Kd``, ``Ki`` and the switch ``gravity_compensation``
+    (add G(q) of the controller's model). State: ∫e (n)."""
 
     name: ClassVar[str] = "pid"
     label: ClassVar[str] = "PID"
@@ -31,17 +31,12 @@ class PID(Controller):
         "pid": dict(Kp=(900.0, 500.0), Kd=(120.0, 70.0), Ki=(400.0, 200.0), gravity_compensation=False),
     }
 
-    Kp: float | tuple[float, ...] = v.per_joint_field((900.0, 500.0))
-    Kd: float | tuple[float, ...] = v.per_joint_field((120.0, 70.0))
-    Ki: float | tuple[float, ...] = v.per_joint_field(0.0)
-    gravity_compensation: bool = True
-
-    def __post_init__(self):
-        super().__post_init__()
-        for name in ("Kp", "Kd", "Ki"):
-            object.__setattr__(self, name, v.per_joint(name, getattr(self, name), v.nonnegative))
-        if not isinstance(self.gravity_compensation, bool):
-            raise ValueError(f"gravity_compensation must be true or false, got {self.gravity_compensation!r}")
+    # two-link numbers: on another arm give one per joint (or one number)
+    Kp = gain((900.0, 500.0), "N·m/rad", "proportional gain", check="nonnegative")
+    Kd = gain((120.0, 70.0), "N·m·s/rad", "derivative gain", check="nonnegative")
+    Ki = gain(0.0, "N·m/(rad·s)", "integral gain (0: PD)", check="nonnegative")
+    gravity_compensation = gain(True, "", "add G(q) of the controller's model",
+                                check="boolean", per_joint=False)
 
     def state_size(self, n):
         return n
@@ -49,9 +44,9 @@ class PID(Controller):
     def state_labels(self, n):
         return [f"int_e{j + 1}" for j in range(n)]
 
-    def _gains(self, n):
-        return [*self._joint("Kp", n), *self._joint("Kd", n), *self._joint("Ki", n),
-                float(self.gravity_compensation)]
+
+
+KP_AT, KD_AT, KI_AT, GRAVITY_AT = PID.offsets("Kp", "Kd", "Ki", "gravity_compensation")
 
 
 @kernel
@@ -60,11 +55,13 @@ def step(cp, t, q, dq, ref, z, dz, u, w):
     g = gains_at(cp)
     for j in range(n):
         e = q[j] - ref[j]
-        u[j] = -cp[g + j] * e - cp[g + n + j] * (dq[j] - ref[n + j]) - cp[g + 2 * n + j] * z[j]
+        u[j] = (-cp[g + offset(KP_AT, n) + j] * e
+                - cp[g + offset(KD_AT, n) + j] * (dq[j] - ref[n + j])
+                - cp[g + offset(KI_AT, n) + j] * z[j])
         u[n + j] = 0.0
         u[2 * n + j] = 0.0
         dz[j] = e
-    if cp[g + 3 * n] != 0.0:
+    if cp[g + offset(GRAVITY_AT, n)] != 0.0:
         grav = w[:n]
         arm_dynamics.gravity(model_of(cp), q, grav, w[n:])
         for j in range(n):

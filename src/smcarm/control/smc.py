@@ -9,36 +9,37 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from smcarm import _validate as v
 from smcarm._jit import kernel
 from smcarm.control.base import Controller, gains_at
+from smcarm.control.gains import gain, offset
 from smcarm.control.surface import equivalent_control, sat
 
 CODE = 0
 
+#: The sliding surface's slope, shared by every law on s = de + c e.
+SLOPE = gain(10.0, "1/s", "slope of the sliding surface s = de + c e", check="positive")
+#: The switching gain and boundary layer of SMC and AF-SMC.
+SWITCHING = gain(20.0, "N·m", "switching gain: the torque −K sat(s/φ)", check="nonnegative",
+                 inertia=1, acceleration_unit="rad/s²")
+LAYER = gain(0.0, "rad/s", "boundary layer φ of sat(s/φ); 0: sgn(s), the thesis's law",
+             check="nonnegative", per_joint=False)
+
 
 @dataclass(frozen=True, kw_only=True)
 class SMC(Controller):
-    """Parameters: surface slope ``c`` (1/s, > 0) and switching gain ``K`` (N·m, >= 0)
-    per joint; boundary layer ``phi`` (>= 0, 0 = sgn)."""
+    """Surface slope ``c`` and switching gain ``K`` per joint; boundary layer ``phi``
+    (0 = sgn). No state."""
 
     name: ClassVar[str] = "smc"
     label: ClassVar[str] = "SMC"
     colour: ClassVar[str] = "C0"
     sliding: ClassVar[bool] = True
     code: ClassVar[int] = CODE
-    inertia_gains: ClassVar[dict] = {'K': 1}
     presets: ClassVar[dict] = {"table-5.4": dict(c=10.0, K=20.0)}
 
-    c: float | tuple[float, ...] = v.per_joint_field(10.0)
-    K: float | tuple[float, ...] = v.per_joint_field(20.0)
-    phi: float = 0.0
-
-    def __post_init__(self):
-        super().__post_init__()
-        object.__setattr__(self, "c", v.per_joint("c", self.c, v.positive))
-        object.__setattr__(self, "K", v.per_joint("K", self.K, v.nonnegative))
-        object.__setattr__(self, "phi", v.nonnegative("phi", self.phi))
+    c = SLOPE
+    K = SWITCHING
+    phi = LAYER
 
     @classmethod
     def suggested_gains(cls, *, bandwidth=10.0, disturbance=None):
@@ -47,8 +48,9 @@ class SMC(Controller):
         omega, bound = cls._rule_inputs(bandwidth, disturbance)
         return dict(c=omega, K=2.0 * bound, phi=0.05 * bound / omega)
 
-    def _gains(self, n):
-        return [*self._joint("c", n), *self._joint("K", n), self.phi]
+
+
+C_AT, K_AT, PHI_AT = SMC.offsets("c", "K", "phi")
 
 
 @kernel
@@ -56,8 +58,9 @@ def step(cp, t, q, dq, ref, z, dz, u, w):
     n = q.shape[0]
     g = gains_at(cp)
     tau, s = u[:n], u[2 * n:]
-    equivalent_control(cp, g, q, dq, ref, tau, s, w)
-    phi = cp[g + 2 * n]
+    equivalent_control(cp, g + offset(C_AT, n), q, dq, ref, tau, s, w)
+    phi = cp[g + offset(PHI_AT, n)]
+    k = g + offset(K_AT, n)
     for j in range(n):
-        tau[j] = tau[j] - cp[g + n + j] * sat(s[j], phi)
+        tau[j] = tau[j] - cp[k + j] * sat(s[j], phi)
         u[n + j] = 0.0

@@ -13,24 +13,32 @@ from typing import ClassVar
 
 import numpy as np
 
-from smcarm import _validate as v
 from smcarm._jit import kernel
 from smcarm.control.base import Q_TWISTING_J2, Controller, gains_at, quirk_bits
+from smcarm.control.gains import gain, offset
+from smcarm.control.smc import SLOPE
 from smcarm.control.surface import equivalent_control, sgn, sqrt_sgn
 
 CODE = 1
 
+#: The super-twisting gains, shared by ST-SMC and AF-STSMC (which changes the defaults).
+K_SQRT = gain(20.0, "N·m/(rad/s)^½", "square-root gain: the torque −k_sqrt |s|^½ sgn(s)",
+              check="nonnegative", inertia=1, acceleration_unit="rad^½/s^(3/2)")
+K_INT = gain(50.0, "N·m/s", "integral gain: dz/dt = −k_int sgn(s)", check="nonnegative",
+             inertia=1, acceleration_unit="rad/s³", exceeds="perturbation_bound")
+PERTURBATION_BOUND = gain(None, "N·m/s", "L, the bound on the rate of the torque the model "
+                          "lacks (given: k_int > L is checked, and reports show the "
+                          "Moreno–Osorio reaching bound)", check="nonnegative", inertia=1,
+                          acceleration_unit="rad/s³", packed=False, optional=True, tune=False)
+
 
 def twisting_gains(self):
-    """Check the super-twisting gains and, where the perturbation's rate bound L
-    (``perturbation_bound``) is given, the algorithm's necessary condition k_sqrt > 0,
-    k_int > L on every joint (`smcarm.lyapunov`)."""
-    object.__setattr__(self, "k_sqrt", v.per_joint("k_sqrt", self.k_sqrt, v.nonnegative))
-    object.__setattr__(self, "k_int", v.per_joint("k_int", self.k_int, v.nonnegative))
+    """Where the perturbation's rate bound L (``perturbation_bound``) is given, the
+    super-twisting algorithm's necessary condition k_sqrt > 0, k_int > L on every joint
+    (`smcarm.lyapunov`)."""
     if self.perturbation_bound is None:
         return
-    bound = v.per_joint("perturbation_bound", self.perturbation_bound, v.nonnegative)
-    object.__setattr__(self, "perturbation_bound", bound)
+    bound = self.perturbation_bound
     sizes = {np.size(x) for x in (self.k_sqrt, self.k_int, bound)} - {1}
     if len(sizes) > 1:  # lists of different lengths: the arm's joint count decides
         return
@@ -51,18 +59,16 @@ def twisting_gains(self):
 
 @dataclass(frozen=True, kw_only=True)
 class STSMC(Controller):
-    """Parameters per joint: ``c`` (1/s, > 0), ``k_sqrt`` (N·m/(rad/s)^½, >= 0),
-    ``k_int`` (N·m/s, >= 0); optional ``perturbation_bound`` L (N·m/s, >= 0; None:
-    not known), the bound on the rate of the torque the model lacks: given, the gains
-    must satisfy k_sqrt > 0 and k_int > L, and reports show the Moreno–Osorio reaching
-    bound (`smcarm.lyapunov`). State: the integral term z (n)."""
+    """Slope ``c``, super-twisting gains ``k_sqrt``, ``k_int`` per joint; optional
+    ``perturbation_bound`` L: given, the gains must satisfy k_sqrt > 0 and k_int > L,
+    and reports show the Moreno–Osorio reaching bound (`smcarm.lyapunov`). State: the
+    integral term z (n)."""
 
     name: ClassVar[str] = "stsmc"
     label: ClassVar[str] = "ST-SMC"
     colour: ClassVar[str] = "C1"
     sliding: ClassVar[bool] = True
     code: ClassVar[int] = CODE
-    inertia_gains: ClassVar[dict] = {'k_sqrt': 1, 'k_int': 1, 'perturbation_bound': 1}
     presets: ClassVar[dict] = {
         # Table 5.4, K1 = 20, K2 = 50, read as eq. 4.7 does (K1 the sqrt gain)
         "table-5.4": dict(c=10.0, k_sqrt=20.0, k_int=50.0),
@@ -70,14 +76,13 @@ class STSMC(Controller):
         "table-5.4-code-reading": dict(c=10.0, k_sqrt=50.0, k_int=20.0),
     }
 
-    c: float | tuple[float, ...] = v.per_joint_field(10.0)
-    k_sqrt: float | tuple[float, ...] = v.per_joint_field(20.0)
-    k_int: float | tuple[float, ...] = v.per_joint_field(50.0)
-    perturbation_bound: float | tuple[float, ...] | None = v.per_joint_field(None)
+    c = SLOPE
+    k_sqrt = K_SQRT
+    k_int = K_INT
+    perturbation_bound = PERTURBATION_BOUND
 
     def __post_init__(self):
         super().__post_init__()
-        object.__setattr__(self, "c", v.per_joint("c", self.c, v.positive))
         twisting_gains(self)
 
     def state_size(self, n):
@@ -94,21 +99,22 @@ class STSMC(Controller):
         return dict(c=omega, k_sqrt=1.5 * bound ** 0.5, k_int=1.1 * bound,
                     perturbation_bound=bound)
 
-    def _gains(self, n):
-        return [*self._joint("c", n), *self._joint("k_sqrt", n), *self._joint("k_int", n)]
+
+
+C_AT, K_SQRT_AT, K_INT_AT = STSMC.offsets("c", "k_sqrt", "k_int")
 
 
 @kernel
-def twisting(cp, k_at, s, z, dz, tau):
+def twisting(cp, k_at, int_at, s, z, dz, tau):
     """Add −k_sqrt |s|^½ sgn(s) + z to tau and write dz = −k_int sgn(s); k_sqrt at
-    cp[k_at:k_at+n], k_int after it. The quirk "twisting-joint2" drops joint 2's
-    square-root term, as the published code does."""
+    cp[k_at:k_at+n], k_int at cp[int_at:int_at+n]. The quirk "twisting-joint2" drops
+    joint 2's square-root term, as the published code does."""
     n = s.shape[0]
     lost = 1 if quirk_bits(cp) & Q_TWISTING_J2 else -1
     for j in range(n):
         w = z[j] if j == lost else -cp[k_at + j] * sqrt_sgn(s[j]) + z[j]
         tau[j] = tau[j] + w
-        dz[j] = -cp[k_at + n + j] * sgn(s[j])
+        dz[j] = -cp[int_at + j] * sgn(s[j])
 
 
 @kernel
@@ -116,7 +122,7 @@ def step(cp, t, q, dq, ref, z, dz, u, w):
     n = q.shape[0]
     g = gains_at(cp)
     tau, s = u[:n], u[2 * n:]
-    equivalent_control(cp, g, q, dq, ref, tau, s, w)
-    twisting(cp, g + n, s, z, dz, tau)
+    equivalent_control(cp, g + offset(C_AT, n), q, dq, ref, tau, s, w)
+    twisting(cp, g + offset(K_SQRT_AT, n), g + offset(K_INT_AT, n), s, z, dz, tau)
     for j in range(n):
         u[n + j] = 0.0

@@ -223,6 +223,10 @@ def resolve(sc: Scenario, *, controller: str, trials=None, objective=None, robus
         raise SpecError(f"{src}: tune.sampler must be 'tpe' or 'nsga2', got {sampler!r}")
     resolved = sc.resolved(per_joint_lists=True)
     space, fixed = _space(sc, controller, table.get("space", {}), resolved, src)
+    if not space and not type(sc.controllers[controller]).gains():
+        raise SpecError(f"{src}: controller {controller!r} declares no gains (its class packs "
+                        f"plain fields, not smcarm.control.api.gain): give ranges in "
+                        f"[tune.space.{controller}]")
     if not space:
         raise SpecError(f"{src}: controller {controller!r} has no gain to tune (all fixed or "
                         f"zero); give ranges in [tune.space.{controller}]")
@@ -249,8 +253,9 @@ def resolve(sc: Scenario, *, controller: str, trials=None, objective=None, robus
                     robust=r, seed=s, max_torque=limits, sampler=sampler, sweep=sweep)
 
 
-#: A super-twisting law given its perturbation bound L searches k_int from this many L
-#: up (the algorithm needs k_int > L: `smcarm.control.stsmc.twisting_gains`).
+#: A gain declared to exceed another (``exceeds``: a super-twisting law's k_int and its
+#: perturbation bound L) is searched from this many times that one up (the algorithm
+#: needs k_int > L: `smcarm.control.stsmc.twisting_gains`).
 SUPER_TWISTING_MARGIN = 1.01
 
 
@@ -267,21 +272,21 @@ def _space(sc, label, table, resolved, src):
         raise SpecError(f"{src}: tune.space.{label} must be a table of gain = \"LAW\"")
     gains = resolved["controllers"][label]
     prefix = f"controllers.{label}"
-    # not gains: the actuators' limits, the design pose of acceleration-unit gains, and
-    # the perturbation bound the super-twisting gains are designed against
-    base_fields = {"torque_limit", "quirks", "type", "model", "pose", "perturbation_bound"}
-    bound = gains.get("perturbation_bound")
+    # the gains the class declares tunable (`smcarm.control.gains.Gain.tunable`: its
+    # per-joint numbers, not a bound they are designed against)
+    declared = {g.name: g for g in type(sc.controllers[label]).gains() if g.tunable}
     space, fixed = {}, {}
     for name, value in gains.items():
-        if name in base_fields or not isinstance(value, list) or not value or \
+        if name not in declared or not isinstance(value, list) or not value or \
                 not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
             continue
+        bound = gains.get(declared[name].exceeds) if declared[name].exceeds else None
         for i, x in enumerate(value):
             key = f"{name}[{i}]"
             if x > 0:
                 low = x / 10
-                if name == "k_int" and isinstance(bound, list) and i < len(bound):
-                    low = max(low, SUPER_TWISTING_MARGIN * bound[i])  # k_int > L
+                if isinstance(bound, list) and i < len(bound):
+                    low = max(low, SUPER_TWISTING_MARGIN * bound[i])  # e.g. k_int > L
                 law = specs.LogUniform(args=(low, max(x * 10, 10 * low)))
                 space[key] = Parameter(runner.target(f"{prefix}.{key}", resolved), law)
             else:

@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from smcarm.control.registry import THESIS_CONTROLLERS, label
 from smcarm.thesis.tables import CONTROLLERS, INDICES, TABLES
 
 TOL = 0.10
@@ -56,7 +57,8 @@ KINDS = ("as printed", "exchanged index", "exchanged link", "grid", "setting", "
          "unit", "none")
 #: the order in which a value's departures name its kind
 KIND_ORDER = ("exchanged index", "exchanged link", "unit", "gain reading", "setting", "grid")
-LABELS = {"smc": "SMC", "stsmc": "ST-SMC", "afsmc": "AF-SMC", "afstsmc": "AF-STSMC"}
+#: the thesis's laws by their display names, as their classes give them
+LABELS = {name: label(name) for name in THESIS_CONTROLLERS}
 #: a reading accepted for a group is carried over to the same controller's (index's)
 #: other link only where it matches at least this many of that link's four values
 MIN_CARRIED = 3

@@ -28,7 +28,7 @@ from smcarm.thesis.claims import nearest_matches, reading_distance, table_consis
 from smcarm.thesis.reproduce import (CONVERGED_PAIR, CONVERGED_RTOL, CONVERGENCE, QUIRK_TEXT,
                                      Reproduction, explanation)
 
-LABELS = {"smc": "SMC", "stsmc": "ST-SMC", "afsmc": "AF-SMC", "afstsmc": "AF-STSMC"}
+LABELS = explain.LABELS
 
 
 def write_outputs(rep: Reproduction, out: Path, *, figures: bool = True,
