@@ -26,7 +26,7 @@ PNG = b"\x89PNG\r\n\x1a\n"
 PRESETS = preset_names()
 PRESET = "thesis-corrected" if "thesis-corrected" in PRESETS else PRESETS[0]
 SHORT = ["--set", "simulation.t_final=1"]
-COMMANDS = ["run", "compare", "reproduce", "show", "presets", "robots"]
+COMMANDS = ["run", "compare", "reproduce", "show", "presets", "robots", "controllers"]
 
 #: A one-controller scenario of our own (the presets' contents change).
 SMC_ONLY = """\
@@ -105,6 +105,25 @@ def test_subcommand_help(command, capsys):
     assert exc.value.code == 0
     out = capsys.readouterr().out
     assert out.startswith(f"usage: smcarm {command}")
+
+
+def test_controllers_lists_the_registry_and_a_class_declaration(capsys):
+    """smcarm controllers: every registered name with its label and declared gains;
+    smcarm controllers NAME: that class's gains, as declared; an unknown name exit 2."""
+    assert cli.main(["controllers"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split() == ["name", "label", "source", "gains"]
+    for name, cls in CONTROLLERS.items():
+        (row,) = [line for line in lines[1:] if line.split()[0] == name]
+        assert cls.label in row and " ".join(g.name for g in cls.gains()) in row
+    assert cli.main(["controllers", "ismc"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == "ismc: ISMC (built-in)"
+    gains = [line.split()[0] for line in out[2:] if not line.startswith("presets:")]
+    assert gains == [g.name for g in CONTROLLERS["ismc"].gains()]
+    assert any(line.startswith("rho ") and "rad/s²" in line and "≥ 0" in line for line in out)
+    assert cli.main(["controllers", "smcc"]) == 2
+    assert "controller 'smcc' is not registered" in capsys.readouterr().err
 
 
 def test_version(capsys):

@@ -111,6 +111,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("scenario", metavar="SCENARIO")
     common(s, out=False)
     sub.add_parser("presets", help="list the shipped scenario presets")
+    ct = sub.add_parser("controllers", help="list the registered controllers (built-in and "
+                        "--plugin), or one controller's gains and presets")
+    ct.add_argument("controller", nargs="?", metavar="NAME",
+                    help="a registered controller: print its gains (unit, per joint, allowed, "
+                         "default, meaning) and presets")
     sub.add_parser("robots", help="list the arms [arm] robot = NAME accepts: the shipped "
                    "models and the example-robot-data catalogue (smcarm[robots])")
     pl = sub.add_parser("plot", help="draw saved runs (RUN.npz) as figures", epilog=EPILOG)
@@ -297,6 +302,46 @@ def cmd_presets(args) -> int:
         for line in lines[1:]:
             print(" " * width + line)
     return 0
+
+
+def cmd_controllers(args) -> int:
+    """The registered controllers (name, label, source, gains), or one's gains table,
+    all read from the classes' declarations."""
+    from smcarm.control.registry import SOURCES
+    from smcarm.plugins import known
+    controllers = known()
+    if args.controller is None:
+        rows = [(name, cls.label, SOURCES.get(name, "?"),
+                 " ".join(g.name for g in cls.gains()) or "(not declared)")
+                for name, cls in controllers.items()]
+        head = ("name", "label", "source", "gains")
+        widths = [max(len(r[i]) for r in (head, *rows)) for i in range(3)]
+        for r in (head, *rows):
+            print("  ".join(x.ljust(w) for x, w in zip(r[:3], widths)) + "  " + r[3])
+        return 0
+    if args.controller not in controllers:
+        raise UsageError(f"controller {args.controller!r} is not registered; registered: "
+                         f"{', '.join(controllers)} (a plugin's: --plugin MODULE)")
+    cls = controllers[args.controller]
+    print(f"{cls.name}: {cls.label} ({SOURCES.get(cls.name, '?')})")
+    rows = [("gain", "unit", "per joint", "allowed", "default", "meaning")]
+    for g in cls.gains():
+        unit = g.unit or "-"
+        if g.inertia and g.acceleration_unit:
+            unit += f" ({g.acceleration_unit} in acceleration units)"
+        rows.append((g.name, unit, "per joint" if g.per_joint else "one number",
+                     g.describe_constraint().replace("`", ""), _shown(g.default), g.doc))
+    widths = [max(len(r[i]) for r in rows) for i in range(5)]
+    for r in rows:
+        print("  ".join(x.ljust(w) for x, w in zip(r[:5], widths)) + "  " + r[5])
+    if cls.presets:
+        print(f"presets: {', '.join(cls.presets)}")
+    return 0
+
+
+def _shown(value) -> str:
+    from smcarm.control.gains import _default
+    return _default(value)
 
 
 def cmd_robots(args) -> int:
@@ -598,7 +643,8 @@ def cmd_plot(args) -> int:
 
 
 COMMANDS = {"run": cmd_run, "compare": cmd_compare, "reproduce": cmd_reproduce, "show": cmd_show,
-            "presets": cmd_presets, "robots": cmd_robots, "plot": cmd_plot}
+            "presets": cmd_presets, "robots": cmd_robots, "plot": cmd_plot,
+            "controllers": cmd_controllers}
 from smcarm.cli_hardware import COMMANDS as _HARDWARE; COMMANDS.update(_HARDWARE)  # noqa: E402,E702,I001
 
 

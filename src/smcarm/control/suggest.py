@@ -25,7 +25,20 @@ def suggest_gains(arm: Arm, controller, *, bandwidth: float = 10.0,
     cls = get(controller) if isinstance(controller, str) else controller
     if not isinstance(arm, Arm):
         raise ValueError(f"arm must be an smcarm.Arm, got {type(arm).__name__}")
+    import dataclasses
+
+    known = {f.name for f in dataclasses.fields(cls) if f.init}
+    for name in fields:
+        if name not in known:
+            raise ValueError(f"{name}: the {cls.name} controller has no such field; its gains: "
+                             f"{', '.join(g.name for g in cls.gains()) or '(not declared)'}; "
+                             f"its other fields: "
+                             f"{', '.join(sorted(known - {g.name for g in cls.gains()}))}")
     gains = cls.suggested_gains(bandwidth=bandwidth, disturbance=disturbance)
+    undeclared = sorted(set(gains) - known)
+    if undeclared:
+        raise ValueError(f"{cls.__qualname__}.suggested_gains names {', '.join(undeclared)}, "
+                         f"which the class does not declare")
     out = cls(**{**gains, "units": "acceleration", "pose": pose, **fields})
     out.inertia_scale(arm)  # the pose's length is the arm's
     return out

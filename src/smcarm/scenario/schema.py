@@ -920,8 +920,7 @@ class _Context:
         if preset is not None:
             start = dict(cls.presets.get(self.choice(preset, tuple(cls.presets), f"{prefix}.preset")))
         allowed = {f.name for f in dataclasses.fields(cls) if f.init} - {"model"}
-        self.unknown({k: 1 for k in body if k not in allowed},
-                     allowed | {"type", "preset", "gains", "bandwidth"}, prefix)
+        self._unknown_gain(cls, body, allowed | {"type", "preset", "gains", "bandwidth"}, prefix)
         if "gains" in body or "bandwidth" in body:
             start = self._auto_gains(cls, body, prefix, preset)
             body = {k: x for k, x in body.items() if k not in ("gains", "bandwidth")}
@@ -929,6 +928,23 @@ class _Context:
         if built.units == "acceleration" and built.pose is None and pose is not None:
             built = dataclasses.replace(built, pose=pose)  # mapped at the initial pose
         return dataclasses.replace(built, model=model)
+
+    def _unknown_gain(self, cls, body, allowed, prefix) -> None:
+        """A key the controller does not have: one line with a did-you-mean, the gains
+        its class declares (with their units) and its other keys."""
+        for key in body:
+            if key in allowed:
+                continue
+            close = _suggest(key, allowed)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            gains = cls.gains()
+            declared = ", ".join(f"{g.name} ({g.unit})" if g.unit and g.unit != "—" else g.name
+                                 for g in gains)
+            others = sorted(allowed - {g.name for g in gains})
+            what = (f"the {cls.name} controller's gains: {declared}; its other keys: "
+                    if gains else "allowed: ")
+            raise self.error(f"{prefix}.{key}", f"{prefix}.{key}: unknown key{hint}; {what}"
+                             f"{', '.join(others if gains else sorted(allowed))}")
 
     def _auto_gains(self, cls, body, prefix, preset) -> dict:
         """``gains = "auto"`` (and ``bandwidth``, rad/s): the gains the class's rule picks
