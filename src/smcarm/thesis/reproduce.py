@@ -36,8 +36,6 @@ EXPECTED = {"rtol 1e-6": ("step-budget", "a 20 000-step budget at tight toleranc
 #: The convergence study's ode45 setting: the explanation search may read a printed
 #: value as this setting's number instead of the preset's own.
 ODE45 = "ode45"
-#: The gains a gain reading changes (the named gain sets of the super-twisting laws).
-GAIN_KEYS = ("c", "K", "k_sqrt", "k_int")
 #: Two settings whose indices must agree for a number to count as converged.
 CONVERGED_PAIR = ("sampled 10 kHz", "sampled 100 kHz")
 CONVERGED_RTOL = 0.01
@@ -235,14 +233,22 @@ def _close(a, b, rtol) -> bool:
 # -- the explanation search's runs and records ------------------------------------------------------------------
 
 def gains_of(controller) -> dict:
-    return {k: getattr(controller, k) for k in GAIN_KEYS if hasattr(controller, k)}
+    """The controller's gains, as its class declares them (`Controller.gains`): what a
+    gain reading (a named gain set) changes; quirks, basis and limits are not gains."""
+    return {g.name: getattr(controller, g.name) for g in type(controller).gains()}
+
+
+def _preset_gains(controller, preset) -> dict:
+    """The gains a named gain set gives (lists as tuples, as the fields hold them)."""
+    names = {g.name for g in type(controller).gains()}
+    return {k: tuple(v) if isinstance(v, (list, tuple)) else v for k, v in preset.items()
+            if k in names}
 
 
 def gain_name(controller) -> str | None:
     own = gains_of(controller)
     for name, preset in type(controller).presets.items():
-        g = {k: tuple(v) if isinstance(v, (list, tuple)) else v for k, v in preset.items()
-             if k in GAIN_KEYS}
+        g = _preset_gains(controller, preset)
         if g and all(own.get(k) == v for k, v in g.items()):
             return name
     return None
@@ -252,9 +258,8 @@ def _variants(controller):
     """The controller with each of its other named gain sets (gains only)."""
     own = gains_of(controller)
     for name, preset in type(controller).presets.items():
-        g = {k: v for k, v in preset.items() if k in GAIN_KEYS}
-        if g and any(own.get(k) != (tuple(v) if isinstance(v, (list, tuple)) else v)
-                     for k, v in g.items()):
+        g = _preset_gains(controller, preset)
+        if g and any(own.get(k) != v for k, v in g.items()):
             yield name, dataclasses.replace(controller, **g)
 
 
