@@ -130,3 +130,23 @@ def test_an_old_style_plugin_packs_as_a_declared_one():
     np.testing.assert_array_equal(new, old)
     with pytest.raises(ValueError, match=r"^kp\[1\] must be a finite number > 0"):
         Declared(kp=(1.0, 0.0))
+
+
+def test_an_annotated_declaration_keeps_its_annotation_and_field_order():
+    """``c: float = api.gain(...)`` works as ``c = api.gain(...)``; fields keep the order
+    the body writes them, gains and plain fields mixed."""
+
+    @dataclasses.dataclass(frozen=True, kw_only=True)
+    class Mixed(api.Controller):
+        name: ClassVar[str] = "mixed-test"
+        law: ClassVar = _law
+        a = api.gain(1.0, "1/s", "first")
+        flag: bool = False
+        b: float = api.gain(2.0, "", "second", per_joint=False)
+
+    names = [f.name for f in dataclasses.fields(Mixed)][-3:]
+    assert names == ["a", "flag", "b"]
+    assert dataclasses.fields(Mixed)[-1].type == "float"
+    assert Mixed.offsets("a", "b", "end") == ((0, 0), (1, 0), (1, 1))
+    with pytest.raises(ValueError, match="^b must be a number"):
+        Mixed(b="x")
