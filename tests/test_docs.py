@@ -215,9 +215,9 @@ def test_api_page_covers_every_public_module():
 
 def test_controllers_page_gains_tables_are_the_classes():
     """Every gains table of docs/guide/controllers.md is what the classes declare
-    (`smcarm.control.gains.fill`); run ``python -m smcarm.control.gains
+    (`smcarm.control.gains_table.fill`); run ``python -m smcarm.control.gains_table
     docs/guide/controllers.md`` after changing a gain. Every built-in has its table."""
-    from smcarm.control.gains import MARKER, fill
+    from smcarm.control.gains_table import MARKER, fill
     from smcarm.control.registry import BUILT_IN
 
     page = DOCS / "guide" / "controllers.md"

@@ -340,8 +340,8 @@ def cmd_controllers(args) -> int:
 
 
 def _shown(value) -> str:
-    from smcarm.control.gains import _default
-    return _default(value)
+    from smcarm.control.gains_table import default_text
+    return default_text(value)
 
 
 def cmd_robots(args) -> int:

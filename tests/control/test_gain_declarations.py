@@ -12,7 +12,8 @@ import pytest
 import smcarm
 from smcarm.control import api
 from smcarm.control.base import GAINS_AT
-from smcarm.control.gains import Gain, gain, table
+from smcarm.control.gains import Gain, gain
+from smcarm.control.gains_table import table
 from smcarm.control.registry import BUILT_IN, CONTROLLERS
 
 

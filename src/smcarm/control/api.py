@@ -8,9 +8,9 @@ A controller is a frozen, keyword-only dataclass subclassing `Controller`, with
   check="nonnegative")`` (`smcarm.control.gains.gain`: unit, per joint or one number,
   check, default, one line of meaning). From it come the dataclass field, its check
   (a one-line ``ValueError`` naming the field), its place in the packed gains, tune's
-  default search space and the docs table; the step reads gain ``K`` at
-  ``cp[gains_at(cp) + offset(K_AT, n) + j]`` with ``C_AT, K_AT = MyLaw.offsets("c",
-  "K")`` at module level. Checks across gains go in ``__post_init__`` (after
+  default search space and the docs table (`smcarm.control.gains_table`); the step
+  reads gain ``K`` at ``cp[gains_at(cp) + offset(K_AT, n) + j]`` with ``C_AT, K_AT =
+  MyLaw.offsets("c", "K")`` at module level. Checks across gains go in ``__post_init__`` (after
   ``super().__post_init__()``), with `positive`, `nonnegative`, `finite`;
 * (the older way, still accepted: plain dataclass fields, `per_joint_field` for a
   per-joint one, checked in ``__post_init__``, and ``_gains(n)`` listing the numbers

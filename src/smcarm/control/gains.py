@@ -10,7 +10,7 @@ and from that line come the dataclass field, its check when the controller is ma
 (declaration order: a per-joint gain takes n entries, a scalar one), the offsets the
 compiled step reads it at (`Controller.offsets` and `offset`), its mapping between
 torque and acceleration units (``inertia``), tune's default search space, and the
-gains table of the docs (`table`).
+gains table of the docs (`smcarm.control.gains_table`).
 
 The packed offset of a gain is ``a n + b`` for an n-joint arm: ``a`` the per-joint
 gains packed before it, ``b`` the scalar ones. `Controller.offsets` gives the pairs
@@ -21,8 +21,6 @@ index (numba folds the constants: no arithmetic is counted by hand in a kernel).
 from __future__ import annotations
 
 import dataclasses
-import re
-import sys
 from dataclasses import dataclass
 
 from smcarm import _validate as v
@@ -214,65 +212,3 @@ def offset(where, n):
     """The index ``a n + b`` of an ``(a, b)`` from `Controller.offsets`, after the gains'
     start (`smcarm.control.base.gains_at`)."""
     return where[0] * n + where[1]
-
-
-def table(cls) -> str:
-    """The Markdown table of ``cls``'s declared gains: name, unit, per joint or scalar,
-    allowed values, default, meaning (what docs/guide/controllers.md shows)."""
-    rows = ["| gain | unit | per joint | allowed | default | meaning |",
-            "|---|---|---|---|---|---|"]
-    for g in cls.gains():
-        unit = g.unit or "—"
-        if g.inertia and g.acceleration_unit:
-            unit += f" (acceleration units: {g.acceleration_unit})"
-        cells = (f"`{g.name}`", unit, "per joint" if g.per_joint else "one number",
-                 g.describe_constraint(), _default(g.default), g.doc)
-        rows.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
-    return "\n".join(rows)
-
-
-#: Where a page holds a generated gains table: between these two lines.
-MARKER = re.compile(r"(<!-- gains ([a-z][a-z0-9_-]*): [^\n]*-->\n)(.*?)(<!-- /gains -->)", re.S)
-
-
-def fill(text: str) -> str:
-    """``text`` (a docs page) with every gains table between its markers made anew
-    from the class the marker names (`table`)."""
-    from smcarm.control.registry import CONTROLLERS
-
-    def one(m):
-        cls = CONTROLLERS.get(m.group(2))
-        if cls is None:
-            raise ValueError(f"gains marker names {m.group(2)!r}, not a registered controller")
-        return f"{m.group(1)}\n{table(cls)}\n\n{m.group(4)}"
-
-    return MARKER.sub(one, text)
-
-
-def main(argv=None) -> int:
-    """``python -m smcarm.control.gains PAGE...``: rewrite the gains tables of each
-    page from the classes (docs/guide/controllers.md)."""
-    for path in (sys.argv[1:] if argv is None else argv):
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
-        new = fill(text)
-        if new != text:
-            with open(path, "w", encoding="utf-8") as f:
-                f.write(new)
-            print(f"{path}: gains tables written")
-    return 0
-
-
-if __name__ == "__main__":
-    from smcarm.control import gains as _module  # the package's own Gain, not __main__'s
-    raise SystemExit(_module.main())
-
-
-def _default(value) -> str:
-    if value is None:
-        return "absent"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, tuple):
-        return "(" + ", ".join(v.number(x) for x in value) + ")"
-    return v.number(value)
