@@ -17,6 +17,7 @@ A script, not a test: nothing here fails on a missed target.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import time
 from pathlib import Path
@@ -40,8 +41,10 @@ def main() -> None:
     for name in args.scenarios.split(","):
         sc = smcarm.load_scenario(name)
         builtin = sc.controllers["smc"]
-        mine = plugin(c=builtin.c, K=builtin.K, phi=builtin.phi, model=builtin.model,
-                      torque_limit=builtin.torque_limit)
+        # every field the two share (gains, units, model, limits): the same controller
+        shared = {f.name for f in dataclasses.fields(plugin)}
+        mine = plugin(**{f.name: getattr(builtin, f.name) for f in dataclasses.fields(builtin)
+                         if f.name in shared})
         kw = dict(reference=sc.reference, friction=sc.friction, disturbance=sc.disturbance,
                   noise=sc.noise, settings=sc.settings, t_final=sc.t_final,
                   x0=sc.initial.state(sc.n_joints))
