@@ -1,10 +1,10 @@
 """A URDF's mimic joints are never read as independent, and a link whose moments of
 inertia no rigid body has is named in a warning.
 
-Mimic: a chain's joints are independent, so a mimic joint on the chain -- or off it,
-following a joint on it, where it would be locked at 0 while its leader moves -- is
-refused in one line naming both joints and a tip that ends the chain above them; one
-off the chain following another off it is locked and lumped like any other.
+Mimic: a mimic joint on the chain follows its leader as a coupled joint, and so does one
+off the chain that follows a joint on it (its body on a branch, `smcarm.model.coupled`;
+their dynamics against Pinocchio: tests/model/test_mimic.py); one off the chain
+following another off it is locked and lumped like any other.
 
 Inertia: principal moments I1 <= I2 <= I3 with I1 + I2 < I3 (beyond TRIANGLE_TOL) warn
 with the link's name and moments (MuJoCo refuses such a body); what check_inertia
@@ -64,25 +64,24 @@ def fingers(tmp_path) -> Path:
     return path
 
 
-def test_a_mimic_joint_on_the_chain_is_refused(fingers):
-    with pytest.raises(ValueError) as info:
-        chain_from_urdf(fingers, tip="right_finger")
-    assert str(info.value) == (
-        f"{fingers}: joint 'finger_joint2' on the chain from 'base' to 'right_finger' mimics "
-        f"joint 'finger_joint1' (q = 1 q[finger_joint1] + 0); smcarm's chains have "
-        f"independent joints only: end the chain above it: tip = 'hand'")
+def test_a_mimic_joint_on_the_chain_follows_its_leader(fingers):
+    """finger_joint2 on the chain follows finger_joint1, which moves the other finger:
+    three coordinates, never four independent joints."""
+    chain = chain_from_urdf(fingers, tip="right_finger")
+    assert chain.joint_names == ("j1", "j2", "finger_joint2")
+    assert chain.coupling.names == ("j1", "j2", "finger_joint1")
+    (branch,) = chain.coupling.branches
+    assert branch.chain.joint_names == ("j1", "j2", "finger_joint1")
 
 
-def test_a_joint_off_the_chain_cannot_follow_one_on_it(fingers):
-    with pytest.raises(ValueError) as info:
-        chain_from_urdf(fingers, tip="left_finger")
-    message = str(info.value)
-    assert "\n" not in message
-    assert message == (
-        f"{fingers}: joint 'finger_joint2' mimics joint 'finger_joint1' of the chain from "
-        f"'base' to 'left_finger' (q = 1 q[finger_joint1] + 0) but is off the chain, locked at "
-        f"0; smcarm's chains have independent joints only: end the chain above "
-        f"'finger_joint1': tip = 'hand'")
+def test_a_joint_off_the_chain_follows_one_on_it(fingers):
+    chain = chain_from_urdf(fingers, tip="left_finger")
+    assert chain.joint_names == ("j1", "j2", "finger_joint1")
+    assert chain.coupling.names == ("j1", "j2", "finger_joint1")
+    (branch,) = chain.coupling.branches
+    assert branch.chain.joint_names == ("j1", "j2", "finger_joint2")
+    # the right finger moves on its branch, not lumped into the hand
+    assert chain.masses[-1] == pytest.approx(0.015, rel=1e-15)
 
 
 def test_the_arm_above_the_fingers_carries_them_locked(fingers):
@@ -102,14 +101,20 @@ def test_a_mimic_of_a_joint_off_the_chain_stays_locked(tmp_path):
     path = tmp_path / "gripper.urdf"
     path.write_text(text)
     assert chain_from_urdf(path, tip="hand").joint_names == ("j1", "j2")
-    with pytest.raises(ValueError, match="'finger_joint2' mimics joint 'j3' of the chain"):
-        chain_from_urdf(path, tip="knuckle")
+    assert chain_from_urdf(path, tip="hand").coupling is None
+    # with j3 on the chain, finger_joint2 follows it on a branch
+    chain = chain_from_urdf(path, tip="knuckle")
+    assert chain.coupling.names == ("j1", "j2", "finger_joint1", "j3")
+    assert chain.coupling.branches[0].chain.joint_names == ("j1", "j2", "finger_joint2")
 
 
-def test_a_mimic_joint_right_below_the_base_has_no_chain_above_it(fingers):
-    with pytest.raises(ValueError, match=r"mimics joint 'finger_joint1' .*: no chain from 'hand' "
-                                         r"can include 'finger_joint2'$"):
-        chain_from_urdf(fingers, base="hand", tip="right_finger")
+def test_a_gripper_alone_is_one_coordinate(fingers):
+    """From the hand, the chain to a finger is that finger's joint and the other finger
+    on a branch right below the base."""
+    chain = chain_from_urdf(fingers, base="hand", tip="right_finger")
+    assert chain.joint_names == ("finger_joint2",)
+    assert chain.coupling.names == ("finger_joint1",)
+    assert chain.coupling.branches[0].chain.joint_names == ("finger_joint1",)
 
 
 # -- the triangle inequality of the principal moments -----------------------------------------

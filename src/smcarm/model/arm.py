@@ -150,8 +150,11 @@ class Arm:
             raise ValueError(f"armature applies to the physical model only (model "
                              f"{self.model!r} has no rotor inertia), got {list(per_joint)!r}: "
                              f"set armature = 0 or model = 'physical'")
-        if self.chain is not None and tuple(self.chain.armature) != per_joint:
-            object.__setattr__(self, "chain", self.chain._replace(armature=per_joint))
+        if self.chain is not None and tuple(self._joints().armature) != per_joint:
+            chain = self.chain
+            object.__setattr__(self, "chain", chain._replace(armature=per_joint)
+                               if chain.coupling is None else chain._replace(
+                                   coupling=chain.coupling.replace(armature=np.array(per_joint))))
         object.__setattr__(self, "_packed", self._pack())
 
     # -- constructors -------------------------------------------------------------------
@@ -237,20 +240,35 @@ class Arm:
 
     @property
     def n_joints(self) -> int:
-        return self.chain.n_joints if self.chain is not None else len(self.masses)
+        """The arm's joints: its independent coordinates (a chain's mimic joints follow
+        them, `smcarm.model.coupled`)."""
+        return self.chain.n_coordinates if self.chain is not None else len(self.masses)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
         if self.chain is not None:
-            return tuple(self.chain.joint_names)
+            return tuple(self._joints().names if self.chain.coupling is not None
+                         else self.chain.joint_names)
         return tuple(f"joint{j + 1}" for j in range(self.n_joints))
 
     @property
     def joint_types(self) -> tuple[str, ...]:
         """"revolute" or "prismatic", one per joint (planar arms: all revolute)."""
         if self.chain is not None:
-            return tuple(self.chain.joint_types)
+            return tuple(self._joints().types if self.chain.coupling is not None
+                         else self.chain.joint_types)
         return ("revolute",) * self.n_joints
+
+    @property
+    def is_coupled(self) -> bool:
+        """True for a chain with mimic joints (coupled to the arm's joints)."""
+        return self.chain is not None and self.chain.coupling is not None
+
+    def _joints(self):
+        """What holds the limits and armature of the arm's joints: the chain's coupling
+        (its coordinates), else the chain."""
+        chain = self.as_chain()
+        return chain if chain.coupling is None else chain.coupling
 
     @property
     def is_planar(self) -> bool:
@@ -272,13 +290,13 @@ class Arm:
     def position_limits(self) -> np.ndarray:
         """Lower and upper position limit of each joint, shape (n, 2) (rad or m; a
         URDF's ``<limit lower upper>``, ±inf where none: planar arms have none)."""
-        return self.as_chain().limits
+        return self._joints().limits
 
     @property
     def velocity_limits(self) -> np.ndarray:
         """Each joint's speed limit, shape (n,) (rad/s or m/s; a URDF's ``<limit
         velocity>``, inf where none)."""
-        return self.as_chain().velocity_limits
+        return self._joints().velocity_limits
 
     def limits_on_every_joint(self, kind: str) -> tuple[float, ...] | None:
         """The URDF's ``kind`` limits ("velocity" or "effort") where it gives one on every
@@ -286,14 +304,15 @@ class Arm:
         default torque limit and a run's velocity check use."""
         if self.chain is None:
             return None
-        limits = {"velocity": self.chain.velocity_limits, "effort": self.chain.effort_limits}[kind]
+        joints = self._joints()
+        limits = {"velocity": joints.velocity_limits, "effort": joints.effort_limits}[kind]
         return tuple(float(x) for x in limits) if np.all(np.isfinite(limits)) else None
 
     @property
     def effort_limits(self) -> np.ndarray:
         """Each joint's torque or force limit, shape (n,) (N m or N; a URDF's ``<limit
         effort>``, inf where none)."""
-        return self.as_chain().effort_limits
+        return self._joints().effort_limits
 
     def _planar_chain(self):
         from smcarm.model.chain import Chain
@@ -314,6 +333,9 @@ class Arm:
             p = np.empty(ad.HEAD + len(dyn.ARM_FIELDS))
             p[:] = (ad.TWO_LINK, 2, *self.masses, *self.lengths, *self.inertias, self.gravity,
                     dyn.MODELS[self.model], *self.joint_armature)
+        elif self.is_coupled:
+            from smcarm.model import coupled
+            p = np.array(coupled.pack(self.chain), dtype=float)
         else:
             p = np.array(self.as_chain().pack(), dtype=float)
         p.setflags(write=False)
@@ -383,8 +405,9 @@ class Arm:
             return kin.forward_kinematics(self.lengths, q)
         T = np.empty((4, 4))
         from smcarm.model import rbda
-        mp = self._chain_pack()
-        rbda.tip_pose(mp, q, T, np.empty(rbda.work_size(self.n_joints)))
+        chain = self.as_chain()
+        rbda.tip_pose(self._chain_pack(), chain.positions(q), T,
+                      np.empty(rbda.work_size(chain.n_joints)))
         return T
 
     def geometric_jacobian(self, q) -> np.ndarray:
@@ -392,9 +415,11 @@ class Arm:
         the tip origin, rows 3-5 the angular velocity, both in the base frame."""
         q = self._q(q)
         from smcarm.model import rbda
-        J = np.empty((6, self.n_joints))
-        rbda.jacobian(self._chain_pack(), q, J, np.empty(rbda.work_size(self.n_joints)))
-        return J
+        chain = self.as_chain()
+        J = np.empty((6, chain.n_joints))
+        rbda.jacobian(self._chain_pack(), chain.positions(q), J,
+                      np.empty(rbda.work_size(chain.n_joints)))
+        return J if chain.coupling is None else J @ chain.coupling.main.matrix(self.n_joints)
 
     def jacobian(self, q) -> np.ndarray:
         """Planar arms: the position Jacobian d[x, y]/dt = J dq, shape (2, n) (thesis
@@ -507,6 +532,8 @@ class Arm:
         return np.empty(ad.work_size(self.n_joints))
 
     def _chain_pack(self) -> np.ndarray:
+        """The serial chain's pack (`rbda`'s kinematics; with mimic joints, of every joint
+        on the chain: give it ``as_chain().positions(q)``)."""
         return np.array(self.as_chain().pack(), dtype=float)
 
     def _need_two_link(self, what: str) -> None:

@@ -9,6 +9,9 @@ entries say what it is::
             `smcarm.model.rbda` (its own layout after mp[1])
     mp[1]   n, the number of joints
 
+    mp[0]   COUPLED (3) -- a chain with mimic joints: n independent coordinates,
+            computed by `smcarm.model.coupled` over its serial paths
+
 A plant whose parameters change during a run (a payload picked up and released)
 packs as a schedule, kind SCHEDULED (2): ``(2, n, k, L, t_1 .. t_{k-1}, pack_0, ...,
 pack_{k-1})``, k packs of one length L, pack_i in force from t_i on (t_0 = -inf).
@@ -25,22 +28,25 @@ to rounding on a planar two-link arm (tested).
 from __future__ import annotations
 
 from smcarm._jit import kernel
+from smcarm.model import coupled as cp
 from smcarm.model import dynamics as tl
 from smcarm.model import rbda
 
-TWO_LINK, CHAIN, SCHEDULED = 0, 1, 2
+TWO_LINK, CHAIN, SCHEDULED, COUPLED = 0, 1, 2, 3
+assert COUPLED == cp.COUPLED
 HEAD = 2  # kind, n
 
 
 def work_size(n: int) -> int:
-    """Scratch entries any function here needs for an n-joint arm."""
-    return rbda.work_size(n)
+    """Scratch entries any function here needs for an n-joint arm: a chain's, or a
+    coupled arm's of n coordinates (`smcarm.model.coupled.scratch_size`)."""
+    return max(rbda.work_size(n), cp.scratch_size(n))
 
 
 @kernel
 def work_size_k(n):
     """`work_size` inside compiled code."""
-    return rbda.work_size_k(n)
+    return max(rbda.work_size_k(n), cp.scratch_size_k(n))
 
 
 @kernel(inline="always")
@@ -80,6 +86,8 @@ def forward_dynamics(mp, q, dq, tau, ddq, work):
     """ddq = M(q)^-1 (tau - C(q, dq) dq - G(q)) for the net joint torque tau."""
     if mp[0] == TWO_LINK:
         ddq[0], ddq[1] = tl.forward_dynamics(_p(mp), q[0], q[1], dq[0], dq[1], tau[0], tau[1])
+    elif mp[0] == COUPLED:
+        cp.forward_dynamics(mp, q, dq, tau, ddq, work)
     else:
         rbda.forward_dynamics(mp, q, dq, tau, ddq, work)
 
@@ -96,6 +104,8 @@ def slotine_li(mp, q, dq, v, a, tau, work):
         k1, k2 = tl.coriolis_product(h, dq[0], dq[1], v[0], v[1])
         tau[0] = m11 * a[0] + m12 * a[1] + k1 + g1
         tau[1] = m12 * a[0] + m22 * a[1] + k2 + g2
+    elif mp[0] == COUPLED:
+        cp.slotine_li(mp, q, dq, v, a, tau, work)
     else:
         rbda.slotine_li(mp, q, dq, v, a, tau, work)
 
@@ -105,6 +115,8 @@ def inverse_dynamics(mp, q, dq, ddq, tau, work):
     """tau = M(q) ddq + C(q, dq) dq + G(q)."""
     if mp[0] == TWO_LINK:
         tau[0], tau[1] = tl.inverse_dynamics(_p(mp), q[0], q[1], dq[0], dq[1], ddq[0], ddq[1])
+    elif mp[0] == COUPLED:
+        cp.inverse_dynamics(mp, q, dq, ddq, tau, work)
     else:
         rbda.inverse_dynamics(mp, q, dq, ddq, tau, work)
 
@@ -114,6 +126,8 @@ def gravity(mp, q, g, work):
     """G(q)."""
     if mp[0] == TWO_LINK:
         g[0], g[1] = tl.gravity_vector(_p(mp), q[0], q[1])
+    elif mp[0] == COUPLED:
+        cp.gravity(mp, q, g, work)
     else:
         rbda.gravity(mp, q, g, work)
 
@@ -124,6 +138,8 @@ def mass_matrix(mp, q, M, work):
     if mp[0] == TWO_LINK:
         m11, m12, m22 = tl.mass_matrix(_p(mp), q[1])
         M[0, 0], M[0, 1], M[1, 0], M[1, 1] = m11, m12, m12, m22
+    elif mp[0] == COUPLED:
+        cp.mass_matrix(mp, q, M, work)
     else:
         rbda.mass_matrix(mp, q, M, work)
 
@@ -134,6 +150,8 @@ def coriolis_matrix(mp, q, dq, C, work):
     if mp[0] == TWO_LINK:
         c11, c12, c21, c22 = tl.coriolis_matrix(_p(mp), q[1], dq[0], dq[1])
         C[0, 0], C[0, 1], C[1, 0], C[1, 1] = c11, c12, c21, c22
+    elif mp[0] == COUPLED:
+        cp.coriolis_matrix(mp, q, dq, C, work)
     else:
         rbda.coriolis_matrix(mp, q, dq, C, work)
 
@@ -142,6 +160,8 @@ def coriolis_matrix(mp, q, dq, C, work):
 def kinetic_energy(mp, q, dq, work):
     if mp[0] == TWO_LINK:
         return tl.kinetic_energy(_p(mp), q[1], dq[0], dq[1])
+    if mp[0] == COUPLED:
+        return cp.kinetic_energy(mp, q, dq, work)
     return rbda.kinetic_energy(mp, q, dq, work)
 
 
@@ -149,4 +169,6 @@ def kinetic_energy(mp, q, dq, work):
 def potential_energy(mp, q, work):
     if mp[0] == TWO_LINK:
         return tl.potential_energy(_p(mp), q[0], q[1])
+    if mp[0] == COUPLED:
+        return cp.potential_energy(mp, q, work)
     return rbda.potential_energy(mp, q, work)

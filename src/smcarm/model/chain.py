@@ -43,6 +43,7 @@ joint's armature.
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from dataclasses import dataclass, field
 
@@ -207,6 +208,11 @@ class Chain:
     armature : (n,) array, kg m^2 (kg for a prismatic joint), >= 0
         Rotor inertia reflected through each joint's gear, N^2 J_rotor, added to
         M_ii (default zeros: no motor modelled).
+    coupling : smcarm.model.coupled.Coupling, optional
+        Joints that follow fewer independent coordinates (a URDF's mimic joints):
+        the chain's joints move as ``positions(q)`` of the coupling's coordinates, and
+        an arm on it has those coordinates as its joints (`smcarm.model.coupled`).
+        None (default): every joint is its own coordinate.
 
     Every joint moves along the +z axis of its frame (module docstring).
     """
@@ -227,6 +233,7 @@ class Chain:
     armature: np.ndarray | None = None
     velocity_limits: np.ndarray | None = None
     effort_limits: np.ndarray | None = None
+    coupling: object = None
 
     def __post_init__(self):
         names = self.joint_names
@@ -306,6 +313,16 @@ class Chain:
     def n_joints(self) -> int:
         return len(self.joint_names)
 
+    @property
+    def n_coordinates(self) -> int:
+        """The independent coordinates the joints follow (n_joints without a coupling)."""
+        return self.n_joints if self.coupling is None else self.coupling.n
+
+    def positions(self, q):
+        """The joints' positions (..., n_joints) for coordinates q (..., n_coordinates):
+        q itself without a coupling, else multiplier * q[coordinate] + offset."""
+        return q if self.coupling is None else self.coupling.main.positions(q)
+
     def _pack(self) -> np.ndarray:
         n = self.n_joints
         mp = np.zeros(packed_size(n))
@@ -339,13 +356,17 @@ class Chain:
                 and self.tip == other.tip and np.array_equal(self.limits, other.limits)
                 and np.array_equal(self.velocity_limits, other.velocity_limits)
                 and np.array_equal(self.effort_limits, other.effort_limits)
-                and np.array_equal(self._packed, other._packed))
+                and np.array_equal(self._packed, other._packed)
+                and (self.coupling is None) == (other.coupling is None)
+                and (self.coupling is None or self.coupling.key() == other.coupling.key()))
 
     __hash__ = None
 
     def __repr__(self) -> str:
+        coupled = ("" if self.coupling is None else
+                   f", following {self.coupling.n} coordinates {list(self.coupling.names)}")
         return (f"Chain({self.base!r} -> {self.tip!r}, {self.n_joints} joints "
-                f"{list(self.joint_names)}, total mass {self.masses.sum():.6g} kg)")
+                f"{list(self.joint_names)}{coupled}, total mass {self.masses.sum():.6g} kg)")
 
     def _replace(self, **changes) -> "Chain":
         fields = dict(joint_names=self.joint_names, joint_types=self.joint_types,
@@ -354,7 +375,7 @@ class Chain:
                       tip_rotation=self.tip_rotation, tip_translation=self.tip_translation,
                       gravity=self.gravity, base=self.base, tip=self.tip, limits=self.limits,
                       armature=self.armature, velocity_limits=self.velocity_limits,
-                      effort_limits=self.effort_limits)
+                      effort_limits=self.effort_limits, coupling=self.coupling)
         fields.update(changes)
         return Chain(**fields)
 
@@ -440,7 +461,11 @@ class Chain:
         ``masses`` is a factor per body, shape (n,), or one factor for all; each
         finite and >= 0. Centres of mass stay where they are, so the scaled body is
         the same shape with another density. The armature is the motors' and stays.
+        With a coupling, the factors are per coordinate: a body takes its joint's
+        coordinate's factor, on every path.
         """
+        if self.coupling is not None:
+            return self._scaled_coupled(masses)
         n = self.n_joints
         if np.ndim(masses) == 0:
             masses = np.full(n, v.nonnegative("masses", masses))
@@ -449,3 +474,20 @@ class Chain:
             v.nonnegative(f"masses[{i}]", k)
         return self._replace(masses=self.masses * factors,
                              inertias=self.inertias * factors[:, None, None])
+
+    def _scaled_coupled(self, masses) -> "Chain":
+        n = self.coupling.n
+        if np.ndim(masses) == 0:
+            masses = np.full(n, v.nonnegative("masses", masses))
+        factors = v.vector("masses", masses, n)
+        for i, k in enumerate(factors):
+            v.nonnegative(f"masses[{i}]", k)
+        coupling = self.coupling
+        branches = tuple(dataclasses.replace(p, chain=p.chain._replace(
+            masses=p.chain.masses * factors[p.coordinate],
+            inertias=p.chain.inertias * factors[p.coordinate][:, None, None]))
+            for p in coupling.branches)
+        main = factors[coupling.main.coordinate]
+        return self._replace(masses=self.masses * main,
+                             inertias=self.inertias * main[:, None, None],
+                             coupling=coupling.replace(branches=branches))

@@ -41,6 +41,7 @@ A file whose name ends in ``.xacro`` is expanded first, with ``xacro_args``
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import io
 import xml.etree.ElementTree as ET
@@ -245,37 +246,51 @@ def _build(path: Path, robot, base, tip, gravity) -> Chain:
     chain_joints = [j for j in path_joints if j.type in MOVING]
     if not chain_joints:
         raise ValueError(f"no revolute or prismatic joint between links {base!r} and {tip!r}")
-    _check_mimic(robot, base, tip, chain_joints)
-    return _assemble(path, robot, links, below, base, tip, chain_joints, gravity)
+    laws = _mimic_laws(robot)
+    coordinates = list(dict.fromkeys(laws[j.name][0] for j in chain_joints))
+    followers = [j for j in robot.joints if j.type in MOVING and j not in chain_joints
+                 and laws[j.name][0] in coordinates]
+    if len(coordinates) == len(chain_joints) and not followers:
+        return _assemble(path, robot, links, below, base, tip, chain_joints, gravity)
+    return _assemble_coupled(path, robot, links, below, base, tip, chain_joints, gravity,
+                             laws, coordinates, followers, _subtree(base, below))
 
 
-def _check_mimic(robot, base: str, tip: str, chain_joints) -> None:
-    """Refuse a mimic joint on the chain, and one off it that follows a joint on it: a
-    chain's joints are independent (module docstring)."""
-    on_chain = {j.name: j for j in chain_joints}
+def _mimic_laws(robot) -> dict:
+    """Each moving joint's law q = multiplier q[root] + offset, ``name -> (root,
+    multiplier, offset)``: a joint that mimics none is its own root (1, 0); a mimic of a
+    mimic composes the two laws."""
+    joints = {j.name: j for j in robot.joints}
+    laws = {}
 
-    def above(joint) -> str:
-        if joint.parent == base:
-            return f"no chain from {base!r} can include {joint.name!r}"
-        return f"end the chain above it: tip = {joint.parent!r}"
+    def law(joint, seen):
+        if joint.name in laws:
+            return laws[joint.name]
+        mimic = getattr(joint, "mimic", None)
+        if mimic is None:
+            laws[joint.name] = (joint.name, 1.0, 0.0)
+            return laws[joint.name]
+        leader = joints.get(mimic.joint)
+        if leader is None or leader.type not in MOVING:
+            what = "no joint" if leader is None else f"a {leader.type} joint"
+            raise ValueError(f"joint {joint.name!r} mimics {mimic.joint!r}, which is {what}; "
+                             f"a mimic joint follows a revolute, continuous or prismatic one")
+        if leader.name in seen:
+            raise ValueError(f"joint {joint.name!r}'s mimic joints form a loop "
+                             f"({' -> '.join([*seen, leader.name])})")
+        root, a, b = law(leader, [*seen, leader.name])
+        k = float(mimic.multiplier if mimic.multiplier is not None else 1.0)
+        c = float(mimic.offset or 0.0)
+        if not (np.isfinite(k) and np.isfinite(c)):
+            raise ValueError(f"joint {joint.name!r} mimic multiplier and offset must be finite, "
+                             f"got {mimic.multiplier!r}, {mimic.offset!r}")
+        laws[joint.name] = (root, k * a, k * b + c)
+        return laws[joint.name]
 
     for joint in robot.joints:
-        mimic = getattr(joint, "mimic", None)
-        if mimic is None or joint.type not in MOVING:
-            continue
-        law = (f"q = {float(mimic.multiplier if mimic.multiplier is not None else 1.0):g} "
-               f"q[{mimic.joint}] + {float(mimic.offset or 0.0):g}")
-        if joint.name in on_chain:
-            raise ValueError(f"joint {joint.name!r} on the chain from {base!r} to {tip!r} mimics "
-                             f"joint {mimic.joint!r} ({law}); smcarm's chains have independent "
-                             f"joints only: {above(joint)}")
-        if mimic.joint in on_chain:
-            followed = on_chain[mimic.joint]
-            raise ValueError(f"joint {joint.name!r} mimics joint {mimic.joint!r} of the chain from "
-                             f"{base!r} to {tip!r} ({law}) but is off the chain, locked at 0; "
-                             f"smcarm's chains have independent joints only: end the chain above "
-                             f"{followed.name!r}" + (f": tip = {followed.parent!r}"
-                                                     if followed.parent != base else ""))
+        if joint.type in MOVING:
+            law(joint, [joint.name])
+    return laws
 
 
 def _subtree(base: str, below) -> set[str]:
@@ -302,15 +317,15 @@ def _default_tip(base: str, below, subtree) -> str:
     return leaves[0] if len(leaves) == 1 else ends[0]
 
 
-def _assemble(path, robot, links, below, base, tip, chain_joints, gravity) -> Chain:
-    index = {j.name: k for k, j in enumerate(chain_joints)}
-    n = len(chain_joints)
-    axes = [_z_to(_axis(j)) for j in chain_joints]
-    placements = [None] * n
-    parts = [[] for _ in range(n)]  # (mass, com, inertia about com) in the URDF joint frame
+def _walk(path, links, below, base, tip, movers):
+    """Depth-first from the base: each link's pose in the frame of the moving joint
+    that carries it (owner -1: the base), every other joint at q = 0. Returns each
+    mover's placement in its owner's frame, the bodies' parts (mass, com, inertia about
+    the com, in the URDF joint frame), each mover's owner, and the tip's pose."""
+    index = {j.name: k for k, j in enumerate(movers)}
+    placements, owners = [None] * len(movers), [None] * len(movers)
+    parts = [[] for _ in movers]
     tip_pose = None
-    # depth-first from the base: each link's pose in the frame of the chain joint that
-    # carries it (owner -1: the base), every joint off the chain at q = 0
     stack = [(base, -1, np.eye(4))]
     while stack:
         name, owner, pose = stack.pop()
@@ -323,26 +338,129 @@ def _assemble(path, robot, links, below, base, tip, chain_joints, gravity) -> Ch
             child_pose = pose @ _origin(joint)
             if joint.name in index:
                 k = index[joint.name]
-                placements[k] = child_pose
+                placements[k], owners[k] = child_pose, owner
                 stack.append((joint.child, k, np.eye(4)))
             else:
                 stack.append((joint.child, owner, child_pose))
+    return placements, parts, owners, tip_pose
 
+
+def _assemble(path, robot, links, below, base, tip, chain_joints, gravity) -> Chain:
+    placements, parts, _, tip_pose = _walk(path, links, below, base, tip, chain_joints)
+    return _serial(chain_joints, placements, parts, tip_pose, gravity, base, tip)
+
+
+def _serial(joints, placements, parts, tip_pose, gravity, base, tip, **extra) -> Chain:
+    """The `Chain` of ``joints`` (each placed in the previous one's URDF frame) carrying
+    the bodies ``parts``, its tip at ``tip_pose`` in the last joint's URDF frame."""
+    axes = [_z_to(_axis(j)) for j in joints]
+    masses, coms, inertias = _bodies(parts, axes)
+    if not np.any(masses > 0.0):
+        raise ValueError(f"no mass on the chain from {base!r} to {tip!r}: every link it moves "
+                         f"has zero mass")
+    rotations, translations = _placements(placements, axes)
+    limits, speed, effort = _limits(joints)
+    return Chain(joint_names=tuple(j.name for j in joints),
+                 joint_types=tuple(MOVING[j.type] for j in joints),
+                 rotations=rotations, translations=translations,
+                 masses=masses, coms=coms, inertias=inertias,
+                 tip_rotation=axes[-1].T @ tip_pose[:3, :3],
+                 tip_translation=axes[-1].T @ tip_pose[:3, 3],
+                 gravity=_gravity(gravity), base=base, tip=tip, limits=limits,
+                 velocity_limits=speed, effort_limits=effort, **extra)
+
+
+def _assemble_coupled(path, robot, links, below, base, tip, chain_joints, gravity, laws,
+                      coordinates, followers, subtree) -> Chain:
+    """The chain with mimic joints: its joints follow ``coordinates`` (the roots of
+    their mimic laws), and each joint off it that follows one moves its own body on a
+    branch path (`smcarm.model.coupled`)."""
+    from smcarm.model.coupled import Coupling, Path
+
+    joints = {j.name: j for j in robot.joints}
+    for joint in followers:
+        if joint.parent not in subtree:
+            raise ValueError(f"joint {joint.name!r} moves with {laws[joint.name][0]!r} of the "
+                             f"chain from {base!r} to {tip!r} but is not below {base!r}: "
+                             f"choose a base above it")
+    movers = [*chain_joints, *followers]
+    placements, parts, owners, tip_pose = _walk(path, links, below, base, tip, movers)
+
+    def law(indices):
+        rows = [laws[movers[k].name] for k in indices]
+        return Path(chain=None, coordinate=np.array([coordinates.index(r) for r, _, _ in rows]),
+                    multiplier=np.array([a for _, a, _ in rows]),
+                    offset=np.array([b for _, _, b in rows]))
+
+    branches = []
+    for k in range(len(chain_joints), len(movers)):
+        if not sum(m for m, _, _ in parts[k]) > 0.0:
+            continue  # a massless body adds nothing to the dynamics
+        line = [k]
+        while owners[line[-1]] >= 0:
+            line.append(owners[line[-1]])
+        line.reverse()
+        branch = _serial([movers[i] for i in line], [placements[i] for i in line],
+                         [parts[i] if i == k else [] for i in line], np.eye(4), gravity,
+                         base, movers[k].child)
+        branches.append(dataclasses.replace(law(line), chain=branch))
+    limits, speed, effort = _coordinate_limits(joints, movers, laws, coordinates)
+    n_chain = len(chain_joints)
+    coupling = Coupling(names=tuple(coordinates),
+                        types=tuple(MOVING[joints[c].type] for c in coordinates),
+                        limits=limits, velocity_limits=speed, effort_limits=effort,
+                        armature=np.zeros(len(coordinates)), main=law(range(n_chain)),
+                        branches=tuple(branches))
+    return _serial(chain_joints, placements[:n_chain], parts[:n_chain], tip_pose, gravity,
+                   base, tip, coupling=coupling)
+
+
+def _coordinate_limits(joints, movers, laws, coordinates):
+    """Each coordinate's limits: its own joint's, narrowed by every moving joint that
+    follows it (the follower's position limits mapped back through q = a q_c + b, its
+    speed limit divided by |a|); the effort limit is the coordinate's own joint's."""
+    limits, speed, effort = _limits([joints[c] for c in coordinates])
+    for joint in movers:
+        root, a, b = laws[joint.name]
+        if root == joint.name or a == 0.0:
+            continue
+        c = coordinates.index(root)
+        own, v, _ = _limits([joint])
+        lo, hi = sorted(((own[0, 0] - b) / a, (own[0, 1] - b) / a))
+        limits[c] = max(limits[c, 0], lo), min(limits[c, 1], hi)
+        if limits[c, 0] > limits[c, 1]:
+            raise ValueError(f"joint {joint.name!r} (q = {a:g} q[{root}] + {b:g}) and its "
+                             f"leader's position limits leave {root!r} no position")
+        speed[c] = min(speed[c], v[0] / abs(a))
+    return limits, speed, effort
+
+def _bodies(parts, axes):
+    """Each body's (mass, com, inertia) lumped and turned into its joint frame."""
+    n = len(parts)
     masses, coms, inertias = np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3, 3))
     for k in range(n):
         masses[k], com, inertia = lump(parts[k])
         coms[k] = axes[k].T @ com
         inertias[k] = axes[k].T @ inertia @ axes[k]
-    if not np.any(masses > 0.0):
-        raise ValueError(f"no mass on the chain from {base!r} to {tip!r}: every link it moves "
-                         f"has zero mass")
+    return masses, coms, inertias
+
+
+def _placements(placements, axes):
+    """Each joint frame's placement in the previous one's (`smcarm.model.chain`)."""
+    n = len(placements)
     rotations, translations = np.zeros((n, 3, 3)), np.zeros((n, 3))
     for k in range(n):
         before = np.eye(3) if k == 0 else axes[k - 1]
         rotations[k] = before.T @ placements[k][:3, :3] @ axes[k]
         translations[k] = before.T @ placements[k][:3, 3]
+    return rotations, translations
+
+
+def _limits(joints):
+    """Position (n, 2), velocity and effort (n,) limits of the joints, +-inf where none."""
+    n = len(joints)
     limits = np.tile([-np.inf, np.inf], (n, 1))
-    for k, joint in enumerate(chain_joints):
+    for k, joint in enumerate(joints):
         if joint.type != "continuous" and joint.limit is not None:
             for side, value in enumerate((joint.limit.lower, joint.limit.upper)):
                 if value is not None:
@@ -350,19 +468,12 @@ def _assemble(path, robot, links, below, base, tip, chain_joints, gravity) -> Ch
     # <limit velocity effort>: required by the URDF spec on revolute and prismatic
     # joints, optional on continuous ones; 0 or absent means none given
     speed, effort = np.full(n, np.inf), np.full(n, np.inf)
-    for k, joint in enumerate(chain_joints):
+    for k, joint in enumerate(joints):
         if joint.limit is not None:
             for out, value in ((speed, joint.limit.velocity), (effort, joint.limit.effort)):
                 if value is not None and float(value) > 0.0:
                     out[k] = float(value)
-    return Chain(joint_names=tuple(j.name for j in chain_joints),
-                 joint_types=tuple(MOVING[j.type] for j in chain_joints),
-                 rotations=rotations, translations=translations,
-                 masses=masses, coms=coms, inertias=inertias,
-                 tip_rotation=axes[-1].T @ tip_pose[:3, :3],
-                 tip_translation=axes[-1].T @ tip_pose[:3, 3],
-                 gravity=_gravity(gravity), base=base, tip=tip, limits=limits,
-                 velocity_limits=speed, effort_limits=effort)
+    return limits, speed, effort
 
 
 def _inertial(path, link: str, inertial, pose: np.ndarray):
