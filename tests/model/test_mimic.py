@@ -256,3 +256,42 @@ def test_the_scratch_holds_the_largest_path():
         m = coupled.path_joints_max(n)
         assert coupled.scratch_size(n) == n * n + coupled.PATH_VECTORS * m + rbda.work_size(m)
         assert arm_dynamics.work_size(n) >= coupled.scratch_size(n)
+
+
+def test_a_closed_loop_run_drives_the_coordinates(tmp_path):
+    """`smcarm run` on tests/data/arms/mimic_gripper.toml (computed torque): three
+    joints, named after the coordinates, tracking the reference; the 3-D view's poses
+    and the tool's follow the coupled chain."""
+    import json
+
+    from smcarm.cli import main
+
+    out = tmp_path / "out"
+    scenario = URDF.with_suffix(".toml")
+    assert main(["run", str(scenario), "--controller", "ctc", "--out", str(out), "--quiet",
+                 "--no-figures", "--animate"]) == 0
+    run = np.load(out / "runs" / "ctc.npz")
+    meta = json.loads(str(run["meta"]))
+    assert meta["n_joints"] == 3 and meta["joint_names"] == ["shoulder", "elbow", "finger1"]
+    assert "q4" not in run
+    for j in (1, 2, 3):
+        assert np.abs(run[f"q{j}"] - run[f"qd{j}"])[len(run["t"]) // 2:].max() < 1e-6
+    assert (out / "animation.html").is_file()
+    # the tool pose the metrics read is the coupled chain's
+    from smcarm.task.metrics import tool_poses
+
+    arm = Arm.from_urdf(URDF, tip="right_finger")
+    Q = np.column_stack([run[f"q{j}"] for j in (1, 2, 3)])[::500]
+    np.testing.assert_allclose(tool_poses(arm, Q), [arm.forward_kinematics(q) for q in Q],
+                               rtol=0, atol=1e-15)
+
+
+def test_mujoco_refuses_a_coupled_arm_in_one_line():
+    pytest.importorskip("mujoco")
+    from smcarm.backends.mujoco import arm_mjcf
+
+    with pytest.raises(ValueError) as info:
+        arm_mjcf(Arm.from_urdf(URDF, tip="right_finger"))
+    message = str(info.value)
+    assert "\n" not in message
+    assert message.startswith("arm: joints 'wrist', 'finger2', 'finger1' are coupled (URDF mimic")

@@ -52,6 +52,10 @@ values into the compiled ``mjModel`` (``body_mass``, ``body_inertia``,
 `arm_mjcf` always writes the exact values, so its text for such an arm is the true
 model but does not compile on its own.
 
+An arm whose chain has mimic joints (`smcarm.model.coupled`) is refused: the plant
+drives each MuJoCo joint on its own, and MuJoCo's joint equality constraint is soft
+(a stiff spring, solref) where smcarm's coupling is exact.
+
 Only the "physical" model is representable in a rigid-body engine. Given an
 `Arm` with another ``model``, both functions build the *physical* arm with the
 same masses, lengths, inertias and gravity -- the thesis models are compared
@@ -113,6 +117,15 @@ def _chain_bodies(chain):
 
 
 def _bodies_and_gravity(arm: Arm):
+    if arm.is_coupled:
+        coupled = [name for name, c in zip(arm.chain.joint_names, arm.chain.coupling.main.coordinate)
+                   if name != arm.joint_names[c]]
+        coupled += [p.chain.joint_names[-1] for p in arm.chain.coupling.branches]
+        raise ValueError(f"arm: joints {', '.join(map(repr, coupled))} are coupled (URDF mimic "
+                         f"joints), which smcarm's MuJoCo model does not write: its plant drives "
+                         f"each MuJoCo joint on its own, and MuJoCo couples joints by soft "
+                         f"equality constraints; choose a tip above the mimic joints to compare "
+                         f"with MuJoCo")
     if arm.chain is None:
         return (_planar_bodies(arm.masses, arm.lengths, arm.inertias, arm.joint_armature),
                 (0.0, -arm.gravity, 0.0), "smcarm-planar")

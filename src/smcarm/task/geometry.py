@@ -326,7 +326,7 @@ class ArmGeometry:
     def shape_poses(self, q) -> tuple[np.ndarray, np.ndarray]:
         """Rotations (S, m, 3, 3) and positions (S, m, 3) of the m shapes' frames in the
         base frame at the S configurations ``q`` (S, n)."""
-        R, p = _frames(self.chain, as_samples(q, self.chain.n_joints))
+        R, p = _frames(self.chain, _positions(self.chain, q))
         Rb, pb = R[:, self._bodies], p[:, self._bodies]
         return Rb @ self._rotations, pb + np.einsum("smij,mj->smi", Rb, self._translations)
 
@@ -352,6 +352,12 @@ def as_samples(q, n: int) -> np.ndarray:
     if not np.all(np.isfinite(q)):
         raise ValueError("q must be finite (no NaN or inf)")
     return q
+
+
+def _positions(chain, q) -> np.ndarray:
+    """Every chain joint's position (S, n_joints) for the arm's joints q (S, n) or (n,)
+    (with mimic joints, n coordinates: `smcarm.model.chain.Chain.positions`)."""
+    return chain.positions(as_samples(q, chain.n_coordinates))
 
 
 def _frames(chain, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -386,7 +392,8 @@ def frame_poses(chain, q) -> np.ndarray:
     ----------
     chain : smcarm.model.chain.Chain
     q : (n,) or (S, n) array
-        One or S joint configurations.
+        One or S joint configurations (n: the arm's joints, ``chain.n_coordinates``; a
+        chain's mimic joints follow them, `smcarm.model.chain.Chain.positions`).
 
     Returns
     -------
@@ -394,7 +401,7 @@ def frame_poses(chain, q) -> np.ndarray:
         Index i < n is F_i; index n is the tip (module docstring).
     """
     single = np.ndim(q) == 1
-    R, p = _frames(chain, as_samples(q, chain.n_joints))
+    R, p = _frames(chain, _positions(chain, q))
     T = np.zeros((*R.shape[:2], 4, 4))
     T[..., :3, :3], T[..., :3, 3], T[..., 3, 3] = R, p, 1.0
     return T[0] if single else T

@@ -49,9 +49,11 @@ def _tool_poses(mp, Q, out, work):
 
 def tool_poses(arm, Q) -> np.ndarray:
     """Tool (tip-frame) poses (N, 4, 4) in the base frame at the joint vectors Q (N, n)."""
-    Q = np.ascontiguousarray(Q, dtype=float)
+    chain = arm.as_chain()  # with mimic joints, every joint on it follows the arm's
+    Q = np.ascontiguousarray(chain.positions(np.asarray(Q, dtype=float)), dtype=float)
     out = np.empty((Q.shape[0], 4, 4))
-    _tool_poses(arm._chain_pack(), Q, out, np.empty(rbda.work_size(arm.n_joints)))
+    _tool_poses(np.array(chain.pack(), dtype=float), Q, out,
+                np.empty(rbda.work_size(chain.n_joints)))
     return out
 
 

@@ -334,7 +334,7 @@ def clearance(arm, obstacles, q, geometry=None, *, stride: int = 10, margin: flo
 def _clearance(scene, q, *, stride: int, margin: float, tolerance: float = TOLERANCE,
                t=None) -> Clearance:
     geometry = scene.geometry
-    q = as_samples(q, geometry.chain.n_joints)
+    q = as_samples(q, geometry.chain.n_coordinates)
     stride = v.integer("stride", stride, low=1)
     margin = v.nonnegative("margin", margin)
     if not tolerance >= 0.0:
