@@ -1,6 +1,6 @@
 """Mimic joints as coupled joints, against Pinocchio's own mimic joints.
 
-tests/data/arms/mimic_gripper.urdf: a two-link arm, a wrist on the chain that mimics
+tests/data/mimic_gripper.urdf: a two-link arm, a wrist on the chain that mimics
 the elbow (q = -0.5 q_elbow + 0.1), and two fingers, the second mimicking the first
 (q = q_finger1 + 0.003). The chain to ``right_finger`` has the joints shoulder, elbow,
 wrist and finger2 and follows three coordinates (shoulder, elbow, finger1): finger1
@@ -27,7 +27,7 @@ from smcarm.model.urdf import chain_from_urdf
 
 pin = pytest.importorskip("pinocchio")
 
-URDF = Path(__file__).resolve().parents[1] / "data" / "arms" / "mimic_gripper.urdf"
+URDF = Path(__file__).resolve().parents[1] / "data" / "mimic_gripper.urdf"
 STATES = 16
 TOL = 1e-9
 
@@ -259,7 +259,7 @@ def test_the_scratch_holds_the_largest_path():
 
 
 def test_a_closed_loop_run_drives_the_coordinates(tmp_path):
-    """`smcarm run` on tests/data/arms/mimic_gripper.toml (computed torque): three
+    """`smcarm run` on tests/data/mimic_gripper.toml (computed torque): three
     joints, named after the coordinates, tracking the reference; the 3-D view's poses
     and the tool's follow the coupled chain."""
     import json

@@ -26,10 +26,14 @@ Semantics (those of MoveIt's and KDL's kinematic chains)
   joint-axis specialisation of `smcarm.model.chain`); the tip frame keeps the
   orientation of the tip link.
 * Visual and collision geometry, transmissions and the like are ignored.
-* A joint on the chain that mimics another (``<mimic joint multiplier offset>``) is
-  refused, and so is a joint off the chain that mimics one on it: a chain's joints are
-  independent, and one locked at 0 cannot follow one that moves. A mimic joint off the
-  chain that follows another off it is locked at 0 like any other.
+* Mimic joints (``<mimic joint multiplier offset>``, q = multiplier q_leader + offset,
+  composed along a mimic of a mimic) are coupled joints (`smcarm.model.coupled`): the
+  chain keeps every moving joint on it, and carries a `Coupling` whose coordinates are
+  the roots of their laws, in the order the chain first meets them. A joint off the
+  chain whose law's root is one of them (the Panda's other finger) moves its body on a
+  branch path, its links not lumped. Without mimic joints on the chain or following it
+  the chain has no coupling and is built as before. A mimic joint off the chain that
+  follows a joint off it is locked at 0 like any other.
 * A link whose principal moments of inertia break the triangle inequality
   (I1 + I2 < I3, beyond `smcarm.model.chain.TRIANGLE_TOL`) is read, with an
   `smcarm.model.chain.InertiaWarning` naming it: no rigid body has such moments, and
@@ -83,7 +87,8 @@ def chain_from_urdf(path, base: str | None = None, tip: str | None = None,
         One line naming the file and the problem: missing or unreadable file,
         not XML, not a URDF, an unknown link (with the closest names), a tip not
         below the base, a floating, planar or unknown joint on the chain, a mimic
-        joint on it (or off it, following one on it), no mass on the chain; for a
+        joint whose leader is missing or not movable, a loop of mimic joints, a mimic
+        joint's limits that leave its leader no position, no mass on the chain; for a
         xacro file, what its expansion refuses or fails on.
     """
     path = Path(path)
