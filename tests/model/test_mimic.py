@@ -295,3 +295,21 @@ def test_mujoco_refuses_a_coupled_arm_in_one_line():
     message = str(info.value)
     assert "\n" not in message
     assert message.startswith("arm: joints 'wrist', 'finger2', 'finger1' are coupled (URDF mimic")
+
+
+def test_collision_geometry_moves_with_the_coupled_chain():
+    """The shapes ride on the chain's frames at the expanded positions, and the
+    clearance's refinement (a bound on the shapes' travel per chain joint) stays exact."""
+    from smcarm.task.geometry import Sphere, arm_geometry, frame_poses
+    from smcarm.task.obstacles import clearance
+
+    arm = Arm.from_urdf(URDF, tip="right_finger")
+    geometry = arm_geometry(arm)
+    t = np.linspace(0.0, 2.0, 400)
+    Q = np.column_stack([0.8 * np.sin(t), 1.2 * np.cos(t), 0.02 + 0.01 * np.sin(3 * t)])
+    np.testing.assert_allclose(frame_poses(arm.chain, Q)[:, -1],
+                               [arm.forward_kinematics(q) for q in Q], rtol=0, atol=1e-14)
+    obstacles = [Sphere(radius=0.05, position=(0.3, 0.1, 0.6))]
+    coarse = clearance(arm, obstacles, Q, geometry, stride=10, tolerance=0.0)
+    every = clearance(arm, obstacles, Q, geometry, stride=1)
+    assert coarse.distance.min() == every.distance.min()

@@ -9,7 +9,9 @@ length ``n_joints``:
   `Arm.thesis`); a two-link planar arm runs on the closed-form equations of
   `smcarm.model.dynamics`, which also carry the thesis's printed and code models;
 * a URDF file (`Arm.from_urdf`, ``urdf``/``base``/``tip``): the chain from link
-  ``base`` to link ``tip``;
+  ``base`` to link ``tip``; with mimic joints, the arm's joints are the independent
+  ones and the rest follow them (`smcarm.model.coupled`: ``n_joints``, names, limits
+  and every method are the independent joints', the chain keeps every joint);
 * a shipped model (`Arm.robot`, ``robot``): "thesis", "planar3", "ur5", "panda", or
   one of the example-robot-data catalogue (`smcarm.model.catalogue`: "ur10",
   "kinova", "xarm7", ...; ``pip install 'smcarm[robots]'``).
@@ -183,9 +185,10 @@ class Arm:
                   gravity: float = 9.81, armature=0.0, xacro_args=None) -> "Arm":
         """The chain from link ``base`` to link ``tip`` of a URDF file (MoveIt/KDL
         convention): joints off the chain locked at 0, fixed joints merged, every body
-        that hangs from the chain kept where it hangs, geometry ignored. A URDF has
-        no rotor inertia: ``armature`` gives it (class docstring). A ``.xacro`` file
-        is expanded first, with ``xacro_args``."""
+        that hangs from the chain kept where it hangs, geometry ignored; mimic joints
+        follow their leaders (`smcarm.model.coupled`). A URDF has no rotor inertia:
+        ``armature`` gives it (class docstring), one per independent joint. A
+        ``.xacro`` file is expanded first, with ``xacro_args``."""
         return cls(urdf=str(path), base=base, tip=tip, gravity=gravity, armature=armature,
                    xacro_args=xacro_args)
 

@@ -356,8 +356,10 @@ def _clearance(scene, q, *, stride: int, margin: float, tolerance: float = TOLER
     grid = np.unique(np.r_[np.arange(0, S, stride), S - 1])
     d, s, o, bound = scene.evaluate(q[grid])
     # travel[i, s]: how far shape s's points can have moved from sample 0 to sample i
+    # (per joint of the chain: with mimic joints, each moves on a line as the arm's do)
+    joints = geometry.chain.positions(q)
     travel = np.zeros((S, len(geometry.shapes)))
-    travel[1:] = np.cumsum(np.abs(np.diff(q, axis=0)) @ _levers(geometry, q), axis=0)
+    travel[1:] = np.cumsum(np.abs(np.diff(joints, axis=0)) @ _levers(geometry, joints), axis=0)
     a = np.searchsorted(grid, np.arange(S), side="right") - 1
     b = np.minimum(a + 1, grid.size - 1)
     lower = np.maximum(bound[a] - (travel - travel[grid[a]]),
