@@ -313,3 +313,33 @@ def test_collision_geometry_moves_with_the_coupled_chain():
     coarse = clearance(arm, obstacles, Q, geometry, stride=10, tolerance=0.0)
     every = clearance(arm, obstacles, Q, geometry, stride=1)
     assert coarse.distance.min() == every.distance.min()
+
+
+def test_a_leader_above_the_base_is_refused():
+    """From link2 the wrist would follow an elbow the chain does not hold."""
+    with pytest.raises(ValueError) as info:
+        chain_from_urdf(URDF, base="link2", tip="right_finger")
+    assert str(info.value) == (
+        f"{URDF}: joint 'wrist' on the chain from 'link2' to 'right_finger' moves with "
+        f"'elbow', and joint 'elbow' with it is not below 'link2': choose a base above 'elbow'")
+
+
+def test_a_path_longer_than_the_scratch_allows_is_refused(tmp_path):
+    """Seven joints following one coordinate: more than path_joints_max(1) = 6."""
+    links = "".join(f'<link name="l{i}"><inertial><mass value="1"/><inertia ixx="0.01" '
+                    f'iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+                    for i in range(1, 8))
+    joints = "".join(
+        f'<joint name="j{i}" type="revolute"><parent link="{"base" if i == 1 else f"l{i - 1}"}"/>'
+        f'<child link="l{i}"/><origin xyz="0.1 0 0"/><axis xyz="0 0 1"/>'
+        + ("" if i == 1 else '<mimic joint="j1" multiplier="0.5"/>') + "</joint>"
+        for i in range(1, 8))
+    path = tmp_path / "linkage.urdf"
+    path.write_text(f'<robot name="linkage"><link name="base"/>{links}{joints}</robot>')
+    with pytest.raises(ValueError, match=r"a serial path of 7 joints following 1 coordinates: "
+                                         r"at most 6 are supported"):
+        chain_from_urdf(path)
+    # six are fine
+    path.write_text(path.read_text().replace('<mimic joint="j1" multiplier="0.5"/></joint></robot>',
+                                             "</joint></robot>"))
+    assert Arm.from_urdf(path).n_joints == 2

@@ -385,9 +385,11 @@ def _assemble_coupled(path, robot, links, below, base, tip, chain_joints, gravit
     joints = {j.name: j for j in robot.joints}
     for joint in followers:
         if joint.parent not in subtree:
-            raise ValueError(f"joint {joint.name!r} moves with {laws[joint.name][0]!r} of the "
-                             f"chain from {base!r} to {tip!r} but is not below {base!r}: "
-                             f"choose a base above it")
+            root = laws[joint.name][0]
+            mimic = next(j.name for j in chain_joints if laws[j.name][0] == root)
+            raise ValueError(f"joint {mimic!r} on the chain from {base!r} to {tip!r} moves "
+                             f"with {root!r}, and joint {joint.name!r} with it is not below "
+                             f"{base!r}: choose a base above {joint.name!r}")
     movers = [*chain_joints, *followers]
     placements, parts, owners, tip_pose = _walk(path, links, below, base, tip, movers)
 
