@@ -243,6 +243,31 @@ def _views(mp, a, work):
             work[s + 3 * m:s + 4 * m], work[s + 4 * m:s + 5 * m], work[s + 5 * m:])
 
 
+@kernel(inline="always")
+def _start_matrix(mp, out, armature):
+    """out (n x n, row-major) = diag(armature) of the coordinates, or zero."""
+    n = int(mp[H_N])
+    for i in range(n):
+        for j in range(n):
+            out[i * n + j] = 0.0
+        if armature:
+            out[i * n + i] = mp[HEADER_SIZE + i]
+
+
+@kernel(inline="always")
+def _add_matrix(mp, at, x, out):
+    """out (n x n, row-major) += G_p^T X G_p for the path at ``at``, X its n_p x n_p
+    matrix row-major at the start of ``x``."""
+    n = int(mp[H_N])
+    m = int(mp[at + P_JOINTS])
+    c0 = at + PATH_HEADER_SIZE
+    for i in range(m):
+        ci, ai = int(mp[c0 + i]), mp[c0 + m + i]
+        for j in range(m):
+            cj, aj = int(mp[c0 + j]), mp[c0 + m + j]
+            out[ci * n + cj] += ai * aj * x[i * m + j]
+
+
 @kernel
 def _project(mp, q, dq, v, a_r, tau, kind, work):
     """tau = sum_p G_p^T f_p with f_p the path's ``kind``: 0 inverse dynamics at
@@ -298,12 +323,7 @@ def _reduce_matrix(mp, q, dq, out, coriolis, work):
     """out (n x n, row-major at work[0:n*n] when ``out`` is that view) = sum_p
     G_p^T X_p G_p with X_p the path's M (coriolis False, armature on the diagonal)
     or C at G_p dq."""
-    n = int(mp[H_N])
-    for i in range(n):
-        for j in range(n):
-            out[i * n + j] = 0.0
-        if not coriolis:
-            out[i * n + i] = mp[HEADER_SIZE + i]
+    _start_matrix(mp, out, not coriolis)
     at = _first_path(mp)
     for _ in range(int(mp[H_PATHS])):
         m = int(mp[at + P_JOINTS])
@@ -329,12 +349,7 @@ def _reduce_matrix(mp, q, dq, out, coriolis, work):
                     w[wm + i * m + j] = col[i]
         else:
             rbda._crba(cp, w)
-        c0 = at + PATH_HEADER_SIZE
-        for i in range(m):
-            ci, ai = int(mp[c0 + i]), mp[c0 + m + i]
-            for j in range(m):
-                cj, aj = int(mp[c0 + j]), mp[c0 + m + j]
-                out[ci * n + cj] += ai * aj * w[wm + i * m + j]
+        _add_matrix(mp, at, w[wm:], out)
         at = _next_path(mp, at)
 
 
@@ -362,27 +377,30 @@ def coriolis_matrix(mp, q, dq, C, work):
 
 @kernel
 def forward_dynamics(mp, q, dq, tau, ddq, work):
-    """ddq = M_r^-1 (tau - h_r), M_r by `mass_matrix`'s sum, solved by Cholesky."""
+    """ddq = M_r^-1 (tau - h_r): per path one set of transforms for its RNEA bias (at
+    zero acceleration) and its CRBA, summed as in `mass_matrix`, solved by Cholesky."""
     n = int(mp[H_N])
-    # the bias h_r into ddq (inverse dynamics at zero acceleration): a path's own
-    # vectors hold the zero
-    at = _first_path(mp)
+    r = work[0:n * n]
+    _start_matrix(mp, r, True)
     for i in range(n):
-        ddq[i] = 0.0
+        ddq[i] = 0.0  # h_r, summed here first
+    at = _first_path(mp)
     for _ in range(int(mp[H_PATHS])):
+        m = int(mp[at + P_JOINTS])
         qp, dqp, vp, _, fp, w = _views(mp, at, work)
         cp = _chain_of(mp, at)
         _map(mp, at, q, qp, True)
         _map(mp, at, dq, dqp, False)
-        for i in range(qp.shape[0]):
+        for i in range(m):
             vp[i] = 0.0
-        rbda.inverse_dynamics(cp, qp, dqp, vp, fp, w)
+        rbda._transforms(cp, qp, w)
+        rbda._rnea(cp, dqp, vp, 1.0, fp, w)
         _add_back(mp, at, fp, ddq)
+        rbda._crba(cp, w)
+        _add_matrix(mp, at, w[m * rbda.WORK_JOINT_SIZE:], r)
         at = _next_path(mp, at)
     for i in range(n):
         ddq[i] = tau[i] - ddq[i]
-    r = work[0:n * n]
-    _reduce_matrix(mp, q, q, r, False, work)
     # Cholesky M_r = L L^T in place (lower triangle), then two triangular solves
     for j in range(n):
         d = r[j * n + j]
