@@ -38,12 +38,13 @@ Packed layout (kind `COUPLED` of `smcarm.model.arm_dynamics`)
 then per path `PATH_FIELDS` (its joint count n_p and the length of its chain pack),
 its `PATH_JOINT_FIELDS` (n_p entries each: the coordinate each joint follows, the
 multiplier, the offset) and the path's `Chain.pack`. Offsets come from these
-declarations (`path_start`).
+declarations (`_first_path`, `_next_path`, `_chain_of`).
 
 Scratch
 -------
 The kernels run inside the caller's ``work`` (`smcarm.model.arm_dynamics.work_size`):
-per path the path's joint vectors and its `rbda` work, then the reduced n x n matrix.
+the reduced n x n matrix, then, for one path at a time, its `PATH_VECTORS` joint
+vectors and its `rbda` work.
 A path may have at most `path_joints_max(n)` joints, which every coupled arm built
 from a URDF is checked against (`Coupling`); it bounds the scratch that
 `scratch_size` declares.
