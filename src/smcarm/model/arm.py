@@ -9,7 +9,9 @@ length ``n_joints``:
   `Arm.thesis`); a two-link planar arm runs on the closed-form equations of
   `smcarm.model.dynamics`, which also carry the thesis's printed and code models;
 * a URDF file (`Arm.from_urdf`, ``urdf``/``base``/``tip``): the chain from link
-  ``base`` to link ``tip``;
+  ``base`` to link ``tip``; with mimic joints, the arm's joints are the independent
+  ones and the rest follow them (`smcarm.model.coupled`: ``n_joints``, names, limits
+  and every method are the independent joints', the chain keeps every joint);
 * a shipped model (`Arm.robot`, ``robot``): "thesis", "planar3", "ur5", "panda", or
   one of the example-robot-data catalogue (`smcarm.model.catalogue`: "ur10",
   "kinova", "xarm7", ...; ``pip install 'smcarm[robots]'``).
@@ -150,8 +152,11 @@ class Arm:
             raise ValueError(f"armature applies to the physical model only (model "
                              f"{self.model!r} has no rotor inertia), got {list(per_joint)!r}: "
                              f"set armature = 0 or model = 'physical'")
-        if self.chain is not None and tuple(self.chain.armature) != per_joint:
-            object.__setattr__(self, "chain", self.chain._replace(armature=per_joint))
+        if self.chain is not None and tuple(self._joints().armature) != per_joint:
+            chain = self.chain
+            object.__setattr__(self, "chain", chain._replace(armature=per_joint)
+                               if chain.coupling is None else chain._replace(
+                                   coupling=chain.coupling.replace(armature=np.array(per_joint))))
         object.__setattr__(self, "_packed", self._pack())
 
     # -- constructors -------------------------------------------------------------------
@@ -180,9 +185,10 @@ class Arm:
                   gravity: float = 9.81, armature=0.0, xacro_args=None) -> "Arm":
         """The chain from link ``base`` to link ``tip`` of a URDF file (MoveIt/KDL
         convention): joints off the chain locked at 0, fixed joints merged, every body
-        that hangs from the chain kept where it hangs, geometry ignored. A URDF has
-        no rotor inertia: ``armature`` gives it (class docstring). A ``.xacro`` file
-        is expanded first, with ``xacro_args``."""
+        that hangs from the chain kept where it hangs, geometry ignored; mimic joints
+        follow their leaders (`smcarm.model.coupled`). A URDF has no rotor inertia:
+        ``armature`` gives it (class docstring), one per independent joint. A
+        ``.xacro`` file is expanded first, with ``xacro_args``."""
         return cls(urdf=str(path), base=base, tip=tip, gravity=gravity, armature=armature,
                    xacro_args=xacro_args)
 
@@ -237,20 +243,35 @@ class Arm:
 
     @property
     def n_joints(self) -> int:
-        return self.chain.n_joints if self.chain is not None else len(self.masses)
+        """The arm's joints: its independent coordinates (a chain's mimic joints follow
+        them, `smcarm.model.coupled`)."""
+        return self.chain.n_coordinates if self.chain is not None else len(self.masses)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
         if self.chain is not None:
-            return tuple(self.chain.joint_names)
+            return tuple(self._joints().names if self.chain.coupling is not None
+                         else self.chain.joint_names)
         return tuple(f"joint{j + 1}" for j in range(self.n_joints))
 
     @property
     def joint_types(self) -> tuple[str, ...]:
         """"revolute" or "prismatic", one per joint (planar arms: all revolute)."""
         if self.chain is not None:
-            return tuple(self.chain.joint_types)
+            return tuple(self._joints().types if self.chain.coupling is not None
+                         else self.chain.joint_types)
         return ("revolute",) * self.n_joints
+
+    @property
+    def is_coupled(self) -> bool:
+        """True for a chain with mimic joints (coupled to the arm's joints)."""
+        return self.chain is not None and self.chain.coupling is not None
+
+    def _joints(self):
+        """What holds the limits and armature of the arm's joints: the chain's coupling
+        (its coordinates), else the chain."""
+        chain = self.as_chain()
+        return chain if chain.coupling is None else chain.coupling
 
     @property
     def is_planar(self) -> bool:
@@ -272,13 +293,13 @@ class Arm:
     def position_limits(self) -> np.ndarray:
         """Lower and upper position limit of each joint, shape (n, 2) (rad or m; a
         URDF's ``<limit lower upper>``, ±inf where none: planar arms have none)."""
-        return self.as_chain().limits
+        return self._joints().limits
 
     @property
     def velocity_limits(self) -> np.ndarray:
         """Each joint's speed limit, shape (n,) (rad/s or m/s; a URDF's ``<limit
         velocity>``, inf where none)."""
-        return self.as_chain().velocity_limits
+        return self._joints().velocity_limits
 
     def limits_on_every_joint(self, kind: str) -> tuple[float, ...] | None:
         """The URDF's ``kind`` limits ("velocity" or "effort") where it gives one on every
@@ -286,14 +307,15 @@ class Arm:
         default torque limit and a run's velocity check use."""
         if self.chain is None:
             return None
-        limits = {"velocity": self.chain.velocity_limits, "effort": self.chain.effort_limits}[kind]
+        joints = self._joints()
+        limits = {"velocity": joints.velocity_limits, "effort": joints.effort_limits}[kind]
         return tuple(float(x) for x in limits) if np.all(np.isfinite(limits)) else None
 
     @property
     def effort_limits(self) -> np.ndarray:
         """Each joint's torque or force limit, shape (n,) (N m or N; a URDF's ``<limit
         effort>``, inf where none)."""
-        return self.as_chain().effort_limits
+        return self._joints().effort_limits
 
     def _planar_chain(self):
         from smcarm.model.chain import Chain
@@ -314,6 +336,9 @@ class Arm:
             p = np.empty(ad.HEAD + len(dyn.ARM_FIELDS))
             p[:] = (ad.TWO_LINK, 2, *self.masses, *self.lengths, *self.inertias, self.gravity,
                     dyn.MODELS[self.model], *self.joint_armature)
+        elif self.is_coupled:
+            from smcarm.model import coupled
+            p = np.array(coupled.pack(self.chain), dtype=float)
         else:
             p = np.array(self.as_chain().pack(), dtype=float)
         p.setflags(write=False)
@@ -383,8 +408,9 @@ class Arm:
             return kin.forward_kinematics(self.lengths, q)
         T = np.empty((4, 4))
         from smcarm.model import rbda
-        mp = self._chain_pack()
-        rbda.tip_pose(mp, q, T, np.empty(rbda.work_size(self.n_joints)))
+        chain = self.as_chain()
+        rbda.tip_pose(self._chain_pack(), chain.positions(q), T,
+                      np.empty(rbda.work_size(chain.n_joints)))
         return T
 
     def geometric_jacobian(self, q) -> np.ndarray:
@@ -392,9 +418,11 @@ class Arm:
         the tip origin, rows 3-5 the angular velocity, both in the base frame."""
         q = self._q(q)
         from smcarm.model import rbda
-        J = np.empty((6, self.n_joints))
-        rbda.jacobian(self._chain_pack(), q, J, np.empty(rbda.work_size(self.n_joints)))
-        return J
+        chain = self.as_chain()
+        J = np.empty((6, chain.n_joints))
+        rbda.jacobian(self._chain_pack(), chain.positions(q), J,
+                      np.empty(rbda.work_size(chain.n_joints)))
+        return J if chain.coupling is None else J @ chain.coupling.main.matrix(self.n_joints)
 
     def jacobian(self, q) -> np.ndarray:
         """Planar arms: the position Jacobian d[x, y]/dt = J dq, shape (2, n) (thesis
@@ -507,6 +535,8 @@ class Arm:
         return np.empty(ad.work_size(self.n_joints))
 
     def _chain_pack(self) -> np.ndarray:
+        """The serial chain's pack (`rbda`'s kinematics; with mimic joints, of every joint
+        on the chain: give it ``as_chain().positions(q)``)."""
         return np.array(self.as_chain().pack(), dtype=float)
 
     def _need_two_link(self, what: str) -> None:
