@@ -58,7 +58,7 @@ def check_gains(arm, friction, ctrls):
         problems.append(f"model {arm.model!r}, friction law {friction.law!r}")
     for name, c in ctrls.items():
         g = GAINS[name]
-        if c.quirks:
+        if getattr(c, "quirks", ()):  # the thesis's variants of the laws have them
             problems.append(f"{name}: quirks {c.quirks} set")
         for field in ("c", "K", "k_sqrt", "k_int"):
             if field in g:

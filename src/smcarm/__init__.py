@@ -48,6 +48,11 @@ _SUBMODULES = ("backends", "control", "deploy", "estimation", "experiment", "met
                "model", "report", "scenario", "simulation", "store", "studies", "study",
                "thesis", "validate")
 
+#: The package's layers that add controllers, or variants of them, to the registry when
+#: imported: `smcarm.plugins` imports them the first time a controller name is looked
+#: up, as it loads the installed entry points of ``smcarm.controllers``.
+_CONTROLLER_LAYERS = ("smcarm.thesis.quirks",)
+
 __all__ = sorted(_EXPORTS)
 __version__ = "0.1.0"
 

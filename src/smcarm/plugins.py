@@ -10,6 +10,11 @@ docs page "Writing a controller"). It enters through
 * an installed package's entry point in the group ``smcarm.controllers`` (a module or
   a class), loaded the first time a controller name is looked up.
 
+The package's own layers that add controllers or variants of them are named by the
+package root (``smcarm._CONTROLLER_LAYERS``) and imported at that same first look-up,
+as an entry point is: a source checkout run from its ``src`` folder, or a worker given only
+the package, has no installed entry points, and the core imports no layer above it.
+
 A scenario file by itself never imports code: it can only name controllers that a
 plugin or an entry point registered. Every class of a plugin module that sets its own
 ``name`` is registered; its law is compiled when the module is imported, so a law
@@ -138,12 +143,18 @@ def _controllers_of(module) -> list[type]:
 
 
 def load_entry_points() -> None:
-    """Register the controllers of the installed entry points (group
+    """Register the controllers of the package's own layers (``smcarm._CONTROLLER_LAYERS``:
+    importing each registers its classes) and of the installed entry points (group
     ``smcarm.controllers``), once per process."""
     if _ENTRY_POINTS:
         return
     _ENTRY_POINTS.append(True)
     from importlib.metadata import entry_points
+
+    import smcarm
+
+    for layer in smcarm._CONTROLLER_LAYERS:
+        importlib.import_module(layer)
 
     from smcarm.control import registry
     from smcarm.control.base import Controller
@@ -168,6 +179,19 @@ def known() -> dict:
     from smcarm.control.registry import CONTROLLERS
     load_entry_points()
     return CONTROLLERS
+
+
+def variant(name: str, fields) -> type | None:
+    """The registered variant of controller ``name`` that has every one of ``fields``
+    (`smcarm.control.registry.register_variant`), or None."""
+    import dataclasses
+
+    from smcarm.control.registry import VARIANTS
+    known()
+    for cls in VARIANTS.get(name, ()):
+        if set(fields) <= {f.name for f in dataclasses.fields(cls) if f.init}:
+            return cls
+    return None
 
 
 def get(name: str):

@@ -12,9 +12,8 @@ import numpy as np
 
 from smcarm import _validate as v
 from smcarm._jit import kernel
-from smcarm.control.base import Q_ADAPTIVE_DE, Q_ADAPTIVE_INPUTS, Controller, gains_at, quirk_bits
-from smcarm.control.fuzzy import (FUZZY_HEAD, FuzzyBasis, adapt, adaptive_law_inputs,
-                                  compensate_and_adapt, compensation, pack_fuzzy)
+from smcarm.control.base import Controller, gains_at
+from smcarm.control.fuzzy import FuzzyBasis, compensate_and_adapt, pack_fuzzy
 from smcarm.control.surface import equivalent_control, sat
 
 CODE = 2
@@ -48,28 +47,6 @@ class AdaptiveFuzzy:
 
     def _fuzzy(self, n):
         return pack_fuzzy(self.basis, self._joint("gamma", n), self._joint("theta0", n)[0])
-
-
-@kernel
-def fuzzy_terms(cp, c_at, fz_at, q, dq, ref, s, theta, dtheta, f):
-    """F̂ into f and dθ/dt into dtheta: the adaptive law on (s, dq), or, with the
-    published code's quirks (two-link only), on the inputs its code builds."""
-    bits = quirk_bits(cp)
-    if bits & (Q_ADAPTIVE_INPUTS | Q_ADAPTIVE_DE):
-        # the law's inputs differ from the compensation's: memberships twice
-        s1, s2, x1, x2 = adaptive_law_inputs(cp[c_at], cp[c_at + 1], q, dq, ref, bits)
-        _adapt2(cp, fz_at, s1, s2, x1, x2, dtheta)
-        compensation(cp, fz_at, theta, dq, f)
-    else:
-        compensate_and_adapt(cp, fz_at, theta, dq, s, dtheta, f)
-
-
-@kernel
-def _adapt2(cp, fz_at, s1, s2, x1, x2, dtheta):
-    nb = int(cp[fz_at])
-    width, eps, co = cp[fz_at + 1], cp[fz_at + 2], fz_at + FUZZY_HEAD + 2
-    adapt(cp, co, nb, width, eps, cp[fz_at + FUZZY_HEAD], s1, x1, dtheta, 0)
-    adapt(cp, co, nb, width, eps, cp[fz_at + FUZZY_HEAD + 1], s2, x2, dtheta, nb)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -117,7 +94,7 @@ def step(cp, t, q, dq, ref, z, dz, u, w):
     g = gains_at(cp)
     tau, f, s = u[:n], u[n:2 * n], u[2 * n:]
     equivalent_control(cp, g, q, dq, ref, tau, s, w)
-    fuzzy_terms(cp, g, g + 2 * n + 1, q, dq, ref, s, z, dz, f)
+    compensate_and_adapt(cp, g + 2 * n + 1, z, dq, s, dz, f)
     phi = cp[g + 2 * n]
     for j in range(n):
         tau[j] = tau[j] + f[j] - cp[g + n + j] * sat(s[j], phi)

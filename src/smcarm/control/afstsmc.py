@@ -13,9 +13,9 @@ from typing import ClassVar
 
 from smcarm import _validate as v
 from smcarm._jit import kernel
-from smcarm.control.afsmc import AdaptiveFuzzy, fuzzy_terms
+from smcarm.control.afsmc import AdaptiveFuzzy
 from smcarm.control.base import Controller, gains_at
-from smcarm.control.fuzzy import FuzzyBasis
+from smcarm.control.fuzzy import FuzzyBasis, compensate_and_adapt
 from smcarm.control.stsmc import twisting, twisting_gains
 from smcarm.control.surface import equivalent_control
 
@@ -78,6 +78,6 @@ def step(cp, t, q, dq, ref, z, dz, u, w):
     tau, f, s = u[:n], u[n:2 * n], u[2 * n:]
     equivalent_control(cp, g, q, dq, ref, tau, s, w)
     twisting(cp, g + n, s, z[:n], dz[:n], tau)
-    fuzzy_terms(cp, g, g + 3 * n, q, dq, ref, s, z[n:], dz[n:], f)
+    compensate_and_adapt(cp, g + 3 * n, z[n:], dq, s, dz[n:], f)
     for j in range(n):
         tau[j] = tau[j] + f[j]

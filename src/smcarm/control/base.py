@@ -1,16 +1,17 @@
-"""What every controller shares: its own arm model, torque limits, quirks, packing,
+"""What every controller shares: its own arm model, torque limits, packing,
 and the contract its compiled kernel keeps.
 
 A controller is a frozen dataclass of gains; every per-joint gain is one number
 for every joint or a sequence of n. For the compiled simulator it packs into one
 float vector ``cp``, laid out by `layout`::
 
-    cp[0]                 n, the number of joints
-    cp[1]                 bit set of reproduced appendix-code quirks (`QUIRKS`)
-    cp[2], cp[3], cp[4]   where the model, the torque limits and the gains start
-    cp[5]                 a plugin law's machine-code address (`smcarm.control.law`;
+    cp[N_AT]              n, the number of joints
+    cp[MODEL_AT], cp[LIMITS_AT], cp[GAINS_AT]
+                          where the model, the torque limits and the gains start
+    cp[LAW_AT]            a plugin law's machine-code address (`smcarm.control.law`;
                           0 for a built-in controller)
-    cp[6], cp[7]          where the model's schedule starts (0: none) and which of
+    cp[SCHEDULE_AT], cp[SEGMENT_AT]
+                          where the model's schedule starts (0: none) and which of
                           its packs the model holds (`refresh_model`)
     cp[model:limits]      the controller's model of the arm (`smcarm.Arm.pack`), which
                           may differ from the plant's -- that is how parameter
@@ -38,7 +39,7 @@ the derivative of ``z`` to ``dz``; ``w`` is scratch of `work_size(n)` entries.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import ClassVar
 
 import numpy as np
@@ -48,29 +49,16 @@ from smcarm._jit import kernel
 from smcarm.model import arm_dynamics
 from smcarm.model.arm import Arm
 
-HEAD = 8
-#: The head of a controller's pack: joint count, quirk bits, where the model, the
-#: torque limits and the gains start, a plugin law's address, where the model's
-#: schedule starts (0: none; a payload the controller is told of) and which of its
-#: packs the model holds now.
-N_AT, QUIRKS_AT, MODEL_AT, LIMITS_AT, GAINS_AT, LAW_AT, SCHEDULE_AT, SEGMENT_AT = range(HEAD)
+#: The head of a controller's pack, in order: joint count, where the model, the torque
+#: limits and the gains start, a plugin law's address, where the model's schedule
+#: starts (0: none; a payload the controller is told of) and which of its packs the
+#: model holds now. `Controller.pack` writes it by these names.
+HEAD_FIELDS = ("n", "model", "limits", "gains", "law", "schedule", "segment")
+HEAD = len(HEAD_FIELDS)
+N_AT, MODEL_AT, LIMITS_AT, GAINS_AT, LAW_AT, SCHEDULE_AT, SEGMENT_AT = range(HEAD)
 UNITS = ("torque", "acceleration")
 #: The controller code of every plugin law: the dispatch calls ``cp[LAW_AT]``.
 PLUGIN_CODE = 1000
-
-#: Coding errors of the published S-functions that a controller can reproduce on the
-#: two-link arm (the thesis and its errata, docs/thesis.md, quirks 1-3 and 6).
-QUIRKS = {
-    # 1: the adaptive law takes memberships from q1 and dq1, and e2 = dq1 - qd2
-    "adaptive-inputs": 1,
-    # 2: the adaptive law uses de = qd - dqd instead of dq - dqd
-    "adaptive-error-rate": 2,
-    # 3: the equivalent control builds C21 = h q1 instead of h dq1
-    "coriolis-c21": 4,
-    # 6: the super-twisting sqrt term of joint 2 is lost to MATLAB broadcasting
-    "twisting-joint2": 8,
-}
-Q_ADAPTIVE_INPUTS, Q_ADAPTIVE_DE, Q_C21, Q_TWISTING_J2 = 1, 2, 4, 8
 
 
 def work_size(n: int) -> int:
@@ -109,11 +97,6 @@ def gains_at(cp):
     return int(cp[GAINS_AT])
 
 
-@kernel(inline="always")
-def quirk_bits(cp):
-    return int(cp[QUIRKS_AT])
-
-
 @dataclass(frozen=True, kw_only=True)
 class Controller:
     """Base of all controllers; subclasses add their gains as fields.
@@ -125,9 +108,6 @@ class Controller:
         It must have as many joints as the plant.
     torque_limit : float, sequence of float, or None
         Symmetric per-joint saturation of the applied torque, N·m, > 0.
-    quirks : tuple of str
-        Appendix-code errors to reproduce (keys of `QUIRKS`; two-link arms only);
-        empty for correct code.
     """
 
     #: the registry name, as a scenario's ``type = "..."`` writes it
@@ -174,7 +154,6 @@ class Controller:
 
     model: Arm | None = None
     torque_limit: float | tuple[float, ...] | None = v.per_joint_field(None)
-    quirks: tuple[str, ...] = field(default=())
     #: "torque": the gains as the thesis gives them (N·m, ...); "acceleration": the
     #: gains of `inertia_gains` per unit of the joint's inertia (rad/s², ...), mapped to
     #: torque by the diagonal of the controller's model inertia M̂(pose) -- the same
@@ -196,10 +175,6 @@ class Controller:
         if self.torque_limit is not None:
             object.__setattr__(self, "torque_limit",
                                v.per_joint("torque_limit", self.torque_limit, v.positive))
-        quirks = tuple(self.quirks)
-        for q in quirks:
-            v.choice("quirks", q, tuple(QUIRKS))
-        object.__setattr__(self, "quirks", quirks)
 
     @classmethod
     def preset(cls, name: str, **overrides) -> "Controller":
@@ -286,9 +261,6 @@ class Controller:
             raise ValueError(f"the {self.name} controller's model has {model.n_joints} joints, "
                              f"the plant {n}: a controller's model must be an arm of the same "
                              f"joint count")
-        if self.quirks and not model.is_two_link_planar:
-            raise ValueError(f"quirks reproduce the thesis code on the two-link planar arm; "
-                             f"this arm has {n} joints: remove quirks")
         mp = model.pack()
         limits = (self._joint("torque_limit", n) if self.torque_limit is not None
                   else (math.inf,) * n)
@@ -298,11 +270,11 @@ class Controller:
         l0 = m0 + mp.size
         s0 = l0 + n if len(timed) else 0
         g0 = l0 + n + len(timed)
-        bits = sum(QUIRKS[q] for q in self.quirks)
         address = 0.0
         if self.code == PLUGIN_CODE and law:
             from smcarm.control.law import law_address
             address = float(law_address(type(self).compiled_law()))  # < 2**47: exact
         # the model before the first event is schedule segment 0, model.pack() itself
-        return np.array([n, bits, m0, l0, g0, address, s0, 0, *mp, *limits, *timed, *gains],
+        head = dict(n=n, model=m0, limits=l0, gains=g0, law=address, schedule=s0, segment=0)
+        return np.array([*(head[f] for f in HEAD_FIELDS), *mp, *limits, *timed, *gains],
                         dtype=float)

@@ -179,23 +179,3 @@ def compensate_and_adapt(cp, off, theta, x, s, dtheta, f):
     for j in range(n):
         f[j] = estimate_and_adapt(cp, co, nb, width, eps, cp[off + FUZZY_HEAD + j], s[j], x[j],
                                   theta, j * nb, dtheta, j * nb)
-
-
-@kernel
-def adaptive_law_inputs(c1, c2, q, dq, ref, bits):
-    """(s1, s2, x1, x2) that drive the published code's adaptive law on the two-link
-    arm, with its quirks (the thesis and its errata, quirks 1-2).
-
-    Quirk 1 (bit 1): memberships on (q1, dq1) and e2 = dq1 - qd2. Quirk 2 (bit 2):
-    de = qd - dqd. Without either bit this is the correct law: s from dq - dqd,
-    memberships on (dq1, dq2)."""
-    n = 2
-    qd1, qd2, dqd1, dqd2 = ref[0], ref[1], ref[n], ref[n + 1]
-    q1, q2, dq1, dq2 = q[0], q[1], dq[0], dq[1]
-    x1, x2, p2 = dq1, dq2, q2
-    if bits & 1:
-        x1, x2, p2 = q1, dq1, dq1
-    de1, de2 = dq1 - dqd1, dq2 - dqd2
-    if bits & 2:
-        de1, de2 = qd1 - dqd1, qd2 - dqd2
-    return de1 + c1 * (q1 - qd1), de2 + c2 * (p2 - qd2), x1, x2

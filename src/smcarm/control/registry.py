@@ -5,6 +5,12 @@ The built-in controllers are here from the start; controllers written outside th
 package join through `register` (`smcarm.plugins` calls it for ``--plugin`` modules and
 for the entry points of the group ``smcarm.controllers``; `smcarm.plugins.known` and
 `smcarm.plugins.get` look names up after loading those).
+
+A *variant* of a registered controller (`register_variant`) is a subclass of it with a
+law of its own and fields the controller lacks; it keeps the controller's name, label
+and presets, and a scenario's table of that controller's type that sets one of those
+fields builds the variant instead (`smcarm.plugins.variant`). That is how a layer above
+the core changes a law without the core knowing of it.
 """
 
 from __future__ import annotations
@@ -35,6 +41,8 @@ NAME = re.compile(r"^[a-z][a-z0-9_\-]{0,47}$")
 
 #: Where each registered controller came from (a plugin's path or module, "built-in").
 SOURCES = {name: "built-in" for name in CONTROLLERS}
+#: Controller name → its registered variants (`register_variant`), in order.
+VARIANTS: dict[str, list[type]] = {}
 
 
 class RegistryError(ValueError):
@@ -81,6 +89,37 @@ def register(cls, source: str = "the Python API") -> type:
             raise RegistryError(f"{source}: {exc}") from None
     CONTROLLERS[name] = cls
     SOURCES[name] = source
+    return cls
+
+
+def register_variant(cls, source: str = "the Python API") -> type:
+    """Add ``cls`` as a variant of the registered controller it subclasses (see the
+    module's notes); returns ``cls``. Its law is compiled when it is first packed, not
+    here, so that registering costs nothing to a process that never runs it."""
+    from dataclasses import fields, is_dataclass
+
+    where = f"{source}: {getattr(cls, '__qualname__', cls)!s}"
+    base = CONTROLLERS.get(getattr(cls, "name", None))
+    if base is None or not isinstance(cls, type) or not issubclass(cls, base) or cls is base:
+        raise RegistryError(f"{where}: a variant subclasses a registered controller")
+    if "name" in cls.__dict__:
+        raise RegistryError(f"{where}.name: a variant keeps its controller's name "
+                            f"({base.name!r}); a new name is a controller of its own (register)")
+    if not is_dataclass(cls) or not cls.__dataclass_params__.frozen:
+        raise RegistryError(f"{where}: decorate it with @dataclass(frozen=True, kw_only=True), "
+                            f"as smcarm.Controller is")
+    if "law" not in cls.__dict__ or cls.law is None:
+        raise RegistryError(f"{where}.law: a variant sets law to its own step")
+    if not {f.name for f in fields(cls)} - {f.name for f in fields(base)}:
+        raise RegistryError(f"{where}: a variant adds fields to {base.name}'s (a scenario "
+                            f"chooses it by setting them)")
+    try:
+        cls()
+    except (TypeError, ValueError) as exc:
+        raise RegistryError(f"{where}: its default gains are invalid: {exc}") from None
+    known = VARIANTS.setdefault(base.name, [])
+    if cls not in known:
+        known.append(cls)
     return cls
 
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from smcarm import _validate as v
 from smcarm._jit import kernel
-from smcarm.control.base import Q_TWISTING_J2, Controller, gains_at, quirk_bits
+from smcarm.control.base import Controller, gains_at
 from smcarm.control.surface import equivalent_control, sgn, sqrt_sgn
 
 CODE = 1
@@ -101,12 +101,10 @@ class STSMC(Controller):
 @kernel
 def twisting(cp, k_at, s, z, dz, tau):
     """Add −k_sqrt |s|^½ sgn(s) + z to tau and write dz = −k_int sgn(s); k_sqrt at
-    cp[k_at:k_at+n], k_int after it. The quirk "twisting-joint2" drops joint 2's
-    square-root term, as the published code does."""
+    cp[k_at:k_at+n], k_int after it."""
     n = s.shape[0]
-    lost = 1 if quirk_bits(cp) & Q_TWISTING_J2 else -1
     for j in range(n):
-        w = z[j] if j == lost else -cp[k_at + j] * sqrt_sgn(s[j]) + z[j]
+        w = -cp[k_at + j] * sqrt_sgn(s[j]) + z[j]
         tau[j] = tau[j] + w
         dz[j] = -cp[k_at + n + j] * sgn(s[j])
 

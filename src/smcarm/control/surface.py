@@ -13,10 +13,8 @@ from __future__ import annotations
 import math
 
 from smcarm._jit import kernel
-from smcarm.control.base import Q_C21, model_of, quirk_bits
+from smcarm.control.base import model_of
 from smcarm.model import arm_dynamics
-from smcarm.model import dynamics as two_link
-from smcarm.model.arm_dynamics import HEAD as ARM_HEAD
 from smcarm.model.friction import sgn  # one sgn for plant and control
 
 
@@ -54,15 +52,10 @@ def sliding_variable(cp, c_at, q, dq, ref, s):
 
 
 @kernel
-def equivalent_control(cp, c_at, q, dq, ref, u, s, w):
-    """u = M ddq_r + C(q, dq) dq_r + G from the controller's own arm model (4.34), and
-    the sliding variable s; slopes c at cp[c_at:c_at+n], scratch ``w``.
-
-    With the quirk "coriolis-c21" (two-link only) the C21 entry is built from q1
-    instead of dq1, as the published code does."""
+def reference_terms(cp, c_at, q, dq, ref, dqr, ddqr, s):
+    """dq_r, ddq_r and the sliding variable s of every joint into dqr, ddqr, s; slopes
+    c at cp[c_at:c_at+n]."""
     n = q.shape[0]
-    dqr = w[:n]
-    ddqr = w[n:2 * n]
     for j in range(n):
         c = cp[c_at + j]
         e = q[j] - ref[j]
@@ -70,18 +63,15 @@ def equivalent_control(cp, c_at, q, dq, ref, u, s, w):
         dqr[j] = ref[n + j] - c * e
         ddqr[j] = ref[2 * n + j] - c * de
         s[j] = surface(c, e, de)
-    mp = model_of(cp)
-    if quirk_bits(cp) & Q_C21:
-        _c21_quirk(mp[ARM_HEAD:], q, dq, dqr, ddqr, u)
-    else:
-        arm_dynamics.slotine_li(mp, q, dq, dqr, ddqr, u, w[2 * n:])
 
 
 @kernel
-def _c21_quirk(p, q, dq, dqr, ddqr, u):
-    """The two-link equivalent control with the code's C21 = h q1."""
-    m11, m12, m22, h, g1, g2 = two_link.terms(p, q[0], q[1])
-    k1, k2 = two_link.coriolis_product(h, dq[0], dq[1], dqr[0], dqr[1])
-    k2 = h * q[0] * dqr[0]
-    u[0] = m11 * ddqr[0] + m12 * ddqr[1] + k1 + g1
-    u[1] = m12 * ddqr[0] + m22 * ddqr[1] + k2 + g2
+def equivalent_control(cp, c_at, q, dq, ref, u, s, w):
+    """u = M ddq_r + C(q, dq) dq_r + G from the controller's own arm model (4.34), and
+    the sliding variable s; slopes c at cp[c_at:c_at+n], scratch ``w`` (dq_r, ddq_r in
+    its first 2n entries)."""
+    n = q.shape[0]
+    dqr = w[:n]
+    ddqr = w[n:2 * n]
+    reference_terms(cp, c_at, q, dq, ref, dqr, ddqr, s)
+    arm_dynamics.slotine_li(model_of(cp), q, dq, dqr, ddqr, u, w[2 * n:])

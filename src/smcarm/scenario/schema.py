@@ -54,7 +54,7 @@ from typing import Any
 
 from smcarm import _validate as v
 from smcarm.backends.plant import PlantOptions
-from smcarm.control.base import QUIRKS, Controller
+from smcarm.control.base import Controller
 from smcarm.control.fuzzy import FuzzyBasis
 from smcarm.control.references import REFERENCES, Reference
 from smcarm import plugins
@@ -870,9 +870,9 @@ class _Context:
         if kind.startswith("tuple[str"):
             if not isinstance(value, (list, tuple)) or not all(isinstance(x, str) for x in value):
                 raise self.error(dotted, f"{dotted} must be a list of names, got {value!r}")
-            if f.name == "quirks":
-                for q in value:
-                    self.choice(q, tuple(QUIRKS), dotted)
+            for q in value:  # a field that names its allowed values (a variant's quirks)
+                if "choices" in f.metadata:
+                    self.choice(q, tuple(f.metadata["choices"]), dotted)
             return tuple(value)
         if kind.startswith("tuple["):
             if not isinstance(value, (list, tuple)):
@@ -920,6 +920,11 @@ class _Context:
         if preset is not None:
             start = dict(cls.presets.get(self.choice(preset, tuple(cls.presets), f"{prefix}.preset")))
         allowed = {f.name for f in dataclasses.fields(cls) if f.init} - {"model"}
+        extra = set(body) - allowed - {"gains", "bandwidth"}
+        variant = plugins.variant(kind, extra) if extra else None
+        if variant is not None:  # fields only a registered variant of the law has
+            cls = variant
+            allowed = {f.name for f in dataclasses.fields(cls) if f.init} - {"model"}
         self.unknown({k: 1 for k in body if k not in allowed},
                      allowed | {"type", "preset", "gains", "bandwidth"}, prefix)
         if "gains" in body or "bandwidth" in body:

@@ -17,6 +17,7 @@ from smcarm.scenario.schema import SETTINGS, Scenario, ScenarioError, load
 from smcarm.simulation.settings import Continuous, Sampled
 from smcarm.thesis import explain
 from smcarm.thesis.claims import Claim, claims
+from smcarm.thesis.quirks import with_quirks
 from smcarm.thesis.tables import CONTROLLERS
 
 DEFAULT_PRESETS = ("thesis-code", "thesis-corrected", "physical")
@@ -197,9 +198,9 @@ def _quirk_jobs(scenarios) -> dict[str, tuple]:
     proposed = base.controllers["afstsmc"]
     jobs = {}
     for quirk in QUIRK_TEXT:
-        sc = _with_controller(base, dataclasses.replace(proposed, quirks=(quirk,)))
+        sc = _with_controller(base, with_quirks(proposed, (quirk,)))
         jobs[quirk] = (sc, "afstsmc", None, "quirk " + quirk)
-    sc = _with_controller(base, dataclasses.replace(proposed, quirks=tuple(QUIRK_TEXT)))
+    sc = _with_controller(base, with_quirks(proposed, tuple(QUIRK_TEXT)))
     jobs["all"] = (sc, "afstsmc", None, "all coding errors")
     physical_g = load("thesis-corrected", ["arm.model=physical"])
     jobs["4: physical gravity and Coriolis"] = (physical_g, "afstsmc", None, "physical G, C")
