@@ -199,7 +199,9 @@ OVERRIDES = [
     # nested controllers.X.Y
     ("controllers.smc.K=[30,30]", lambda sc: sc.controllers["smc"].K == (30.0, 30.0)),
     ("controllers.smc.phi=0.05", lambda sc: sc.controllers["smc"].phi == 0.05),
-    ('controllers.smc.quirks=["coriolis-c21"]', lambda sc: sc.controllers["smc"].quirks == ("coriolis-c21",)),
+    # (the thesis's variant of the law has quirks, the law itself none)
+    ('controllers.smc.quirks=["coriolis-c21"]',
+     lambda sc: getattr(sc.controllers["smc"], "quirks", ()) == ("coriolis-c21",)),
     ("controllers.afstsmc.k_sqrt=[3, 4]", lambda sc: sc.controllers["afstsmc"].k_sqrt == (3.0, 4.0)),
     ("controllers.afstsmc.basis=code", lambda sc: sc.controllers["afstsmc"].basis == FuzzyBasis.code()),
     ("controllers.afstsmc.basis.width=0.5", lambda sc: sc.controllers["afstsmc"].basis.width == 0.5),
