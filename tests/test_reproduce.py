@@ -444,7 +444,7 @@ def test_reproduce_writes_records_runs_and_scenarios(report):
 @pytest.mark.slow
 def test_reproduce_writes_figures(report):
     *_, out = report
-    from smcarm.report.figures import THESIS_FIGURES, thesis_figure_name
+    from smcarm.thesis.figures import THESIS_FIGURES, thesis_figure_name
     pngs = list((out / "figures" / PRESET).glob("*.png"))
     # every thesis figure, numbered as the thesis numbers it
     assert {p.stem for p in pngs} == {thesis_figure_name(n) for n in THESIS_FIGURES}

@@ -18,6 +18,7 @@ import smcarm
 from smcarm.control.registry import THESIS_CONTROLLERS
 from smcarm.report import animation as A
 from smcarm.report import figures as F
+from smcarm.thesis import figures as TF
 
 PRESETS = {"smc": "table-5.4", "stsmc": "table-5.4", "afsmc": "table-5.4", "afstsmc": "table-5.3"}
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -193,33 +194,33 @@ def test_compare_accepts_a_sequence_and_label_overrides(results):
 
 def test_thesis_figure_table():
     numbers = ["5.2"] + [f"5.{k}" for k in range(4, 22)]
-    assert list(F.THESIS_FIGURES) == numbers
-    assert set(F.THESIS_CAPTIONS) == set(numbers)
-    for number, (_function, kwargs) in F.THESIS_FIGURES.items():
-        caption = F.THESIS_CAPTIONS[number]
+    assert list(TF.THESIS_FIGURES) == numbers
+    assert set(TF.THESIS_CAPTIONS) == set(numbers)
+    for number, (_function, kwargs) in TF.THESIS_FIGURES.items():
+        caption = TF.THESIS_CAPTIONS[number]
         if "joint" in kwargs:
             assert f"Link-{kwargs['joint']}" in caption
-    assert F.THESIS_FIGURES["5.6"] == (F.position_tracking, {"joint": 2})
-    assert F.THESIS_FIGURES["5.21"] == (F.compare_errors, {"joint": 2})
+    assert TF.THESIS_FIGURES["5.6"] == (F.position_tracking, {"joint": 2})
+    assert TF.THESIS_FIGURES["5.21"] == (F.compare_errors, {"joint": 2})
 
 
 def test_thesis_figure_names():
-    assert F.thesis_figure_name("5.4") == "fig5.4_position_tracking_link1"
-    assert F.thesis_figure_name("5.2") == "fig5.2_membership_functions"
-    assert F.thesis_figure_name("5.10") == "fig5.10_velocity_tracking_link2"
-    assert F.thesis_figure_name("5.4", "position_tracking", 1) == "fig5.4_position_tracking_link1"
+    assert TF.thesis_figure_name("5.4") == "fig5.4_position_tracking_link1"
+    assert TF.thesis_figure_name("5.2") == "fig5.2_membership_functions"
+    assert TF.thesis_figure_name("5.10") == "fig5.10_velocity_tracking_link2"
+    assert TF.thesis_figure_name("5.4", "position_tracking", 1) == "fig5.4_position_tracking_link1"
     with pytest.raises(ValueError, match="number must be one of the thesis figures"):
-        F.thesis_figure_name("5.3")
+        TF.thesis_figure_name("5.3")
 
 
 def test_thesis_figure_picks_the_proposed_controller(results):
-    ax = F.thesis_figure("5.12", results, reduce=False).axes[0]
+    ax = TF.thesis_figure("5.12", results, reduce=False).axes[0]
     assert "AF-STSMC" in ax.get_title()
     np.testing.assert_array_equal(labelled_lines(ax)[0].get_ydata(), results["afstsmc"].tau[:, 0])
-    ax = F.thesis_figure("5.12", results["smc"]).axes[0]
+    ax = TF.thesis_figure("5.12", results["smc"]).axes[0]
     assert "SMC" in ax.get_title() and "AF-STSMC" not in ax.get_title()
     with pytest.raises(ValueError, match="must hold a 'afstsmc' result"):
-        F.thesis_figure("5.4", [results["smc"], results["stsmc"]])
+        TF.thesis_figure("5.4", [results["smc"], results["stsmc"]])
 
 
 def check_png(path):
@@ -237,10 +238,10 @@ def check_svg(path):
 
 @pytest.mark.slow
 def test_save_thesis_figures_writes_every_figure(results, tmp_path):
-    written = F.save_thesis_figures(results, tmp_path / "figs", formats=("png", "svg"))
-    assert list(written) == list(F.THESIS_FIGURES)
+    written = TF.save_thesis_figures(results, tmp_path / "figs", formats=("png", "svg"))
+    assert list(written) == list(TF.THESIS_FIGURES)
     for number, paths in written.items():
-        stem = F.thesis_figure_name(number)
+        stem = TF.thesis_figure_name(number)
         assert [p.name for p in paths] == [f"{stem}.png", f"{stem}.svg"]
         for p in paths:
             assert p.stat().st_size > 1000
@@ -248,7 +249,7 @@ def test_save_thesis_figures_writes_every_figure(results, tmp_path):
         check_svg(paths[1])
     with Image.open(written["5.4"][0]) as im:
         assert im.size == (round(F.FIGSIZE[0] * F.DPI), round(F.FIGSIZE[1] * F.DPI))
-    assert len(list((tmp_path / "figs").iterdir())) == 2 * len(F.THESIS_FIGURES)
+    assert len(list((tmp_path / "figs").iterdir())) == 2 * len(TF.THESIS_FIGURES)
     assert no_temp_files(tmp_path / "figs") == []
 
 

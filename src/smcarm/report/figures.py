@@ -1,5 +1,6 @@
 """Figures drawn from `Result` objects: one panel per joint for any number of joints
-(`plot_joints`, `joint_figure`), and the thesis's Chapter 5 figures.
+(`plot_joints`, `joint_figure`), and the single-axes plots the thesis's Chapter 5
+figures are drawn with.
 
 `joint_figure` draws one quantity (`QUANTITIES`: tracking, error, velocity, torque,
 friction estimate, sliding surface) of every controller, one small panel per joint on
@@ -16,16 +17,14 @@ from several threads at once. Nothing here computes: the signals come from the
 `Result` (``t``, ``q``, ``qd``, ``dq``, ``dqd``, ``e``, ``de``, ``tau``, ``fhat``,
 ``friction``, ``friction_error``) and the memberships from `FuzzyBasis.memberships`.
 
-Figure numbers follow the thesis's captions (5.4 position tracking of link 1,
-5.5 its error, 5.6 position tracking of link 2, …); `THESIS_FIGURES` maps each
-number, as a string ("5.10" must not collapse into 5.1), to the function and keyword
-arguments that draw it, and `thesis_figure` / `save_thesis_figures` draw them all.
+Which of these draws each thesis figure, with its caption and file name, is the
+thesis's layer's (`smcarm.thesis.figures`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
@@ -646,104 +645,6 @@ def joint_figure_quantities(results, quantities=REPORT_QUANTITIES) -> list[str]:
             or any(np.any(getattr(r, QUANTITIES[q].only_if)) for r in items)]
 
 
-# -- the thesis's figure list -----------------------------------------------------------------
-
-#: Thesis figure number → (plot function, keyword arguments). The function's first
-#: argument is a `FuzzyBasis` (5.2), one `Result` (5.4–5.17, the proposed controller)
-#: or all results (5.18–5.21); `thesis_figure` supplies the right one.
-THESIS_FIGURES: dict[str, tuple[Callable[..., Figure], dict]] = {
-    "5.2": (membership_functions, {}),
-    "5.4": (position_tracking, {"joint": 1}),
-    "5.5": (position_error, {"joint": 1}),
-    "5.6": (position_tracking, {"joint": 2}),
-    "5.7": (position_error, {"joint": 2}),
-    "5.8": (velocity_tracking, {"joint": 1}),
-    "5.9": (velocity_error, {"joint": 1}),
-    "5.10": (velocity_tracking, {"joint": 2}),
-    "5.11": (velocity_error, {"joint": 2}),
-    "5.12": (control_input, {"joint": 1}),
-    "5.13": (control_input, {"joint": 2}),
-    "5.14": (friction_estimate, {"joint": 1}),
-    "5.15": (friction_estimation_error, {"joint": 1}),
-    "5.16": (friction_estimate, {"joint": 2}),
-    "5.17": (friction_estimation_error, {"joint": 2}),
-    "5.18": (compare_tracking, {"joint": 1}),
-    "5.19": (compare_errors, {"joint": 1}),
-    "5.20": (compare_tracking, {"joint": 2}),
-    "5.21": (compare_errors, {"joint": 2}),
-}
-
-#: The thesis's captions, for reports that print them beside the figures.
-THESIS_CAPTIONS = {
-    "5.2": "Membership function",
-    "5.4": "Position Trajectory Tracking of Link-1",
-    "5.5": "Position Trajectory Tracking Error of Link-1",
-    "5.6": "Position Trajectory Tracking of Link-2",
-    "5.7": "Position Trajectory Tracking Error of Link-2",
-    "5.8": "Angular Velocity Trajectory Tracking of Link-1",
-    "5.9": "Angular Velocity Trajectory Tracking Error of Link-1",
-    "5.10": "Angular Velocity Trajectory Tracking of Link-2",
-    "5.11": "Angular Velocity Trajectory Tracking Error of Link-2",
-    "5.12": "Overall Controller Input for Link-1",
-    "5.13": "Overall Controller Input for Link-2",
-    "5.14": "Frictional Uncertainty Estimation of Link-1",
-    "5.15": "Frictional Uncertainty Estimation Error of Link-1",
-    "5.16": "Frictional Uncertainty Estimation of Link-2",
-    "5.17": "Frictional Uncertainty Estimation Error of Link-2",
-    "5.18": "Comparison of Position Tracking of Link-1 By Various Controllers",
-    "5.19": "Tracking Error of Link-1 With Various Controllers",
-    "5.20": "Comparison of Position Tracking of Link-2 By Various Controllers",
-    "5.21": "Tracking Error of Link-2 With Various Controllers",
-}
-
-_COMPARE = (compare_tracking, compare_errors)
-
-
-def _number(number) -> str:
-    key = str(number)
-    if key not in THESIS_FIGURES:
-        raise ValueError(f"number must be one of the thesis figures {', '.join(THESIS_FIGURES)}, "
-                         f"got {number!r}")
-    return key
-
-
-def thesis_figure_name(number, slug: str | None = None, joint: int | None = None) -> str:
-    """File stem for a thesis figure, e.g. ``fig5.4_position_tracking_link1``.
-
-    With only ``number``, the slug (the plot function's name) and the joint come from
-    `THESIS_FIGURES`; pass ``slug``/``joint`` to name a figure of your own the same way.
-    """
-    if slug is None:
-        function, kwargs = THESIS_FIGURES[_number(number)]
-        slug, joint = function.__name__, kwargs.get("joint", joint)
-    return f"fig{number}_{slug}" + ("" if joint is None else f"_link{_joint(joint, 2)}")
-
-
-def thesis_figure(number, results, *, basis: FuzzyBasis | None = None,
-                  proposed: str = "afstsmc", **kwargs) -> Figure:
-    """Draw thesis figure ``number`` ("5.2" … "5.21").
-
-    ``results``: one `Result`, a sequence of them, or a name → `Result` mapping.
-    Figures 5.4–5.17 show the result whose controller is ``proposed`` (or the only
-    one); 5.18–5.21 show all of them; 5.2 shows ``basis`` (default
-    `FuzzyBasis.text`). Extra keyword arguments go to the plot function.
-    """
-    function, fixed = THESIS_FIGURES[_number(number)]
-    kw = {**fixed, **kwargs}
-    if function is membership_functions:
-        return function(basis, **kw)
-    items = [results] if hasattr(results, "controller") else _results(results)
-    if function in _COMPARE:
-        return function(items, **kw)
-    chosen = [r for r in items if r.controller == proposed]
-    if not chosen and len(items) == 1:
-        chosen = items
-    if not chosen:
-        raise ValueError(f"results must hold a {proposed!r} result for figure {number}, got "
-                         f"{', '.join(r.controller for r in items)}")
-    return function(chosen[0], **kw)
-
-
 # -- saving ------------------------------------------------------------------------------
 
 def save_figure(fig: Figure, path_without_suffix, formats=("png", "svg"), *,
@@ -766,16 +667,3 @@ def save_figure(fig: Figure, path_without_suffix, formats=("png", "svg"), *,
                         metadata=metadata, **extra)
         paths.append(path)
     return paths
-
-
-def save_thesis_figures(results, folder, *, basis: FuzzyBasis | None = None,
-                        proposed: str = "afstsmc", numbers: Iterable[str] | None = None,
-                        formats=("png", "svg"), dpi: int = DPI) -> dict[str, list[Path]]:
-    """Draw and save every thesis figure (or ``numbers``) into ``folder``, named by
-    `thesis_figure_name`; returns number → written paths."""
-    folder = Path(folder)
-    out = {}
-    for number in (THESIS_FIGURES if numbers is None else numbers):
-        fig = thesis_figure(number, results, basis=basis, proposed=proposed)
-        out[str(number)] = save_figure(fig, folder / thesis_figure_name(number), formats, dpi=dpi)
-    return out

@@ -18,17 +18,19 @@ from smcarm._io import atomic_text
 from smcarm.metrics import CHATTER_MIN_HZ
 from smcarm.report.document import Document, fmt
 from smcarm.report.summary import records_csv
-from smcarm.report.figures import (THESIS_CAPTIONS, THESIS_FIGURES, membership_data,
-                                   thesis_figure_name)
+from smcarm.report.figures import membership_data
 from smcarm.report.writer import FigureJob, FigureWriter
 from smcarm.scenario.schema import to_toml
 from smcarm.simulation.result import finite_json
 from smcarm.thesis import explain, explain_report, tables
+from smcarm.thesis.figures import THESIS_CAPTIONS, THESIS_FIGURES, thesis_figure_name
 from smcarm.thesis.claims import nearest_matches, reading_distance, table_consistency
 from smcarm.thesis.reproduce import (CONVERGED_PAIR, CONVERGED_RTOL, CONVERGENCE, QUIRK_TEXT,
                                      Reproduction, explanation)
 
 LABELS = {"smc": "SMC", "stsmc": "ST-SMC", "afsmc": "AF-SMC", "afstsmc": "AF-STSMC"}
+#: How the figure writer's workers find the thesis's figures (`smcarm.report.writer`).
+DRAW = "smcarm.thesis.figures:thesis_figure"
 
 
 def write_outputs(rep: Reproduction, out: Path, *, figures: bool = True,
@@ -109,11 +111,11 @@ def preset_figure_jobs(preset: str, scenario, runs: dict, out: Path, formats=("p
         compare = function.__name__.startswith("compare")
         given = results if compare else {"afstsmc": results["afstsmc"]}
         if number == "5.2":
-            jobs.append(FigureJob(stem, "thesis_figure", None,
+            jobs.append(FigureJob(stem, DRAW, None,
                                   {"basis": membership_data(basis)}, tuple(formats),
                                   args=(number, None), cost=0.5))
         else:
-            jobs.append(FigureJob(stem, "thesis_figure", given, {}, tuple(formats),
+            jobs.append(FigureJob(stem, DRAW, given, {}, tuple(formats),
                                   args=(number,), cost=len(given)))
     return jobs
 
