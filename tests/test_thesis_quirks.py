@@ -21,8 +21,8 @@ import smcarm
 from smcarm.control.base import work_size
 from smcarm.control.fuzzy import FuzzyBasis
 from smcarm.scenario.schema import ScenarioError, load
-from smcarm.thesis.quirks import (QUIRKS, VARIANTS, CodeAFSMC, CodeAFSTSMC, CodeSMC, CodeSTSMC,
-                                  with_quirks)
+from smcarm.thesis.quirks import (CODE_VARIANTS, QUIRKS, CodeAFSMC, CodeAFSTSMC, CodeSMC,
+                                  CodeSTSMC, with_quirks)
 
 ARM = smcarm.Arm.thesis("thesis-code")
 N = 2
@@ -55,7 +55,7 @@ LAWS = [smcarm.SMC(phi=0.05), smcarm.STSMC(k_sqrt=(3.0, 4.0), k_int=(1.0, 2.0)),
 @pytest.mark.parametrize("law", LAWS, ids=lambda c: c.name)
 def test_a_variant_without_quirks_is_its_law_to_the_bit(law):
     variant = with_quirks(law, ())
-    assert type(variant) is VARIANTS[type(law)] and variant.name == law.name
+    assert type(variant) is CODE_VARIANTS[type(law)] and variant.name == law.name
     for q, dq, ref, z in states(law):
         u0, dz0 = step(law, q, dq, ref, z)
         u1, dz1 = step(variant, q, dq, ref, z)
@@ -143,18 +143,16 @@ def test_a_scenario_that_sets_quirks_builds_the_variants():
     assert type(load("thesis-corrected").controllers["afstsmc"]) is smcarm.AFSTSMC
 
 
-@pytest.mark.parametrize("override, field", [
-    ('controllers.smc.quirks=["coriolis-c12"]', "controllers.smc.quirks"),
-    ('controllers.pid.type=pid', None),
+@pytest.mark.parametrize("overrides, field", [
+    (['controllers.smc.quirks=["coriolis-c12"]'], "controllers.smc.quirks"),
+    (['controllers.smc.quirks="coriolis-c21"'], "controllers.smc.quirks"),
+    # a law with no thesis variant has no quirks field
+    (["controllers.pid.type=pid", 'controllers.pid.quirks=["coriolis-c21"]'],
+     "controllers.pid.quirks"),
 ])
-def test_bad_quirks_are_one_line(override, field):
-    if field is None:  # a law with no thesis variant has no quirks field
-        override, field = 'controllers.pid.quirks=["coriolis-c21"]', "controllers.pid.quirks"
-        with pytest.raises(ScenarioError) as info:
-            load("thesis-code", ["controllers.pid.type=pid", override])
-    else:
-        with pytest.raises(ScenarioError) as info:
-            load("thesis-code", [override])
+def test_bad_quirks_are_one_line(overrides, field):
+    with pytest.raises(ScenarioError) as info:
+        load("thesis-code", overrides)
     assert field in str(info.value) and "\n" not in str(info.value)
 
 

@@ -870,7 +870,7 @@ class _Context:
         if kind.startswith("tuple[str"):
             if not isinstance(value, (list, tuple)) or not all(isinstance(x, str) for x in value):
                 raise self.error(dotted, f"{dotted} must be a list of names, got {value!r}")
-            for q in value:  # a field that names its allowed values (a variant's quirks)
+            for q in value:  # a field that names its allowed values (metadata "choices")
                 if "choices" in f.metadata:
                     self.choice(q, tuple(f.metadata["choices"]), dotted)
             return tuple(value)

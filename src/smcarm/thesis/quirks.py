@@ -230,21 +230,22 @@ class CodeAFSTSMC(Quirks, AFSTSMC):
 
 
 #: Law class → its thesis variant.
-VARIANTS = {SMC: CodeSMC, STSMC: CodeSTSMC, AFSMC: CodeAFSMC, AFSTSMC: CodeAFSTSMC}
+CODE_VARIANTS = {SMC: CodeSMC, STSMC: CodeSTSMC, AFSMC: CodeAFSMC, AFSTSMC: CodeAFSTSMC}
 
 
 def with_quirks(controller, quirks) -> Quirks:
     """``controller`` (one of the thesis's four laws, or a variant of one) with the
     appendix-code errors ``quirks`` (keys of `QUIRKS`): its thesis variant, the gains
     kept."""
-    law = next((base for base in VARIANTS if type(controller) in (base, VARIANTS[base])), None)
+    law = next((base for base, code in CODE_VARIANTS.items()
+                if type(controller) in (base, code)), None)
     if law is None:
         raise ValueError(f"quirks: the {controller.name} controller has no thesis variant; "
                          f"quirks are the code of the thesis's four laws "
-                         f"({', '.join(b.name for b in VARIANTS)})")
+                         f"({', '.join(b.name for b in CODE_VARIANTS)})")
     gains = {f.name: getattr(controller, f.name) for f in dataclasses.fields(law) if f.init}
-    return VARIANTS[law](**gains, quirks=tuple(quirks))
+    return CODE_VARIANTS[law](**gains, quirks=tuple(quirks))
 
 
-for _variant in VARIANTS.values():
+for _variant in CODE_VARIANTS.values():
     registry.register_variant(_variant, source="smcarm.thesis.quirks")
