@@ -51,7 +51,7 @@ def sliding_variable(cp, c_at, q, dq, ref, s):
         s[j] = surface(cp[c_at + j], q[j] - ref[j], dq[j] - ref[n + j])
 
 
-@kernel
+@kernel(inline="always")
 def reference_terms(cp, c_at, q, dq, ref, dqr, ddqr, s):
     """dq_r, ddq_r and the sliding variable s of every joint into dqr, ddqr, s; slopes
     c at cp[c_at:c_at+n]."""
