@@ -12,9 +12,9 @@ from dataclasses import dataclass, field, replace
 from typing import ClassVar
 
 from smcarm._jit import kernel
-from smcarm.control.afsmc import GAMMA, THETA0, AdaptiveFuzzy, fuzzy_terms
+from smcarm.control.afsmc import GAMMA, THETA0, AdaptiveFuzzy
 from smcarm.control.base import Controller, gains_at
-from smcarm.control.fuzzy import FuzzyBasis
+from smcarm.control.fuzzy import FuzzyBasis, compensate_and_adapt
 from smcarm.control.gains import offset
 from smcarm.control.smc import SLOPE
 from smcarm.control.stsmc import K_INT, K_SQRT, PERTURBATION_BOUND, twisting, twisting_gains
@@ -77,6 +77,6 @@ def step(cp, t, q, dq, ref, z, dz, u, w):
     c = g + offset(C_AT, n)
     equivalent_control(cp, c, q, dq, ref, tau, s, w)
     twisting(cp, g + offset(K_SQRT_AT, n), g + offset(K_INT_AT, n), s, z[:n], dz[:n], tau)
-    fuzzy_terms(cp, c, g + offset(FUZZY_AT, n), q, dq, ref, s, z[n:], dz[n:], f)
+    compensate_and_adapt(cp, g + offset(FUZZY_AT, n), z[n:], dq, s, dz[n:], f)
     for j in range(n):
         tau[j] = tau[j] + f[j]

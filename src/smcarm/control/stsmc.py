@@ -14,7 +14,7 @@ from typing import ClassVar
 import numpy as np
 
 from smcarm._jit import kernel
-from smcarm.control.base import Q_TWISTING_J2, Controller, gains_at, quirk_bits
+from smcarm.control.base import Controller, gains_at
 from smcarm.control.gains import gain, offset
 from smcarm.control.smc import SLOPE
 from smcarm.control.surface import equivalent_control, sgn, sqrt_sgn
@@ -107,12 +107,10 @@ C_AT, K_SQRT_AT, K_INT_AT = STSMC.offsets("c", "k_sqrt", "k_int")
 @kernel
 def twisting(cp, k_at, int_at, s, z, dz, tau):
     """Add −k_sqrt |s|^½ sgn(s) + z to tau and write dz = −k_int sgn(s); k_sqrt at
-    cp[k_at:k_at+n], k_int at cp[int_at:int_at+n]. The quirk "twisting-joint2" drops
-    joint 2's square-root term, as the published code does."""
+    cp[k_at:k_at+n], k_int at cp[int_at:int_at+n]."""
     n = s.shape[0]
-    lost = 1 if quirk_bits(cp) & Q_TWISTING_J2 else -1
     for j in range(n):
-        w = z[j] if j == lost else -cp[k_at + j] * sqrt_sgn(s[j]) + z[j]
+        w = -cp[k_at + j] * sqrt_sgn(s[j]) + z[j]
         tau[j] = tau[j] + w
         dz[j] = -cp[int_at + j] * sgn(s[j])
 
