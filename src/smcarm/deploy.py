@@ -11,7 +11,8 @@ loop -- a ROS 2 timer callback, a real-time thread, a test bench. Fed the
 simulator's measured samples it returns the simulator's torques bit for bit
 (tests/test_deploy.py).
 
-Every call goes to one compiled entry point (`deploy_step`) on buffers
+The sample is the simulator's own kernel (`smcarm.simulation.sample.sample`), so the
+two cannot drift apart. Every call goes to one compiled entry point (`deploy_step`) on buffers
 preallocated at construction: nothing is allocated per call, in Python or in
 compiled code. The returned torque is a read-only view of the controller's
 buffer, overwritten by the next call (copy it to keep it).
@@ -33,10 +34,13 @@ from numba import njit
 from smcarm import _validate as v
 from smcarm._jit import OPTIONS, kernel
 from smcarm.control.base import Controller, work_size
-from smcarm.control.dispatch import controller_step
-from smcarm.control.references import Reference, reference
+from smcarm.control.references import Reference
 from smcarm.model.arm import Arm
+from smcarm.simulation import drive
 from smcarm.simulation import estimators as est
+from smcarm.simulation import sensors as sensors_
+from smcarm.simulation.sample import advance, sample, seed
+from smcarm.simulation.settings import MeasurementNoise
 
 #: The error for a missing dq: the calls that work, in full (the EKF needs its noise).
 NO_DQ = ("dq is needed: this controller has no estimator; give dq, or estimate it from q "
@@ -47,8 +51,8 @@ NO_DQ = ("dq is needed: this controller has no estimator; give dq, or estimate i
 #: nc controller states): reference (3n), controller output u (3n: tau, F̂, s),
 #: controller state z (nc), its derivative dz (max(nc, 1)), estimated q and dq
 #: (2n), the controller's scratch (`smcarm.control.base.work_size`), then the
-#: estimator's state (`smcarm.simulation.estimators.state_size`).
-BUFFER = ("ref", "u", "z", "dz", "q_hat", "dq_hat", "scratch", "estimator")
+#: measurement chain's state with its estimator's (`smcarm.simulation.sensors.work_size_k`).
+BUFFER = ("ref", "u", "z", "dz", "q_hat", "dq_hat", "scratch", "chain")
 
 
 @kernel(inline="always")
@@ -73,47 +77,42 @@ OK, UNKNOWN_CODE, BAD_Q, BAD_DQ = 0, 1, 2, 3
 
 
 @kernel
-def deploy_step(code, cp, rp, ep, buf, t, q, dq, period, n, nc, ws):
+def deploy_step(code, cp, rp, mp, buf, t, q, dq, period, n, nc, ws):
     """One sample of the discrete-time controller; returns a status (`OK` ...).
 
     ``q`` (n) is the measured joint position; ``dq`` (n) the measured velocity,
-    ignored when the estimator pack ``ep`` is not empty (the estimator then makes
-    q̂, dq̂ from ``q``). The reference is evaluated from ``rp`` at ``t``, or, when
-    ``rp`` is empty, read from the buffer as the caller left it. Writes the torque
-    (saturated), F̂ and s into the buffer's u, advances z by ``period`` dz (forward
-    Euler, as `sampled_loop`), and lets the estimator predict over the period with
-    the torque just computed. A non-finite measurement or an unknown controller
-    code changes nothing and returns its status."""
-    ref, u, z, dz, qh, dqh, w, es = _views(buf, n, nc, ws)
-    estimated = ep.shape[0] > 0
+    ignored when the measurement pack ``mp`` (`smcarm.simulation.sensors.measurement_pack`)
+    has an estimator (it then makes q̂, dq̂ from ``q``). The reference is evaluated
+    from ``rp`` at ``t``, or, when ``rp`` is empty, read from the buffer as the caller
+    left it. The sample itself is the simulator's (`smcarm.simulation.sample.sample`:
+    noise, chain, controller, delay); then z advances by ``period`` dz (forward Euler).
+    A non-finite measurement or an unknown controller code changes nothing and
+    returns its status."""
+    ref, u, z, dz, qh, dqh, w, chain = _views(buf, n, nc, ws)
+    estimated = sensors_.estimates(mp)
     for j in range(n):
         if not math.isfinite(q[j]):
             return BAD_Q
         if not estimated and not math.isfinite(dq[j]):
             return BAD_DQ
-    if rp.shape[0] > 0:
-        reference(rp, t, ref)
-    if estimated:
-        est.update(ep, es, cp, q, qh, dqh)
-        known = controller_step(code, cp, t, qh, dqh, ref, z, dz, u, w)
-    else:
-        known = controller_step(code, cp, t, q, dq, ref, z, dz, u, w)
+    for j in range(n):
+        qh[j] = q[j]
+        dqh[j] = dq[j]
+    known, _ = sample(code, cp, rp, mp, chain, drive.OFF, buf[0:0], t, math.nan, period, qh, dqh,
+                      ref, z, dz, u, w)
     if not known:
         return UNKNOWN_CODE
-    for i in range(nc):
-        z[i] += period * dz[i]
-    if estimated:
-        est.predict(ep, es, cp, u[0:n])
+    advance(z, dz, period)
     return OK
 
 
 @njit(**OPTIONS)
-def deploy_many(code, cp, rp, ep, buf, t, q, dq, period, n, nc, ws, out):
+def deploy_many(code, cp, rp, mp, buf, t, q, dq, period, n, nc, ws, out):
     """`deploy_step` for each row k of ``t`` (N), ``q`` (N, n), ``dq`` (N, n); the
     torques into ``out`` (N, n). Returns (samples done, status of the first failure)."""
     u = buf[3 * n:6 * n]
     for k in range(t.shape[0]):
-        status = deploy_step(code, cp, rp, ep, buf, t[k], q[k], dq[k], period, n, nc, ws)
+        status = deploy_step(code, cp, rp, mp, buf, t[k], q[k], dq[k], period, n, nc, ws)
         if status != OK:
             return k, status
         for j in range(n):
@@ -152,12 +151,20 @@ class DiscreteController:
     payloads : smcarm.task.payload.PayloadSchedule or None
         Picks and places the controller is told of: from each event's time (the ``t``
         of `step`) its model carries the payload picked, until it is placed.
+    sensors, noise : smcarm.Sensors, smcarm.MeasurementNoise, or None
+        The simulator's measurement chain and noise, for a plant simulated outside
+        smcarm's own loop (the MuJoCo plant drives one this way): `step` then takes
+        the plant's true q and dq and adds what the simulator adds -- the noise
+        (drawn from numba's generator, seeded by `reset`), the encoder, the velocity
+        estimator, the delay line; `tau` is the torque applied. Not with ``estimator``
+        (the chain's ``velocity`` chooses it).
 
     All joint vectors have shape (n,), n = ``arm.n_joints``, dtype float64.
     """
 
     def __init__(self, controller: Controller, arm: Arm, *, rate: float,
-                 reference: Reference | None = None, estimator=None, payloads=None):
+                 reference: Reference | None = None, estimator=None, payloads=None,
+                 sensors=None, noise: MeasurementNoise | None = None):
         if not isinstance(controller, Controller):
             raise ValueError(f"controller must be an smcarm controller, got {type(controller).__name__}")
         if not isinstance(arm, Arm):
@@ -177,15 +184,32 @@ class DiscreteController:
         self._rp = reference.pack(arm) if reference is not None else np.empty(0)
         self.reference = reference
         self.estimator = est.resolve(estimator, n)
-        self._ep = (self.estimator.pack(n, self.period) if self.estimator is not None
-                    else np.empty(0))
-        size = 8 * n + nc + max(nc, 1) + self._ws + est.state_size(self._ep)
+        if noise is not None and not isinstance(noise, MeasurementNoise):
+            raise ValueError(f"noise must be an smcarm.MeasurementNoise or None, got "
+                             f"{type(noise).__name__}")
+        if sensors is not None and not isinstance(sensors, sensors_.Sensors):
+            raise ValueError(f"sensors must be an smcarm.Sensors or None, got "
+                             f"{type(sensors).__name__}")
+        if sensors is not None and self.estimator is not None:
+            raise ValueError("sensors and estimator do not go together: the chain's velocity "
+                             "field chooses its estimator")
+        noise = noise or MeasurementNoise()
+        self.sensors, self.noise = sensors, noise
+        if self.estimator is not None:  # the chain with its estimator only
+            ep = self.estimator.pack(n, self.period)
+            chain = sensors_.chain_pack(n, np.zeros(n), ep)
+            self._mp = np.concatenate([noise.pack(), chain])
+        else:
+            self._mp = sensors_.measurement_pack(noise, sensors, n, self.period)
+        self._estimates = self.estimator is not None
+        size = 8 * n + nc + max(nc, 1) + self._ws + int(sensors_.work_size_k(self._mp))
         self._buf = np.zeros(size)
-        ref, u, z, dz, qh, dqh, w, es = self._views()
-        self._ref, self._z, self._es = ref, z, es
+        ref, u, z, dz, qh, dqh, w, chain_state = self._views()
+        self._ref, self._z, self._chain = ref, z, chain_state
         self._qh, self._dqh = qh, dqh
         self._tau, self._fhat, self._s = (_readonly(u[0:n]), _readonly(u[n:2 * n]),
                                           _readonly(u[2 * n:3 * n]))
+        self._desired = _readonly(ref)
         self._zeros = np.zeros(n)
         self._shape = (n,)
         self.reset()
@@ -218,8 +242,9 @@ class DiscreteController:
             n, np.zeros(n) if q0 is None else q0.copy(), np.zeros(n))
         if self.reference is None and q0 is not None:
             self._ref[0:n] = q0
-        if self.estimator is not None:
-            est.start(self._ep, self._es, np.empty(0) if q0 is None else q0)
+        if sensors_.active(self._mp):
+            sensors_.start(self._mp, self._chain, np.empty(0) if q0 is None else q0)
+        seed(self._mp)
 
     def set_reference(self, qd, dqd=None, ddqd=None) -> None:
         """The reference for the next `step` calls (streamed reference only): q_d, and
@@ -241,7 +266,7 @@ class DiscreteController:
         The result is a read-only view, overwritten by the next call."""
         if q.__class__ is not np.ndarray or q.dtype != np.float64 or q.shape != self._shape:
             q = _vec(q, self._shape, "q")
-        if self._ep.shape[0]:
+        if self._estimates:
             if dq is not None:
                 raise ValueError("dq must be omitted: this controller estimates the velocities "
                                  f"({type(self.estimator).__name__})")
@@ -250,7 +275,7 @@ class DiscreteController:
             raise ValueError(NO_DQ)
         elif dq.__class__ is not np.ndarray or dq.dtype != np.float64 or dq.shape != self._shape:
             dq = _vec(dq, self._shape, "dq")
-        status = deploy_step(self._code, self._cp, self._rp, self._ep, self._buf, float(t), q, dq,
+        status = deploy_step(self._code, self._cp, self._rp, self._mp, self._buf, float(t), q, dq,
                              self.period, self.n_joints, self._nc, self._ws)
         if status:
             raise ValueError(_FAILURES[status])
@@ -266,7 +291,7 @@ class DiscreteController:
         if t.ndim != 1:
             raise ValueError(f"t must have shape (N,), got shape {t.shape}")
         q = _samples(q, (t.size, n), "q")
-        if self._ep.shape[0]:
+        if self._estimates:
             if dq is not None:
                 raise ValueError("dq must be omitted: this controller estimates the velocities "
                                  f"({type(self.estimator).__name__})")
@@ -276,7 +301,7 @@ class DiscreteController:
         else:
             dq = _samples(dq, (t.size, n), "dq")
         out = np.empty((t.size, n))
-        done, status = deploy_many(self._code, self._cp, self._rp, self._ep, self._buf, t, q, dq,
+        done, status = deploy_many(self._code, self._cp, self._rp, self._mp, self._buf, t, q, dq,
                                    self.period, n, self._nc, self._ws, out)
         if status:
             raise ValueError(f"sample {done}: {_FAILURES[status]}")
@@ -306,9 +331,22 @@ class DiscreteController:
 
     @property
     def estimate(self) -> tuple[np.ndarray, np.ndarray]:
-        """Copies of the (q, dq) the controller used at the last `step` (the
-        estimator's; with measured dq, zeros)."""
+        """Copies of the (q, dq) the controller used at the last `step`: the
+        estimator's, or what the measurement chain made of those given (with neither,
+        those given)."""
         return self._qh.copy(), self._dqh.copy()
+
+    @property
+    def desired(self) -> np.ndarray:
+        """The reference the last `step` used (read-only view of 3n: q_d, dq_d, ddq_d)."""
+        return self._desired
+
+    def sample_time(self, k: int, samples: int) -> float:
+        """The true time of sample k of ``samples``: k / rate, moved by the measurement
+        chain's jitter (`smcarm.Sensors`), as the simulator samples."""
+        if not sensors_.active(self._mp):
+            return k * self.period
+        return float(sensors_.sample_time(self._mp, k, samples, self.period))
 
     def __repr__(self) -> str:
         return (f"DiscreteController({self.controller.name}, {self.n_joints} joints, "

@@ -26,9 +26,12 @@ that acts on the ``MjData`` of its running simulations only (threads included) a
 hands any other to the callback installed before it.
 
 With a measurement chain (``sensors``, `smcarm.simulation.sensors.Sensors`) the
-controller sees what the simulator's controller sees -- the same compiled kernels
-quantise the angles, estimate the velocities, delay the torque and tell the EKF the
-torque applied, in the same order -- and with jitter each sample period's MuJoCo
+controller sees what the simulator's controller sees: the `DiscreteController` is
+given the chain and the noise (its ``sensors`` and ``noise``), and its step is the
+simulator's one sample kernel (`smcarm.simulation.sample.sample`), which quantises the
+angles, estimates the velocities, delays the torque and tells the EKF the torque
+applied; the plant reads only its public results (`tau`, `fhat`, `s`, `state`,
+`estimate`, `desired`, `sample_time`). With jitter each sample period's MuJoCo
 steps are stretched to reach the true next sample time (``opt.timestep`` set per
 sample).
 
@@ -70,7 +73,6 @@ from smcarm.model.arm import Arm
 from smcarm.model.disturbance import Disturbance, joint_disturbance
 from smcarm.model.friction import Friction, joint_friction
 from smcarm.simulation import kernel as k
-from smcarm.simulation import sensors as chain
 from smcarm.simulation.result import Result
 from smcarm.simulation.run import torque_limit
 from smcarm.simulation.sensors import Sensors
@@ -135,21 +137,6 @@ def references_at(rp, t, out):
         reference(rp, t[i], out[i])
 
 
-@njit(**OPTIONS)
-def seed_noise(seed):
-    """Seed the compiled generator as `sampled_loop` does."""
-    np.random.seed(seed)
-
-
-@njit(**OPTIONS)
-def draw_noise(q_std, dq_std, mq, mdq):
-    """Add the measurement noise, in `sampled_loop`'s order: q's n draws, then dq's."""
-    for j in range(mq.shape[0]):
-        mq[j] += q_std * np.random.standard_normal()
-    for j in range(mdq.shape[0]):
-        mdq[j] += dq_std * np.random.standard_normal()
-
-
 def simulate_mujoco(arm: Arm, controller: Controller, *, reference: Reference,
                     friction: Friction | None = None, disturbance: Disturbance | None = None,
                     noise: MeasurementNoise | None = None, settings: Sampled | None = None,
@@ -212,8 +199,12 @@ def simulate_mujoco(arm: Arm, controller: Controller, *, reference: Reference,
         model, data = plant.model, plant.data
         x0 = np.zeros(2 * n) if x0 is None else np.asarray(x0, dtype=float)
         data.qpos[:], data.qvel[:] = x0[:n], x0[n:]
+        # the simulator's sample, measurement chain and noise included, through the
+        # controller's public interface
         dc = DiscreteController(controller, arm, rate=settings.rate, reference=reference,
-                                payloads=payloads if payloads_in_model else None)
+                                payloads=payloads if payloads_in_model else None,
+                                sensors=sensors if sensors is not None and sensors.active else None,
+                                noise=noise)
         fp, dp = friction.pack(n), disturbance.pack(n)
         _attach(data, fp, dp)
         try:
@@ -261,15 +252,8 @@ def _loop(plant, dc, arm, controller, reference, fp, dp, noise, settings, sensor
     period = settings.period
     qpos, qvel, qfrc = data.qpos, data.qvel, data.qfrc_applied
     nc = controller.state_size(n)
-    noisy = noise.active
-    if noisy:
-        seed_noise(int(noise.seed))
     sensing = sensors is not None and sensors.active
     jitter = sensing and sensors.jitter > 0.0
-    if sensing:  # the simulator's chain: its pack and state, its kernels
-        npack = np.concatenate([noise.pack(), sensors.pack(n, period, noise.q_std)])
-        sense = np.zeros(chain.work_size_k(npack))
-        chain.start(npack, sense)
     # per sample: its time, q, dq, measured q, dq, ref, tau, fhat, s, z
     S = samples + 1
     st = np.empty(S)
@@ -290,23 +274,17 @@ def _loop(plant, dc, arm, controller, reference, fp, dp, noise, settings, sensor
         mq[:] = qpos
         mdq[:] = qvel
         st[kk], sq[kk], sdq[kk] = t, mq, mdq
-        sz[kk] = dc._z
-        if noisy:
-            draw_noise(noise.q_std, noise.dq_std, mq, mdq)
-        if sensing:
-            chain.measure(npack, sense, dc._cp, mq, mdq)
-        smq[kk], smdq[kk] = mq, mdq
-        applied[:] = dc.step(t, mq, mdq)
-        if sensing:
-            chain.actuate(npack, sense, dc._cp, applied)
+        sz[kk] = dc.state
+        applied[:] = dc.step(t, mq, mdq)  # noise, chain, controller, delay: the torque applied
+        smq[kk], smdq[kk] = dc.estimate
         stau[kk], sfhat[kk], ss[kk] = applied, dc.fhat, dc.s
-        sref[kk] = dc._ref
+        sref[kk] = dc.desired
         if kk == samples:
             break
         t_next = (kk + 1) * period
         hk = h
         if jitter:  # the period's steps stretched to the true next sample time
-            t_next = chain.sample_time(npack, kk + 1, samples, period)
+            t_next = dc.sample_time(kk + 1, samples)
             hk = (t_next - t) / sub
             model.opt.timestep = hk
         i0 = kk * sub
@@ -359,7 +337,7 @@ def _rows(dc, ref_obj, arm, st, sq, sdq, sref, stau, sfhat, ss, sz, steps_t, ste
     m = (done - 1) * sub
     t_steps = steps_t[:m + 1]
     ref = np.empty((m + 1, 3 * n))
-    references_at(dc._rp if dc._rp.size else np.asarray(ref_obj.pack(arm)), t_steps, ref)
+    references_at(np.asarray(ref_obj.pack(arm)), t_steps, ref)
     e = steps_q[:m + 1] - ref[:, :n]
     tau = np.repeat(stau[:max(done - 1, 0)], sub, axis=0)  # torque over step i
     left = _integrands(t_steps[:-1], e[:-1], steps_dq[:m], tau)

@@ -39,6 +39,7 @@ from smcarm.model import dynamics as two_link
 from smcarm.model.disturbance import joint_disturbance
 from smcarm.model.friction import friction_torque, joint_friction
 from smcarm.simulation import drive, sensors
+from smcarm.simulation.sample import advance, reference_at, sample, seed
 from smcarm.simulation.layout import NQ, NS, QUAD, SIGNALS, row_layout, row_size, state_layout, state_size  # noqa: F401
 
 STATS = ("status", "t_status", "joint", "steps", "rejected", "evaluations", "h_min", "t_h_min",
@@ -101,15 +102,6 @@ def add_integrands(t, q, dq, ref, tau, b, acc):
     n = q.shape[0]
     for j in range(n):
         add_joint_integrands(t, q[j] - ref[j], dq[j], tau[j], b, acc, n, j)
-
-
-@kernel(inline="always")
-def reference_at(rp, t, t_ref, ref):
-    """The time of ``ref``: it is recomputed at t unless it was computed there (RK
-    stages, sample times and step ends often share a time)."""
-    if t != t_ref:
-        reference(rp, t, ref)
-    return t
 
 
 @kernel(inline="always")
@@ -592,14 +584,12 @@ def sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max
     stats[S_STIFF] = -1.0
     samples = int(round(t_end / period))
     h = period / substeps
-    noisy = noise[0] > 0.0 or noise[1] > 0.0
-    if noisy:
-        np.random.seed(int(noise[2]))
+    seed(noise)
     # the measurement chain (smcarm.simulation.sensors): off, one flag, for the default
     sensing = sensors.active(noise)
     sense = sw[scratch_size_k(n, nc):]
     if sensing:
-        sensors.start(noise, sense)
+        sensors.start(noise, sense, mq[0:0])
     k_out = 0
     evals = 0
     status = OK
@@ -617,21 +607,11 @@ def sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max
         for j in range(n):
             mq[j] = x[j]
             mdq[j] = x[n + j]
-        if noisy:
-            for j in range(n):
-                mq[j] += noise[0] * np.random.standard_normal()
-            for j in range(n):
-                mdq[j] += noise[1] * np.random.standard_normal()
-        if sensing:
-            sensors.measure(noise, sense, cp, mq, mdq)
-        t_ref = reference_at(rp, t, t_ref, ref)
-        if not controller_step(code, cp, t, mq, mdq, ref, z, dz, u, cw):
+        known, t_ref = sample(code, cp, rp, noise, sense, dv, ds, t, t_ref, period, mq, mdq, ref,
+                              z, dz, u, cw)
+        if not known:
             status = BAD_CONTROLLER
             break
-        if sensing:
-            sensors.actuate(noise, sense, cp, u)
-        if motors:
-            drive.command(dv, ds, u, mdq, period / ticks)
         if k % output_every == 0 and k_out < out.shape[0]:
             record(out, k_out, t, x, n, nc, ref, u, fp, net)
             if sensing:
@@ -662,8 +642,7 @@ def sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max
                 t_ref = held_step(ts, te, t_ref, x, hk, n, nc, C, A, B, tau, pp, fp, dp, rp, K, xs,
                                   ref, net, acc, aw)
             evals += ns
-        for i in range(nc):
-            z[i] += period * dz[i]
+        advance(z, dz, period)
         joint = check_state(x, n, nc, q_max, dq_max)
         if joint:
             status = DIVERGED

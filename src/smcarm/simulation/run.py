@@ -25,7 +25,7 @@ from smcarm.simulation import kernel as k
 from smcarm.simulation.drive import Motors
 from smcarm.simulation.layout import extra_layout
 from smcarm.simulation.result import Result
-from smcarm.simulation.sensors import Sensors
+from smcarm.simulation.sensors import Sensors, measurement_pack
 from smcarm.simulation.settings import Continuous, MeasurementNoise, Sampled
 from smcarm.simulation.tableaux import DP5, FIXED_STEP
 
@@ -197,10 +197,8 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
         dv = (np.repeat(drive.OFF[None, :], size, axis=0) if motors is None else
               np.array([m.pack(n, settings.rate, int(settings.substeps)) for m in motors]))
         rows = np.empty((size, samples // settings.output_every + 1, width))
-        noise_p = np.array([x.pack() for x in noises])
-        if sensing:
-            noise_p = np.array([np.concatenate([p, sensors.pack(n, settings.period, x.q_std)])
-                                for p, x in zip(noise_p, noises)])
+        noise_p = np.array([measurement_pack(x, sensors if sensing else None, n, settings.period)
+                            for x in noises])
         common = (t_final, settings.period, int(settings.substeps), int(settings.output_every),
                   settings.q_max, settings.dq_max)
         if size == 1:

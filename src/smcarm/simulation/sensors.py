@@ -24,9 +24,9 @@ torque arrives (the scenario's ``[sensors]`` table; every piece off by default).
 Order at each sample: true state → measurement noise → quantiser → estimator →
 controller → delay line → estimator prediction with the applied torque.
 
-The compiled pieces take the measurement pack (`MeasurementNoise.pack` followed by
-`Sensors.pack`, one vector, so the sampled loop's signature is unchanged) and a
-state of `work_size_k` entries that the run allocates after the loop's scratch.
+The compiled pieces take the measurement pack (`measurement_pack`: `MeasurementNoise.pack`
+followed by `Sensors.pack`, laid out by `NOISE_PACK` and `CHAIN`) and a state of
+`work_size_k` entries; `smcarm.simulation.sample.sample` runs them at each sample.
 """
 
 from __future__ import annotations
@@ -39,13 +39,18 @@ import numpy as np
 from smcarm import _validate as v
 from smcarm._jit import kernel
 from smcarm.simulation import estimators as est
+from smcarm.simulation.settings import NOISE_PACK
 
 VELOCITY = ("exact", "difference", "ekf")
 SIDES = ("joint", "motor")
 
-# the pack after MeasurementNoise's 3 entries
-BASE = 3
-ACTIVE, N, DELAY, JITTER, SEED, EST_SIZE, STEPS = (BASE + i for i in range(7))
+#: The measurement pack: the noise's entries (`NOISE_PACK`), then the chain's head
+#: (`CHAIN`), then the quantisation step of each joint (n) and the estimator's pack
+#: (`estimator_size` entries); the head and what follows are absent when the chain is off.
+CHAIN = ("active", "n", "delay", "jitter", "seed", "estimator_size")
+Q_STD, DQ_STD, NOISE_SEED = (NOISE_PACK.index(name) for name in ("q_std", "dq_std", "seed"))
+ACTIVE, N, DELAY, JITTER, SEED, EST_SIZE = range(len(NOISE_PACK), len(NOISE_PACK) + len(CHAIN))
+STEPS = len(NOISE_PACK) + len(CHAIN)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -147,8 +152,23 @@ class Sensors:
         self.check(period)
         e = self.estimator(n, q_std)
         ep = e.pack(n, period) if e is not None else np.empty(0)
-        return np.concatenate([[1.0, n, self.delay, self.jitter, self.seed, ep.size],
-                               self.steps(n), ep])
+        return chain_pack(n, self.steps(n), ep, delay=self.delay, jitter=self.jitter,
+                          seed=self.seed)
+
+
+def chain_pack(n: int, steps, ep: np.ndarray, *, delay: int = 0, jitter: float = 0.0,
+               seed: int = 0) -> np.ndarray:
+    """The chain's part of the measurement pack (`CHAIN`, the steps, the estimator's
+    pack ``ep``)."""
+    head = dict(active=1.0, n=n, delay=delay, jitter=jitter, seed=seed, estimator_size=ep.size)
+    return np.concatenate([[float(head[name]) for name in CHAIN], steps, ep])
+
+
+def measurement_pack(noise, sensors: Sensors | None, n: int, period: float) -> np.ndarray:
+    """The measurement pack of a run: ``noise`` (a `MeasurementNoise`), then the chain
+    ``sensors`` (None: off)."""
+    chain = sensors.pack(n, period, noise.q_std) if sensors is not None else np.empty(0)
+    return np.concatenate([noise.pack(), chain])
 
 
 # -- kernels ----------------------------------------------------------------------------
@@ -156,7 +176,18 @@ class Sensors:
 
 @kernel(inline="always")
 def active(mp):
-    return mp.shape[0] > BASE and mp[ACTIVE] != 0.0
+    return mp.shape[0] > ACTIVE and mp[ACTIVE] != 0.0
+
+
+@kernel(inline="always")
+def noisy(mp):
+    return mp[Q_STD] > 0.0 or mp[DQ_STD] > 0.0
+
+
+@kernel(inline="always")
+def estimates(mp):
+    """Whether the chain estimates the velocities (the measured dq is then unused)."""
+    return active(mp) and mp[EST_SIZE] > 0.0
 
 
 @kernel(inline="always")
@@ -192,13 +223,15 @@ def _views(mp, sw):
 
 
 @kernel
-def start(mp, sw):
+def start(mp, sw, q0):
+    """Reset the chain's state; its estimator starts from the angles ``q0`` (n), or,
+    when ``q0`` is empty, from the first measurement."""
     n, d, line, k, y, es = _views(mp, sw)
     for i in range(sw.shape[0]):
         sw[i] = 0.0
     ep = _estimator_pack(mp)
     if ep.shape[0] > 0:
-        est.start(ep, es, y[0:0])
+        est.start(ep, es, q0)
 
 
 @kernel

@@ -92,6 +92,10 @@ class Sampled:
         return {"mode": self.mode, **{f.name: getattr(self, f.name) for f in fields(self)}}
 
 
+#: What `MeasurementNoise.pack` holds, in order.
+NOISE_PACK = ("q_std", "dq_std", "seed")
+
+
 @dataclass(frozen=True, kw_only=True)
 class MeasurementNoise:
     """White Gaussian noise on the q (rad) and dq (rad/s) the controller measures,
@@ -111,4 +115,6 @@ class MeasurementNoise:
         return self.q_std > 0 or self.dq_std > 0
 
     def pack(self):
-        return [float(self.q_std), float(self.dq_std), float(self.seed)]
+        """The entries `NOISE_PACK` names, in its order (the head of the measurement pack,
+        `smcarm.simulation.sensors.measurement_pack`)."""
+        return [float(getattr(self, name)) for name in NOISE_PACK]
