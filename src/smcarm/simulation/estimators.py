@@ -61,6 +61,7 @@ from smcarm import _validate as v
 from smcarm._jit import kernel
 from smcarm.control.base import model_of
 from smcarm.model import arm_dynamics
+from smcarm.simulation import rk
 from smcarm.simulation.tableaux import RK4
 
 NONE, DIFFERENCE, EKF_KIND = 0, 1, 2
@@ -390,6 +391,18 @@ def _acceleration(mp, q, dq, tau, d, with_d, out, tq, aw):
     arm_dynamics.forward_dynamics(mp, q, dq, tq, out, aw)
 
 
+@kernel(inline="always")
+def _model(ctx, t, t_ref, xs, k, b):
+    """The right-hand side of the mean's RK4 step (`smcarm.simulation.rk.stages`' f):
+    k = (dq, ddq) at xs = (q, dq) with tau (and d, with_d) held."""
+    mp, tau, d, with_d, tq, aw = ctx
+    n = tau.shape[0]
+    for j in range(n):
+        k[j] = xs[n + j]
+    _acceleration(mp, xs[0:n], xs[n:2 * n], tau, d, with_d, k[n:2 * n], tq, aw)
+    return t_ref
+
+
 @kernel
 def _ekf_predict(ep, es, mp, tau):
     n, m, x, P, F, T1, X, S, Ks, xs, a0, a1, tq, dv, aw = _ekf_views(ep, es)
@@ -423,27 +436,7 @@ def _ekf_predict(ep, es, mp, tau):
             for j in range(n):
                 F[(n + j) * m + 2 * n + c] = T * (a1[j] - a0[j])
     # the mean: one RK4 step of (q, dq) with tau and d held
-    ns = _B.shape[0]
-    mm = 2 * n
-    for s in range(ns):
-        if s == 0:
-            for i in range(mm):
-                xs[i] = x[i]
-        else:
-            for i in range(mm):
-                a = 0.0
-                for r in range(s):
-                    a += _A[s, r] * Ks[r * mm + i]
-                xs[i] = x[i] + T * a
-        ks = Ks[s * mm:(s + 1) * mm]
-        for j in range(n):
-            ks[j] = xs[n + j]
-        _acceleration(mp, xs[0:n], xs[n:mm], tau, d, with_d, ks[n:mm], tq, aw)
-    for i in range(mm):
-        a = 0.0
-        for s in range(ns):
-            a += _B[s] * Ks[s * mm + i]
-        x[i] += T * a
+    rk.step(_model, (mp, tau, d, with_d, tq, aw), _C, _A, _B, 0.0, T, T, x, 2 * n, Ks, xs, 0.0)
     # P <- F P F^T + Q
     for r in range(m):
         for c in range(m):

@@ -38,9 +38,10 @@ from smcarm.model import arm_dynamics
 from smcarm.model import dynamics as two_link
 from smcarm.model.disturbance import joint_disturbance
 from smcarm.model.friction import friction_torque, joint_friction
-from smcarm.simulation import drive, sensors
+from smcarm.simulation import drive, rk, sensors
+from smcarm.simulation.rk import stage_time
 from smcarm.simulation.sample import advance, reference_at, sample, seed
-from smcarm.simulation.layout import NQ, NS, QUAD, SIGNALS, row_layout, row_size, state_layout, state_size  # noqa: F401
+from smcarm.simulation.layout import NQ, NS, QUAD, SIGNALS, row_layout, row_size, starts, state_layout, state_size  # noqa: F401
 
 STATS = ("status", "t_status", "joint", "steps", "rejected", "evaluations", "h_min", "t_h_min",
          "collapsed_steps", "t_first_collapse", "stiff_component", "rows")
@@ -51,6 +52,18 @@ STATS = ("status", "t_status", "joint", "steps", "rejected", "evaluations", "h_m
 OK, DIVERGED, STEP_BUDGET, STEP_TOO_SMALL, BAD_CONTROLLER = 0, 1, 2, 3, 4
 
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0  # scipy's RK45 step control
+
+#: The sampled loop's motor scratch, n entries per unit: the motors' torque at the
+#: joints, the net joint torque, the supply and copper integrands, and the RK state
+#: (q, dq, currents) of `held_step_motors`.
+MOTOR_WORK = (("motor_torque", 1), ("joint_torque", 1), ("energy_rates", 2), ("state", 3))
+W_EM, W_TQ, W_EACC, W_STATE, MOTOR_WORK_SIZE = starts(MOTOR_WORK)
+
+
+@kernel(inline="always")
+def _motor_work(dw, n):
+    return (dw[W_EM * n:W_TQ * n], dw[W_TQ * n:W_EACC * n], dw[W_EACC * n:W_STATE * n],
+            dw[W_STATE * n:MOTOR_WORK_SIZE * n])
 
 
 @kernel(inline="always")
@@ -105,13 +118,6 @@ def add_integrands(t, q, dq, ref, tau, b, acc):
 
 
 @kernel(inline="always")
-def stage_time(c, t, t_end, h):
-    """t + c h, and exactly t_end for c = 1: a step's last stage then falls on the
-    next step's first time, and the reference computed there is reused."""
-    return t_end if c == 1.0 else t + c * h
-
-
-@kernel(inline="always")
 def rhs(t, x, dx, n, nc, pp, fp, dp, code, cp, sw):
     """dx = d/dt of the whole closed loop at x (controller in the loop, continuous
     mode); the reference at t must be in the scratch ``sw`` already. Returns False
@@ -134,6 +140,21 @@ def rhs(t, x, dx, n, nc, pp, fp, dp, code, cp, sw):
 
 
 @kernel(inline="always")
+def held_plant(ctx, t, t_ref, xs, k, b):
+    """The right-hand side of `held_step` (`rk.stages`' f): k = (dq, ddq) at
+    xs = (q, dq) under the held torque, and b × the index integrands into ``acc``."""
+    tau, mp, fp, dp, rp, ref, net, acc, aw = ctx
+    n = tau.shape[0]
+    t_ref = reference_at(rp, t, t_ref, ref)
+    q, v = xs[0:n], xs[n:2 * n]
+    for j in range(n):
+        k[j] = v[j]
+    plant_acceleration(t, q, v, tau, mp, fp, dp, k[n:2 * n], net, aw)
+    add_integrands(t, q, v, ref, tau, b, acc)
+    return t_ref
+
+
+@kernel(inline="always")
 def held_step(t, t_end, t_ref, x, h, n, nc, C, A, B, tau, pp, fp, dp, rp, K, xs, ref, net,
               acc, aw):
     """One explicit RK step of length h of the plant with the torque held (sampled
@@ -142,34 +163,11 @@ def held_step(t, t_end, t_ref, x, h, n, nc, C, A, B, tau, pp, fp, dp, rp, K, xs,
     reference at ``t_ref``; returns the time of the reference it holds after. The
     plant is the one in force at the step's start (a payload event on the step grid
     changes the plant between steps)."""
-    m = 2 * n
-    ns = B.shape[0]
     mp = arm_dynamics.plant_at(pp, t)
     for i in range(NQ * n):
         acc[i] = 0.0
-    for s in range(ns):
-        ts = stage_time(C[s], t, t_end, h)
-        t_ref = reference_at(rp, ts, t_ref, ref)
-        if s == 0:
-            for i in range(m):
-                xs[i] = x[i]
-        else:
-            for i in range(m):
-                a = 0.0
-                for j in range(s):
-                    a += A[s, j] * K[j * m + i]
-                xs[i] = x[i] + h * a
-        q, v = xs[0:n], xs[n:m]
-        k = K[s * m:(s + 1) * m]
-        for j in range(n):
-            k[j] = v[j]
-        plant_acceleration(ts, q, v, tau, mp, fp, dp, k[n:m], net, aw)
-        add_integrands(ts, q, v, ref, tau, B[s], acc)
-    for i in range(m):
-        a = 0.0
-        for j in range(ns):
-            a += B[j] * K[j * m + i]
-        x[i] += h * a
+    t_ref = rk.step(held_plant, (tau, mp, fp, dp, rp, ref, net, acc, aw), C, A, B, t, t_end, h,
+                    x, 2 * n, K, xs, t_ref)
     oi = 2 * n + nc
     for i in range(NQ * n):
         x[oi + i] += h * acc[i]
@@ -177,47 +175,47 @@ def held_step(t, t_end, t_ref, x, h, n, nc, C, A, B, tau, pp, fp, dp, rp, K, xs,
 
 
 @kernel(inline="always")
+def held_motors(ctx, t, t_ref, xs, k, b):
+    """The right-hand side of `held_step_motors`: k = (dq, ddq, di/dt) at
+    xs = (q, dq, armature currents) under the drive's held voltage; b × the index
+    integrands into ``acc``, × the supply and copper integrands into ``eacc``."""
+    dv, ds, mp, fp, dp, rp, ref, net, acc, aw, em, tq, eacc = ctx
+    n = net.shape[0]
+    t_ref = reference_at(rp, t, t_ref, ref)
+    q, v, cur = xs[0:n], xs[n:2 * n], xs[2 * n:3 * n]
+    for j in range(n):
+        k[j] = v[j]
+    drive.joint_torques(dv, cur, v, em, tq)
+    plant_acceleration(t, q, v, tq, mp, fp, dp, k[n:2 * n], net, aw)
+    drive.add_stage(dv, ds, cur, v, k[2 * n:3 * n], b, eacc)
+    add_integrands(t, q, v, ref, em, b, acc)
+    return t_ref
+
+
+@kernel(inline="always")
 def held_step_motors(t, t_end, t_ref, x, ds, h, n, nc, C, A, B, dv, pp, fp, dp, rp, K, xs,
                      ref, net, acc, aw, dw):
     """`held_step` with a motor on every joint (`smcarm.simulation.drive`; ``ds`` the
-    drive's part of the state): the stages cover q, dq and the armature currents (3n),
-    the drive's voltage held; the energy integrand is the motors' torque at the
-    joints, and the supply and copper integrals are summed beside the indices.
-    ``dw``: scratch of 4n."""
-    m = 3 * n
+    drive's part of the state): the stages cover q, dq and the armature currents (3n,
+    gathered into the scratch ``dw``'s `MOTOR_WORK` "state"), the drive's voltage held;
+    the energy integrand is the motors' torque at the joints, and the supply and
+    copper integrals are summed beside the indices."""
     mp = arm_dynamics.plant_at(pp, t)
-    ns = B.shape[0]
     cur0 = drive.I_CUR * n
-    em, tq, eacc = dw[0:n], dw[n:2 * n], dw[2 * n:4 * n]
+    em, tq, eacc, y = _motor_work(dw, n)
     for i in range(NQ * n):
         acc[i] = 0.0
     for i in range(2 * n):
         eacc[i] = 0.0
-    for s in range(ns):
-        ts = stage_time(C[s], t, t_end, h)
-        t_ref = reference_at(rp, ts, t_ref, ref)
-        for i in range(m):
-            a = 0.0
-            for j in range(s):
-                a += A[s, j] * K[j * m + i]
-            base = x[i] if i < 2 * n else ds[cur0 + i - 2 * n]
-            xs[i] = base if s == 0 else base + h * a
-        q, v, cur = xs[0:n], xs[n:2 * n], xs[2 * n:m]
-        k = K[s * m:(s + 1) * m]
-        for j in range(n):
-            k[j] = v[j]
-        drive.joint_torques(dv, cur, v, em, tq)
-        plant_acceleration(ts, q, v, tq, mp, fp, dp, k[n:2 * n], net, aw)
-        drive.add_stage(dv, ds, cur, v, k[2 * n:m], B[s], eacc)
-        add_integrands(ts, q, v, ref, em, B[s], acc)
-    for i in range(m):
-        a = 0.0
-        for j in range(ns):
-            a += B[j] * K[j * m + i]
-        if i < 2 * n:
-            x[i] += h * a
-        else:
-            ds[cur0 + i - 2 * n] += h * a
+        y[i] = x[i]
+    for i in range(n):
+        y[2 * n + i] = ds[cur0 + i]
+    t_ref = rk.step(held_motors, (dv, ds, mp, fp, dp, rp, ref, net, acc, aw, em, tq, eacc), C, A,
+                    B, t, t_end, h, y, 3 * n, K, xs, t_ref)
+    for i in range(2 * n):
+        x[i] = y[i]
+    for i in range(n):
+        ds[cur0 + i] = y[2 * n + i]
     oi = 2 * n + nc
     for i in range(NQ * n):
         x[oi + i] += h * acc[i]
@@ -245,7 +243,11 @@ def two_link_stage(t, t_ref, q1, q2, v1, v2, tau, pp, fp, dp, rp, ref, b, acc):
 def held_step_two_link(t, t_end, t_ref, x, h, nc, C, A, B, tau, pp, fp, dp, rp, ref, acc):
     """`held_step` for the two-link closed form and a 4-stage tableau, with the stage
     derivatives in registers instead of memory: the same operations in the same order,
-    so the same numbers (tested), in about half the time."""
+    so the same numbers (tested: `run.TWO_LINK_FAST_PATH` off runs the generic step).
+    The one specialisation of the RK stage loop (`smcarm.simulation.rk`), kept for
+    speed: a whole 10-s sampled run of the `physical` scenario at 1 kHz takes 16-25 %
+    longer through the generic `held_step` (4.1 against 5.1 ms for SMC, 5.5 against
+    6.6 ms for AF-STSMC)."""
     q1, q2, v1, v2 = x[0], x[1], x[2], x[3]
     for i in range(NQ * 2):
         acc[i] = 0.0
@@ -315,18 +317,13 @@ def check_state(x, n, nc, q_max, dq_max):
 
 
 @kernel(inline="always")
-def combine(w, count, K, size, lo, hi, out):
-    """out[i] = sum_{j < count} w[j] K[j*size + i] for lo <= i < hi: a stage sum, added
-    in the order of j for each i; looped j-outer over contiguous views, which the
-    compiler vectorises."""
-    dst = out[lo:hi]
-    for i in range(dst.shape[0]):
-        dst[i] = 0.0
-    for j in range(count):
-        wj = w[j]
-        src = K[j * size + lo:j * size + hi]
-        for i in range(dst.shape[0]):
-            dst[i] += wj * src[i]
+def closed_loop(ctx, t, t_ref, xs, k, b):
+    """The right-hand side of the adaptive solver's stages (`rk.stages`' f): the
+    reference at t, then `rhs`."""
+    n, nc, pp, fp, dp, code, cp, rp, sw = ctx
+    t_ref = reference_at(rp, t, t_ref, sw[0:3 * n])
+    rhs(t, xs, k, n, nc, pp, fp, dp, code, cp, sw)
+    return t_ref
 
 
 @kernel
@@ -335,23 +332,6 @@ def _norm(v, m):
     for i in range(m):
         acc += v[i] * v[i]
     return math.sqrt(acc / m)
-
-
-@kernel
-def rk_stages(A, C, t, t_end, t_ref, x, h, K, xs, size, m, n, nc, pp, fp, dp, code, cp, rp, sw):
-    """Fill stages 1 .. len(C)-1 of the flat ``K`` given stage 0 = f(t, x): the generic
-    explicit RK step of length h ending at t_end (see `stage_time`). Only the first
-    m entries (plant and controller) feed the right-hand side; the integrals are
-    combined at the end. Returns the time of the reference in the scratch."""
-    ref = sw[0:3 * n]
-    for s in range(1, C.shape[0]):
-        ts = stage_time(C[s], t, t_end, h)
-        t_ref = reference_at(rp, ts, t_ref, ref)
-        combine(A[s], s, K, size, 0, m, xs)
-        for i in range(m):
-            xs[i] = x[i] + h * xs[i]
-        rhs(ts, xs, K[s * size:(s + 1) * size], n, nc, pp, fp, dp, code, cp, sw)
-    return t_ref
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -451,17 +431,15 @@ def continuous_loop(work, size, n, nc, t_eval, rtol, atol, max_step, first_step,
                 t_new = t_end
             hh = t_new - t
             t_ref = reference_at(rp, t, t_ref, ref)
-            t_ref = rk_stages(A, C, t, t + hh, t_ref, x, hh, K, xs, size, m, n, nc,
-                              pp, fp, dp, code, cp, rp, sw)
-            combine(B, ns, K, size, 0, size, xn)
-            for i in range(size):
-                xn[i] = x[i] + hh * xn[i]
+            t_ref = rk.stages(closed_loop, (n, nc, pp, fp, dp, code, cp, rp, sw), 1, C, A, B, t,
+                              t + hh, hh, x, m, size, K, xs, t_ref)
+            rk.advance(B, K, size, size, hh, x, xn, xn)
             t_ref = reference_at(rp, t_new, t_ref, ref)
             rhs(t_new, xn, K[ns * size:(ns + 1) * size], n, nc, pp, fp, dp, code, cp, sw)
             evals += ns
             worst = 0
             wmax = -1.0
-            combine(E, ns + 1, K, size, 0, m, scaled)
+            rk.combine(E, ns + 1, K, size, 0, m, scaled)
             for i in range(m):
                 scaled[i] = hh * scaled[i] / (atol + max(abs(x[i]), abs(xn[i])) * rtol)
                 if abs(scaled[i]) > wmax:
@@ -487,7 +465,7 @@ def continuous_loop(work, size, n, nc, t_eval, rtol, atol, max_step, first_step,
                             a += P[j, c] * pw
                             pw *= theta
                         weights[j] = a
-                    combine(weights, ns + 1, K, size, 0, size, xs)
+                    rk.combine(weights, ns + 1, K, size, 0, size, xs)
                     for i in range(size):
                         xs[i] = x[i] + hh * xs[i]
                     t_ref = reference_at(rp, t_eval[k_out], t_ref, ref)
@@ -552,7 +530,7 @@ def run_sampled(x0, n, nc, t_end, period, substeps, output_every, q_max, dq_max,
     size = x0.shape[0]
     m = 3 * n if drive.active(dv) else 2 * n
     work = np.zeros(size + (B.shape[0] + 1) * m + scratch_size_k(n, nc)
-                    + sensors.work_size_k(noise) + 4 * n)
+                    + sensors.work_size_k(noise) + MOTOR_WORK_SIZE * n)
     work[:size] = x0
     sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max, dq_max,
                  pp, fp, dp, code, cp, rp, noise, dv, C, A, B, two_link_fast, out, stats)
@@ -573,7 +551,7 @@ def sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max
     K = work[size + m:size + m + ns * m]
     sw = work[size + m + ns * m:]
     ref, u, mq, mdq, net, dz, acc, cw, aw = _scratch(sw, n, nc)
-    dw = work[work.shape[0] - 4 * n:]
+    dw = work[work.shape[0] - MOTOR_WORK_SIZE * n:]
     ds = x[2 * n + nc + NQ * n:]
     ticks = int(dv[drive.TICKS]) if motors else 1
     per_tick = substeps // ticks

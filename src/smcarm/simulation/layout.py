@@ -58,3 +58,13 @@ def extra_layout(n: int, nc: int, sensing: bool = False, motors: bool = False) -
     names = (SENSOR_SIGNALS if sensing else ()) + (MOTOR_SIGNALS if motors else ())
     at = row_size(n, nc)
     return {name: slice(at + k * n, at + (k + 1) * n) for k, name in enumerate(names)}
+
+
+def starts(blocks) -> tuple[int, ...]:
+    """The start of each block of ``blocks`` ((name, size) pairs, in order), then the
+    total size: the offsets of a packed array from its one declaration."""
+    out, at = [], 0
+    for _, size in blocks:
+        out.append(at)
+        at += size
+    return (*out, at)
