@@ -354,6 +354,84 @@ def scratch_size_k(n, nc):
     return 9 * n + max(nc, 1) + NQ * n + 4 * n + n * n + 2 * arm_dynamics.work_size_k(n)
 
 
+@kernel(inline="always")
+def initial_step(loop, t, t_end, x, K, xs, scaled, m, size, rtol, atol, max_step, first_step,
+                 t_ref):
+    """The first step's length, as scipy's ``select_initial_step`` (error order 4), from
+    x and its derivative K[0:size] (``first_step`` > 0: that one); ``loop`` is
+    `closed_loop`'s context. Returns (h, t_ref, evaluations made)."""
+    if first_step > 0.0:
+        return first_step, t_ref, 0
+    for i in range(m):
+        scaled[i] = x[i] / (atol + abs(x[i]) * rtol)
+    d0 = _norm(scaled, m)
+    for i in range(m):
+        scaled[i] = K[i] / (atol + abs(x[i]) * rtol)
+    d1 = _norm(scaled, m)
+    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+    h0 = min(h0, t_end - t)
+    for i in range(size):
+        xs[i] = x[i] + h0 * K[i]
+    t_ref = closed_loop(loop, t + h0, t_ref, xs, K[size:2 * size], 0.0)
+    for i in range(m):
+        scaled[i] = (K[size + i] - K[i]) / (atol + abs(x[i]) * rtol)
+    d2 = _norm(scaled, m) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** 0.2
+    return min(100.0 * h0, h1, t_end - t, max_step), t_ref, 1
+
+
+@kernel(inline="always")
+def attempt(loop, C, A, B, E, t, t_new, hh, x, xn, K, xs, scaled, m, size, rtol, atol, t_ref):
+    """One try of the step from t to t_new = t + hh (scipy's ``_step_impl`` up to its
+    error): the stages (stage 0, K[0:size], is f at (t, x) already), the new state
+    ``xn``, its derivative as the last stage (first same as last), and the error
+    scaled by atol + rtol max(|x|, |xn|) per entry under control (the first m).
+    Returns (its RMS norm, the entry of the largest, t_ref)."""
+    n, nc, pp, fp, dp, code, cp, rp, sw = loop
+    ns = B.shape[0]
+    t_ref = reference_at(rp, t, t_ref, sw[0:3 * n])
+    t_ref = rk.stages(closed_loop, loop, 1, C, A, B, t, t + hh, hh, x, m, size, K, xs, t_ref)
+    rk.advance(B, K, size, size, hh, x, xn, xn)
+    t_ref = closed_loop(loop, t_new, t_ref, xn, K[ns * size:(ns + 1) * size], 0.0)
+    worst = 0
+    wmax = -1.0
+    rk.combine(E, ns + 1, K, size, 0, m, scaled)
+    for i in range(m):
+        scaled[i] = hh * scaled[i] / (atol + max(abs(x[i]), abs(xn[i])) * rtol)
+        if abs(scaled[i]) > wmax:
+            wmax = abs(scaled[i])
+            worst = i
+    return _norm(scaled, m), worst, t_ref
+
+
+@kernel(inline="always")
+def dense_output(loop, out, k_out, t_eval, t, t_new, hh, x, K, xs, weights, P, size, t_ref):
+    """Rows k_out, ... at every output time in (t, t_new] of the accepted step from x:
+    x(t + theta hh) = x + hh sum_j b_j(theta) K_j, b_j = sum_c P[j, c] theta^(c+1)
+    (scipy's ``RkDenseOutput``). Returns (the next row, t_ref)."""
+    n, nc, pp, fp, dp, code, cp, rp, sw = loop
+    count = weights.shape[0]
+    while k_out < t_eval.shape[0] and t_eval[k_out] <= t_new:
+        theta = (t_eval[k_out] - t) / hh
+        for j in range(count):
+            a = 0.0
+            pw = theta
+            for c in range(P.shape[1]):
+                a += P[j, c] * pw
+                pw *= theta
+            weights[j] = a
+        rk.combine(weights, count, K, size, 0, size, xs)
+        for i in range(size):
+            xs[i] = x[i] + hh * xs[i]
+        t_ref = reference_at(rp, t_eval[k_out], t_ref, sw[0:3 * n])
+        _record_at(out, k_out, t_eval[k_out], xs, n, nc, code, cp, sw[0:3 * n], sw, fp)
+        k_out += 1
+    return k_out, t_ref
+
+
 @kernel(nogil=True)
 def continuous_loop(work, size, n, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
                     q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
@@ -383,31 +461,10 @@ def continuous_loop(work, size, n, nc, t_eval, rtol, atol, max_step, first_step,
     evals = 1
     _record_at(out, 0, t, x, n, nc, code, cp, ref, sw, fp)
     k_out = 1
-    # initial step as scipy's select_initial_step (error order 4)
-    if first_step > 0.0:
-        h = first_step
-    else:
-        for i in range(m):
-            scaled[i] = x[i] / (atol + abs(x[i]) * rtol)
-        d0 = _norm(scaled, m)
-        for i in range(m):
-            scaled[i] = K[i] / (atol + abs(x[i]) * rtol)
-        d1 = _norm(scaled, m)
-        h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
-        h0 = min(h0, t_end - t)
-        for i in range(size):
-            xs[i] = x[i] + h0 * K[i]
-        t_ref = reference_at(rp, t + h0, t_ref, ref)
-        rhs(t + h0, xs, K[size:2 * size], n, nc, pp, fp, dp, code, cp, sw)
-        evals += 1
-        for i in range(m):
-            scaled[i] = (K[size + i] - K[i]) / (atol + abs(x[i]) * rtol)
-        d2 = _norm(scaled, m) / h0
-        if d1 <= 1e-15 and d2 <= 1e-15:
-            h1 = max(1e-6, h0 * 1e-3)
-        else:
-            h1 = (0.01 / max(d1, d2)) ** 0.2
-        h = min(100.0 * h0, h1, t_end - t, max_step)
+    loop = (n, nc, pp, fp, dp, code, cp, rp, sw)  # `closed_loop`'s context
+    h, t_ref, first_evals = initial_step(loop, t, t_end, x, K, xs, scaled, m, size, rtol, atol,
+                                         max_step, first_step, t_ref)
+    evals += first_evals
     status = OK
     steps = 0
     rejected = 0
@@ -430,22 +487,9 @@ def continuous_loop(work, size, n, nc, t_eval, rtol, atol, max_step, first_step,
             if t_new > t_end:
                 t_new = t_end
             hh = t_new - t
-            t_ref = reference_at(rp, t, t_ref, ref)
-            t_ref = rk.stages(closed_loop, (n, nc, pp, fp, dp, code, cp, rp, sw), 1, C, A, B, t,
-                              t + hh, hh, x, m, size, K, xs, t_ref)
-            rk.advance(B, K, size, size, hh, x, xn, xn)
-            t_ref = reference_at(rp, t_new, t_ref, ref)
-            rhs(t_new, xn, K[ns * size:(ns + 1) * size], n, nc, pp, fp, dp, code, cp, sw)
+            err, worst, t_ref = attempt(loop, C, A, B, E, t, t_new, hh, x, xn, K, xs, scaled, m,
+                                        size, rtol, atol, t_ref)
             evals += ns
-            worst = 0
-            wmax = -1.0
-            rk.combine(E, ns + 1, K, size, 0, m, scaled)
-            for i in range(m):
-                scaled[i] = hh * scaled[i] / (atol + max(abs(x[i]), abs(xn[i])) * rtol)
-                if abs(scaled[i]) > wmax:
-                    wmax = abs(scaled[i])
-                    worst = i
-            err = _norm(scaled, m)
             if err < 1.0:
                 if err == 0.0:
                     factor = MAX_FACTOR
@@ -454,23 +498,8 @@ def continuous_loop(work, size, n, nc, t_eval, rtol, atol, max_step, first_step,
                 if step_rejected:
                     factor = min(1.0, factor)
                 accepted = True
-                # dense output at every output time in (t, t_new]
-                while k_out < t_eval.shape[0] and t_eval[k_out] <= t_new:
-                    # x(t + theta h) = x + h sum_j b_j(theta) K_j, b_j = sum_c P[j, c] theta^(c+1)
-                    theta = (t_eval[k_out] - t) / hh
-                    for j in range(ns + 1):
-                        a = 0.0
-                        pw = theta
-                        for c in range(P.shape[1]):
-                            a += P[j, c] * pw
-                            pw *= theta
-                        weights[j] = a
-                    rk.combine(weights, ns + 1, K, size, 0, size, xs)
-                    for i in range(size):
-                        xs[i] = x[i] + hh * xs[i]
-                    t_ref = reference_at(rp, t_eval[k_out], t_ref, ref)
-                    _record_at(out, k_out, t_eval[k_out], xs, n, nc, code, cp, ref, sw, fp)
-                    k_out += 1
+                k_out, t_ref = dense_output(loop, out, k_out, t_eval, t, t_new, hh, x, K, xs, weights,
+                                            P, size, t_ref)
                 if hh < stats[S_H_MIN] and t_new < t_end:
                     stats[S_H_MIN] = hh
                     stats[S_T_H_MIN] = t
