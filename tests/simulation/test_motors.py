@@ -231,11 +231,9 @@ def test_a_controller_without_a_model_knows_the_rotors(monkeypatch):
     captured = {}
     real = kernel.run_sampled
 
-    def spy(x0, n, nc, t_end, period, substeps, output_every, q_max, dq_max, pp, fp, dp, code,
-            cp, *rest):
-        captured["pp"], captured["cp"] = pp.copy(), cp.copy()
-        return real(x0, n, nc, t_end, period, substeps, output_every, q_max, dq_max, pp, fp, dp,
-                    code, cp, *rest)
+    def spy(x0, dims, setting, plant, control, *rest):
+        captured["pp"], captured["cp"] = plant[0].copy(), control[1].copy()
+        return real(x0, dims, setting, plant, control, *rest)
     monkeypatch.setattr(kernel, "run_sampled", spy)
     smcarm.simulate(arm, _pushing_pid(), motors=motors, t_final=0.01)
     plant = motors.with_rotors(arm)

@@ -53,6 +53,21 @@ OK, DIVERGED, STEP_BUDGET, STEP_TOO_SMALL, BAD_CONTROLLER = 0, 1, 2, 3, 4
 
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0  # scipy's RK45 step control
 
+#: The packs the run entry points take (`run_continuous`, `run_sampled`, their batches),
+#: each a tuple in the order named here: the adaptive solver's settings, the sampled
+#: loop's, the plant (the arm's model, friction, disturbance; the sampled loop adds the
+#: drive, `drive.OFF` for none), the controller (its code, gains, the reference; the
+#: sampled loop adds the measurement pack, `sensors.measurement_pack`) and the tableau.
+SOLVER = ("t_eval", "rtol", "atol", "max_step", "first_step", "max_steps", "q_max", "dq_max",
+          "collapse_h")
+SAMPLED = ("t_end", "period", "substeps", "output_every", "q_max", "dq_max", "two_link_fast")
+PLANT = ("pp", "fp", "dp")
+SAMPLED_PLANT = PLANT + ("dv",)
+CONTROL = ("code", "cp", "rp")
+SAMPLED_CONTROL = CONTROL + ("noise",)
+TABLEAU = ("C", "A", "B", "E", "P")
+FIXED_TABLEAU = ("C", "A", "B")
+
 #: The sampled loop's motor scratch, n entries per unit: the motors' torque at the
 #: joints, the net joint torque, the supply and copper integrands, and the RK state
 #: (q, dq, currents) of `held_step_motors`.
@@ -335,17 +350,16 @@ def _norm(v, m):
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def run_continuous(x0, n, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
-                   q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
-                   out, stats):
-    """Adaptive Dormand–Prince 5(4) with scipy's RK45 step control and dense output."""
+def run_continuous(x0, dims, solver, plant, control, tableau, out, stats):
+    """Adaptive Dormand–Prince 5(4) with scipy's RK45 step control and dense output.
+    ``dims`` = (n, nc); the packs as `SOLVER`, `PLANT`, `CONTROL`, `TABLEAU` name them."""
+    n, nc = dims
+    B = tableau[2]
     size = x0.shape[0]
     work = np.zeros((B.shape[0] + 4) * size + 2 * n + nc + B.shape[0] + 1
                     + scratch_size_k(n, nc))
     work[:size] = x0
-    continuous_loop(work, size, n, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
-                    q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
-                    out, stats)
+    continuous_loop(work, size, dims, solver, plant, control, tableau, out, stats)
 
 
 @kernel
@@ -433,11 +447,14 @@ def dense_output(loop, out, k_out, t_eval, t, t_new, hh, x, K, xs, weights, P, s
 
 
 @kernel(nogil=True)
-def continuous_loop(work, size, n, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
-                    q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
-                    out, stats):
+def continuous_loop(work, size, dims, solver, plant, control, tableau, out, stats):
     """`run_continuous` on the preallocated ``work``: x (starting as x0), xs, xn,
     K (len(B) + 1 stages), scaled errors, dense-output weights, scratch."""
+    n, nc = dims
+    t_eval, rtol, atol, max_step, first_step, max_steps, q_max, dq_max, collapse_h = solver
+    pp, fp, dp = plant
+    code, cp, rp = control
+    C, A, B, E, P = tableau
     m = 2 * n + nc  # components under error control
     ns = B.shape[0]
     k = (ns + 4) * size
@@ -544,34 +561,42 @@ def _record_at(out, r, t, x, n, nc, code, cp, ref, sw, fp):
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def run_sampled(x0, n, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                pp, fp, dp, code, cp, rp, noise, dv, C, A, B, two_link_fast, out, stats):
+def run_sampled(x0, dims, setting, plant, control, tableau, out, stats):
     """Sampled-data loop: the controller runs every ``period`` with zero-order hold
     and advances its own state by forward Euler, as a discrete-time implementation
-    does; the plant is integrated between samples by ``substeps`` fixed RK steps.
+    does (one sample: `smcarm.simulation.sample.sample`); the plant is integrated
+    between samples by ``substeps`` fixed RK steps. ``dims`` = (n, nc); the packs as
+    `SAMPLED`, `SAMPLED_PLANT`, `SAMPLED_CONTROL`, `FIXED_TABLEAU` name them.
 
-    ``noise`` = (std of q, std of dq, seed): white Gaussian measurement noise on what
-    the controller sees, drawn from a generator seeded per run (so a run repeats
-    exactly, in a batch too: one run never changes thread). Entries after those three
-    configure the measurement chain (`smcarm.simulation.sensors`; its state follows
-    the scratch). ``dv``: the motors and their drive (`smcarm.simulation.drive`;
+    ``noise``, the measurement pack (`sensors.measurement_pack`): white Gaussian
+    measurement noise on what the controller sees, drawn from a generator seeded per
+    run (so a run repeats exactly, in a batch too: one run never changes thread),
+    then the measurement chain (`smcarm.simulation.sensors`; its state follows the
+    scratch). ``dv``: the motors and their drive (`smcarm.simulation.drive`;
     `drive.OFF` for none), whose state ends x0."""
+    n, nc = dims
+    dv = plant[3]
+    noise = control[3]
+    B = tableau[2]
     size = x0.shape[0]
     m = 3 * n if drive.active(dv) else 2 * n
     work = np.zeros(size + (B.shape[0] + 1) * m + scratch_size_k(n, nc)
                     + sensors.work_size_k(noise) + MOTOR_WORK_SIZE * n)
     work[:size] = x0
-    sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                 pp, fp, dp, code, cp, rp, noise, dv, C, A, B, two_link_fast, out, stats)
+    sampled_loop(work, size, dims, setting, plant, control, tableau, out, stats)
 
 
 @kernel(nogil=True)
-def sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                 pp, fp, dp, code, cp, rp, noise, dv, C, A, B, two_link_fast, out, stats):
+def sampled_loop(work, size, dims, setting, plant, control, tableau, out, stats):
     """`run_sampled` on the preallocated ``work``: x (starting as x0), xs, the plant's
     RK stages, scratch, the measurement chain's state, the drive's scratch. With
     ``two_link_fast`` a two-link closed-form arm with a 4-stage tableau takes
     `held_step_two_link` (the same numbers, faster)."""
+    n, nc = dims
+    t_end, period, substeps, output_every, q_max, dq_max, two_link_fast = setting
+    pp, fp, dp, dv = plant
+    code, cp, rp, noise = control
+    C, A, B = tableau
     ns = B.shape[0]
     motors = drive.active(dv)
     m = 3 * n if motors else 2 * n
@@ -664,21 +689,20 @@ def sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max
 
 
 @njit(cache=True, error_model="numpy", parallel=True, nogil=True)
-def batch_continuous(x0, n, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
-                     q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
-                     out, stats):
+def batch_continuous(x0, dims, solver, plant, control, tableau, out, stats):
     """`run_continuous` over the leading (batch) axis of every per-run array."""
+    pp, fp, dp = plant
+    code, cp, rp = control
     for b in prange(x0.shape[0]):
-        run_continuous(x0[b], n, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
-                       q_max, dq_max, collapse_h, pp[b], fp[b], dp[b], code, cp[b], rp[b],
-                       C, A, B, E, P, out[b], stats[b])
+        run_continuous(x0[b], dims, solver, (pp[b], fp[b], dp[b]), (code, cp[b], rp[b]),
+                       tableau, out[b], stats[b])
 
 
 @njit(cache=True, error_model="numpy", parallel=True, nogil=True)
-def batch_sampled(x0, n, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                  pp, fp, dp, code, cp, rp, noise, dv, C, A, B, two_link_fast, out, stats):
+def batch_sampled(x0, dims, setting, plant, control, tableau, out, stats):
     """`run_sampled` over the leading (batch) axis of every per-run array."""
+    pp, fp, dp, dv = plant
+    code, cp, rp, noise = control
     for b in prange(x0.shape[0]):
-        run_sampled(x0[b], n, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                    pp[b], fp[b], dp[b], code, cp[b], rp[b], noise[b], dv[b], C, A, B,
-                    two_link_fast, out[b], stats[b])
+        run_sampled(x0[b], dims, setting, (pp[b], fp[b], dp[b], dv[b]),
+                    (code, cp[b], rp[b], noise[b]), tableau, out[b], stats[b])

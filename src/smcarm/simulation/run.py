@@ -173,17 +173,17 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
         t_eval = np.arange(steps + 1) * (t_final / steps)  # np.linspace's values, faster
         t_eval[-1] = t_final
         rows = np.empty((size, steps + 1, width))  # the kernel fills what it returns
-        common = (t_eval, settings.rtol, settings.atol, settings.max_step,
-                  settings.first_step or 0.0, int(settings.max_steps), settings.q_max,
-                  settings.dq_max, settings.collapse_step)
-        tableau = (DP5.C, DP5.A, DP5.B, DP5.E, DP5.P)
+        solver = (t_eval, float(settings.rtol), float(settings.atol), float(settings.max_step),
+                  float(settings.first_step or 0.0), int(settings.max_steps),
+                  float(settings.q_max), float(settings.dq_max), float(settings.collapse_step))
+        tableau = (DP5.C, DP5.A, DP5.B, DP5.E, DP5.P)  # as k.SOLVER, k.TABLEAU name them
         if size == 1:
             # one run goes straight to the serial kernel: threads may run several at
             # once, and numba's default threading layer cannot nest parallel regions
-            k.run_continuous(X0[0], n, nc, *common, pp[0], fp[0], dp[0], code, cp[0], rp[0],
-                             *tableau, rows[0], stats[0])
+            k.run_continuous(X0[0], (n, nc), solver, (pp[0], fp[0], dp[0]), (code, cp[0], rp[0]),
+                             tableau, rows[0], stats[0])
         else:
-            k.batch_continuous(X0, n, nc, *common, pp, fp, dp, code, cp, rp, *tableau, rows,
+            k.batch_continuous(X0, (n, nc), solver, (pp, fp, dp), (code, cp, rp), tableau, rows,
                                stats)
     else:
         samples = int(round(t_final * settings.rate))
@@ -199,14 +199,16 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
         rows = np.empty((size, samples // settings.output_every + 1, width))
         noise_p = np.array([measurement_pack(x, sensors if sensing else None, n, settings.period)
                             for x in noises])
-        common = (t_final, settings.period, int(settings.substeps), int(settings.output_every),
-                  settings.q_max, settings.dq_max)
+        setting = (float(t_final), float(settings.period), int(settings.substeps),
+                   int(settings.output_every), float(settings.q_max), float(settings.dq_max),
+                   bool(TWO_LINK_FAST_PATH))  # as k.SAMPLED names them
+        tableau = (tab.C, tab.A, tab.B)
         if size == 1:
-            k.run_sampled(X0[0], n, nc, *common, pp[0], fp[0], dp[0], code, cp[0], rp[0],
-                          noise_p[0], dv[0], tab.C, tab.A, tab.B, TWO_LINK_FAST_PATH, rows[0], stats[0])
+            k.run_sampled(X0[0], (n, nc), setting, (pp[0], fp[0], dp[0], dv[0]),
+                          (code, cp[0], rp[0], noise_p[0]), tableau, rows[0], stats[0])
         else:
-            k.batch_sampled(X0, n, nc, *common, pp, fp, dp, code, cp, rp, noise_p, dv,
-                            tab.C, tab.A, tab.B, TWO_LINK_FAST_PATH, rows, stats)
+            k.batch_sampled(X0, (n, nc), setting, (pp, fp, dp, dv), (code, cp, rp, noise_p),
+                            tableau, rows, stats)
     described = {**settings.describe(), "t_final": t_final}
     results = []
     for b in range(size):
