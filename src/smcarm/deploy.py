@@ -39,6 +39,7 @@ from smcarm.model.arm import Arm
 from smcarm.simulation import drive
 from smcarm.simulation import estimators as est
 from smcarm.simulation import sensors as sensors_
+from smcarm.simulation.blocks import block, start
 from smcarm.simulation.sample import advance, sample, seed
 from smcarm.simulation.settings import MeasurementNoise
 
@@ -53,23 +54,22 @@ NO_DQ = ("dq is needed: this controller has no estimator; give dq, or estimate i
 #: (2n), the controller's scratch (`smcarm.control.base.work_size`), then the
 #: measurement chain's state with its estimator's (`smcarm.simulation.sensors.work_size_k`).
 BUFFER = ("ref", "u", "z", "dz", "q_hat", "dq_hat", "scratch", "chain")
+_CHAIN = BUFFER.index("chain")
+
+
+@kernel
+def buffer_sizes(n, nc, ws, chain):
+    """The size of each `BUFFER` block, in its order (``ws`` the controller's scratch,
+    ``chain`` the measurement chain's state)."""
+    return (3 * n, 3 * n, nc, max(nc, 1), n, n, ws, chain)
 
 
 @kernel(inline="always")
 def _views(buf, n, nc, ws):
-    ref = buf[0:3 * n]
-    u = buf[3 * n:6 * n]
-    k = 6 * n
-    z = buf[k:k + nc]
-    k += nc
-    dz = buf[k:k + max(nc, 1)]
-    k += max(nc, 1)
-    qh = buf[k:k + n]
-    dqh = buf[k + n:k + 2 * n]
-    k += 2 * n
-    w = buf[k:k + ws]
-    es = buf[k + ws:]
-    return ref, u, z, dz, qh, dqh, w, es
+    """The views of the buffer, in `BUFFER`'s order (the chain's state: the rest)."""
+    s = buffer_sizes(n, nc, ws, buf.shape[0] - start(buffer_sizes(n, nc, ws, 0), _CHAIN))
+    return (block(buf, s, 0), block(buf, s, 1), block(buf, s, 2), block(buf, s, 3),
+            block(buf, s, 4), block(buf, s, 5), block(buf, s, 6), block(buf, s, 7))
 
 
 #: `deploy_step` status codes.
@@ -98,8 +98,8 @@ def deploy_step(code, cp, rp, mp, buf, t, q, dq, period, n, nc, ws):
     for j in range(n):
         qh[j] = q[j]
         dqh[j] = dq[j]
-    known, _ = sample(code, cp, rp, mp, chain, drive.OFF, buf[0:0], t, math.nan, period, qh, dqh,
-                      ref, z, dz, u, w)
+    known, _ = sample((code, cp, rp, mp), chain, (drive.OFF, buf[0:0]), t, math.nan, period,
+                      (qh, dqh), (ref, z, dz, u, w))
     if not known:
         return UNKNOWN_CODE
     advance(z, dz, period)
@@ -110,7 +110,7 @@ def deploy_step(code, cp, rp, mp, buf, t, q, dq, period, n, nc, ws):
 def deploy_many(code, cp, rp, mp, buf, t, q, dq, period, n, nc, ws, out):
     """`deploy_step` for each row k of ``t`` (N), ``q`` (N, n), ``dq`` (N, n); the
     torques into ``out`` (N, n). Returns (samples done, status of the first failure)."""
-    u = buf[3 * n:6 * n]
+    u = _views(buf, n, nc, ws)[1]
     for k in range(t.shape[0]):
         status = deploy_step(code, cp, rp, mp, buf, t[k], q[k], dq[k], period, n, nc, ws)
         if status != OK:
@@ -202,8 +202,8 @@ class DiscreteController:
         else:
             self._mp = sensors_.measurement_pack(noise, sensors, n, self.period)
         self._estimates = self.estimator is not None
-        size = 8 * n + nc + max(nc, 1) + self._ws + int(sensors_.work_size_k(self._mp))
-        self._buf = np.zeros(size)
+        sizes = buffer_sizes(n, nc, self._ws, int(sensors_.work_size_k(self._mp)))
+        self._buf = np.zeros(sum(sizes))
         ref, u, z, dz, qh, dqh, w, chain_state = self._views()
         self._ref, self._z, self._chain = ref, z, chain_state
         self._qh, self._dqh = qh, dqh
@@ -215,16 +215,11 @@ class DiscreteController:
         self.reset()
 
     def _views(self):
-        n, nc, ws = self.n_joints, self._nc, self._ws
+        """The buffer's blocks (`BUFFER`)."""
+        sizes = buffer_sizes(self.n_joints, self._nc, self._ws, 0)[:-1]
+        ends = np.cumsum(sizes)
         b = self._buf
-        k = 6 * n
-        z = b[k:k + nc]
-        k += nc
-        dz = b[k:k + max(nc, 1)]
-        k += max(nc, 1)
-        qh, dqh = b[k:k + n], b[k + n:k + 2 * n]
-        k += 2 * n
-        return b[0:3 * n], b[3 * n:6 * n], z, dz, qh, dqh, b[k:k + ws], b[k + ws:]
+        return (*(b[e - s:e] for s, e in zip(sizes, ends)), b[ends[-1]:])
 
     # -- the loop -------------------------------------------------------------------------
 

@@ -436,7 +436,7 @@ def _ekf_predict(ep, es, mp, tau):
             for j in range(n):
                 F[(n + j) * m + 2 * n + c] = T * (a1[j] - a0[j])
     # the mean: one RK4 step of (q, dq) with tau and d held
-    rk.step(_model, (mp, tau, d, with_d, tq, aw), _C, _A, _B, 0.0, T, T, x, 2 * n, Ks, xs, 0.0)
+    rk.step(_model, (mp, tau, d, with_d, tq, aw), (_C, _A, _B), (0.0, T, T), x, 2 * n, Ks, xs, 0.0)
     # P <- F P F^T + Q
     for r in range(m):
         for c in range(m):

@@ -39,6 +39,7 @@ from smcarm.model import dynamics as two_link
 from smcarm.model.disturbance import joint_disturbance
 from smcarm.model.friction import friction_torque, joint_friction
 from smcarm.simulation import drive, rk, sensors
+from smcarm.simulation.blocks import block, total
 from smcarm.simulation.rk import stage_time
 from smcarm.simulation.sample import advance, reference_at, sample, seed
 from smcarm.simulation.layout import NQ, NS, QUAD, SIGNALS, row_layout, row_size, starts, state_layout, state_size  # noqa: F401
@@ -81,24 +82,46 @@ def _motor_work(dw, n):
             dw[W_STATE * n:MOTOR_WORK_SIZE * n])
 
 
+#: The per-run scratch, in order: the reference (3n), the controller's output u (3n:
+#: tau, F̂, s), the measured q and dq (n each), the net torque (n), the controller
+#: state's derivative (max(nc, 1)), the index integrands' sums (NQ n), the controller's
+#: work and the arm's (`scratch_sizes`).
+SCRATCH = ("ref", "u", "mq", "mdq", "net", "dz", "acc", "cw", "aw")
+#: The adaptive solver's work array: x, the stage state, the new state, the stages
+#: (len(B) + 1), the scaled errors (2n + nc), the dense-output weights, the scratch.
+CONTINUOUS_WORK = ("x", "xs", "xn", "K", "scaled", "weights", "scratch")
+#: The sampled loop's: x, the stage state and the stages of the plant's m entries, the
+#: scratch, the measurement chain's state, the motors' scratch (`MOTOR_WORK`).
+SAMPLED_WORK = ("x", "xs", "K", "scratch", "chain", "motor")
+
+
+@kernel(inline="always")
+def scratch_sizes(n, nc):
+    """The size of each `SCRATCH` block, in its order."""
+    aw = arm_dynamics.work_size_k(n)
+    return (3 * n, 3 * n, n, n, n, max(nc, 1), NQ * n, 4 * n + n * n + aw, aw)
+
+
 @kernel(inline="always")
 def _scratch(sw, n, nc):
-    """Views of the scratch: reference (3n), controller output (3n), measured q and dq,
-    controller-state derivative, integral sums, net torque, controller and arm work."""
-    ref = sw[0:3 * n]
-    u = sw[3 * n:6 * n]
-    mq = sw[6 * n:7 * n]
-    mdq = sw[7 * n:8 * n]
-    net = sw[8 * n:9 * n]
-    k = 9 * n
-    dz = sw[k:k + max(nc, 1)]
-    k += max(nc, 1)
-    acc = sw[k:k + NQ * n]
-    k += NQ * n
-    cw_end = k + 4 * n + n * n + arm_dynamics.work_size_k(n)
-    cw = sw[k:cw_end]
-    aw = sw[cw_end:]
-    return ref, u, mq, mdq, net, dz, acc, cw, aw
+    """The views of the scratch, in `SCRATCH`'s order."""
+    s = scratch_sizes(n, nc)
+    return (block(sw, s, 0), block(sw, s, 1), block(sw, s, 2), block(sw, s, 3), block(sw, s, 4),
+            block(sw, s, 5), block(sw, s, 6), block(sw, s, 7), block(sw, s, 8))
+
+
+@kernel(inline="always")
+def continuous_sizes(size, n, nc, ns):
+    """The size of each `CONTINUOUS_WORK` block (``ns`` the tableau's stages)."""
+    return (size, size, size, (ns + 1) * size, 2 * n + nc, ns + 1, scratch_size_k(n, nc))
+
+
+@kernel(inline="always")
+def sampled_sizes(size, n, nc, ns, motors, noise):
+    """The size of each `SAMPLED_WORK` block (``ns`` the tableau's stages)."""
+    m = 3 * n if motors else 2 * n
+    return (size, m, ns * m, scratch_size_k(n, nc), sensors.work_size_k(noise),
+            MOTOR_WORK_SIZE * n)
 
 
 @kernel(inline="always")
@@ -170,19 +193,23 @@ def held_plant(ctx, t, t_ref, xs, k, b):
 
 
 @kernel(inline="always")
-def held_step(t, t_end, t_ref, x, h, n, nc, C, A, B, tau, pp, fp, dp, rp, K, xs, ref, net,
-              acc, aw):
+def held_step(span, t_ref, x, nc, tableau, tau, plant, rp, work):
     """One explicit RK step of length h of the plant with the torque held (sampled
     loop): the stages cover the plant's 2n entries only, and the index integrands
     are summed with the weights as they come (into ``acc``). ``ref`` holds the
     reference at ``t_ref``; returns the time of the reference it holds after. The
     plant is the one in force at the step's start (a payload event on the step grid
-    changes the plant between steps)."""
-    mp = arm_dynamics.plant_at(pp, t)
+    changes the plant between steps). ``span`` = (t, t_end, h), ``plant`` as
+    `SAMPLED_PLANT`, ``work`` = (K, xs, ref, net, acc, aw) the loop's arrays."""
+    h = span[2]
+    pp, fp, dp = plant[0], plant[1], plant[2]
+    K, xs, ref, net, acc, aw = work
+    n = net.shape[0]
+    mp = arm_dynamics.plant_at(pp, span[0])
     for i in range(NQ * n):
         acc[i] = 0.0
-    t_ref = rk.step(held_plant, (tau, mp, fp, dp, rp, ref, net, acc, aw), C, A, B, t, t_end, h,
-                    x, 2 * n, K, xs, t_ref)
+    t_ref = rk.step(held_plant, (tau, mp, fp, dp, rp, ref, net, acc, aw), tableau, span, x, 2 * n,
+                    K, xs, t_ref)
     oi = 2 * n + nc
     for i in range(NQ * n):
         x[oi + i] += h * acc[i]
@@ -208,14 +235,17 @@ def held_motors(ctx, t, t_ref, xs, k, b):
 
 
 @kernel(inline="always")
-def held_step_motors(t, t_end, t_ref, x, ds, h, n, nc, C, A, B, dv, pp, fp, dp, rp, K, xs,
-                     ref, net, acc, aw, dw):
+def held_step_motors(span, t_ref, x, ds, nc, tableau, plant, rp, work, dw):
     """`held_step` with a motor on every joint (`smcarm.simulation.drive`; ``ds`` the
     drive's part of the state): the stages cover q, dq and the armature currents (3n,
     gathered into the scratch ``dw``'s `MOTOR_WORK` "state"), the drive's voltage held;
     the energy integrand is the motors' torque at the joints, and the supply and
-    copper integrals are summed beside the indices."""
-    mp = arm_dynamics.plant_at(pp, t)
+    copper integrals are summed beside the indices. Arguments as `held_step`'s."""
+    h = span[2]
+    pp, fp, dp, dv = plant
+    K, xs, ref, net, acc, aw = work
+    n = net.shape[0]
+    mp = arm_dynamics.plant_at(pp, span[0])
     cur0 = drive.I_CUR * n
     em, tq, eacc, y = _motor_work(dw, n)
     for i in range(NQ * n):
@@ -225,8 +255,8 @@ def held_step_motors(t, t_end, t_ref, x, ds, h, n, nc, C, A, B, dv, pp, fp, dp, 
         y[i] = x[i]
     for i in range(n):
         y[2 * n + i] = ds[cur0 + i]
-    t_ref = rk.step(held_motors, (dv, ds, mp, fp, dp, rp, ref, net, acc, aw, em, tq, eacc), C, A,
-                    B, t, t_end, h, y, 3 * n, K, xs, t_ref)
+    t_ref = rk.step(held_motors, (dv, ds, mp, fp, dp, rp, ref, net, acc, aw, em, tq, eacc),
+                    tableau, span, y, 3 * n, K, xs, t_ref)
     for i in range(2 * n):
         x[i] = y[i]
     for i in range(n):
@@ -241,10 +271,12 @@ def held_step_motors(t, t_end, t_ref, x, ds, h, n, nc, C, A, B, dv, pp, fp, dp, 
 
 
 @kernel(inline="always")
-def two_link_stage(t, t_ref, q1, q2, v1, v2, tau, pp, fp, dp, rp, ref, b, acc):
-    """One stage of `held_step_two_link` at time t and plant state (q1, q2, v1, v2):
+def two_link_stage(t, t_ref, state, tau, plant, rp, ref, b, acc):
+    """One stage of `held_step_two_link` at time t and plant ``state`` = (q1, q2, v1, v2):
     returns its derivative's accelerations and the reference's time, and adds b times
     its index integrands to ``acc``."""
+    q1, q2, v1, v2 = state
+    pp, fp, dp = plant[0], plant[1], plant[2]
     t_ref = reference_at(rp, t, t_ref, ref)
     n1 = tau[0] + joint_disturbance(dp, t, 2, 0) - joint_friction(fp, 2, 0, v1)
     n2 = tau[1] + joint_disturbance(dp, t, 2, 1) - joint_friction(fp, 2, 1, v2)
@@ -255,35 +287,38 @@ def two_link_stage(t, t_ref, q1, q2, v1, v2, tau, pp, fp, dp, rp, ref, b, acc):
 
 
 @kernel(inline="always")
-def held_step_two_link(t, t_end, t_ref, x, h, nc, C, A, B, tau, pp, fp, dp, rp, ref, acc):
+def held_step_two_link(span, t_ref, x, nc, tableau, tau, plant, rp, ref, acc):
     """`held_step` for the two-link closed form and a 4-stage tableau, with the stage
     derivatives in registers instead of memory: the same operations in the same order,
     so the same numbers (tested: `run.TWO_LINK_FAST_PATH` off runs the generic step).
     The one specialisation of the RK stage loop (`smcarm.simulation.rk`), kept for
     speed: a whole 10-s sampled run of the `physical` scenario at 1 kHz takes 16-25 %
     longer through the generic `held_step` (4.1 against 5.1 ms for SMC, 5.5 against
-    6.6 ms for AF-STSMC)."""
+    6.6 ms for AF-STSMC). Arguments as `held_step`'s."""
+    t, t_end, h = span
+    C, A, B = tableau
     q1, q2, v1, v2 = x[0], x[1], x[2], x[3]
     for i in range(NQ * 2):
         acc[i] = 0.0
-    a01, a02, t_ref = two_link_stage(t, t_ref, q1, q2, v1, v2, tau, pp, fp, dp, rp, ref, B[0], acc)
+    a01, a02, t_ref = two_link_stage(t, t_ref, (q1, q2, v1, v2), tau, plant, rp, ref, B[0],
+                                     acc)
     a = A[1, 0]
     p1, p2 = q1 + h * (0.0 + a * v1), q2 + h * (0.0 + a * v2)
     w1, w2 = v1 + h * (0.0 + a * a01), v2 + h * (0.0 + a * a02)
-    a11, a12, t_ref = two_link_stage(stage_time(C[1], t, t_end, h), t_ref, p1, p2, w1, w2, tau,
-                                     pp, fp, dp, rp, ref, B[1], acc)
+    a11, a12, t_ref = two_link_stage(stage_time(C[1], t, t_end, h), t_ref, (p1, p2, w1, w2),
+                                     tau, plant, rp, ref, B[1], acc)
     a, b = A[2, 0], A[2, 1]
     r1, r2 = q1 + h * (0.0 + a * v1 + b * w1), q2 + h * (0.0 + a * v2 + b * w2)
     y1, y2 = v1 + h * (0.0 + a * a01 + b * a11), v2 + h * (0.0 + a * a02 + b * a12)
-    a21, a22, t_ref = two_link_stage(stage_time(C[2], t, t_end, h), t_ref, r1, r2, y1, y2, tau,
-                                     pp, fp, dp, rp, ref, B[2], acc)
+    a21, a22, t_ref = two_link_stage(stage_time(C[2], t, t_end, h), t_ref, (r1, r2, y1, y2),
+                                     tau, plant, rp, ref, B[2], acc)
     a, b, c = A[3, 0], A[3, 1], A[3, 2]
     s1 = q1 + h * (0.0 + a * v1 + b * w1 + c * y1)
     s2 = q2 + h * (0.0 + a * v2 + b * w2 + c * y2)
     z1 = v1 + h * (0.0 + a * a01 + b * a11 + c * a21)
     z2 = v2 + h * (0.0 + a * a02 + b * a12 + c * a22)
-    a31, a32, t_ref = two_link_stage(stage_time(C[3], t, t_end, h), t_ref, s1, s2, z1, z2, tau,
-                                     pp, fp, dp, rp, ref, B[3], acc)
+    a31, a32, t_ref = two_link_stage(stage_time(C[3], t, t_end, h), t_ref, (s1, s2, z1, z2),
+                                     tau, plant, rp, ref, B[3], acc)
     x[0] = q1 + h * (0.0 + B[0] * v1 + B[1] * w1 + B[2] * y1 + B[3] * z1)
     x[1] = q2 + h * (0.0 + B[0] * v2 + B[1] * w2 + B[2] * y2 + B[3] * z2)
     x[2] = v1 + h * (0.0 + B[0] * a01 + B[1] * a11 + B[2] * a21 + B[3] * a31)
@@ -336,7 +371,7 @@ def closed_loop(ctx, t, t_ref, xs, k, b):
     """The right-hand side of the adaptive solver's stages (`rk.stages`' f): the
     reference at t, then `rhs`."""
     n, nc, pp, fp, dp, code, cp, rp, sw = ctx
-    t_ref = reference_at(rp, t, t_ref, sw[0:3 * n])
+    t_ref = reference_at(rp, t, t_ref, _scratch(sw, n, nc)[0])
     rhs(t, xs, k, n, nc, pp, fp, dp, code, cp, sw)
     return t_ref
 
@@ -356,24 +391,26 @@ def run_continuous(x0, dims, solver, plant, control, tableau, out, stats):
     n, nc = dims
     B = tableau[2]
     size = x0.shape[0]
-    work = np.zeros((B.shape[0] + 4) * size + 2 * n + nc + B.shape[0] + 1
-                    + scratch_size_k(n, nc))
+    work = np.zeros(total(continuous_sizes(size, n, nc, B.shape[0])))
     work[:size] = x0
     continuous_loop(work, size, dims, solver, plant, control, tableau, out, stats)
 
 
 @kernel
 def scratch_size_k(n, nc):
-    """Entries of the per-run scratch that `_scratch` cuts into views."""
-    return 9 * n + max(nc, 1) + NQ * n + 4 * n + n * n + 2 * arm_dynamics.work_size_k(n)
+    """Entries of the per-run scratch (`SCRATCH`)."""
+    return total(scratch_sizes(n, nc))
 
 
 @kernel(inline="always")
-def initial_step(loop, t, t_end, x, K, xs, scaled, m, size, rtol, atol, max_step, first_step,
-                 t_ref):
+def initial_step(loop, solver, t, state, m, size, t_ref):
     """The first step's length, as scipy's ``select_initial_step`` (error order 4), from
     x and its derivative K[0:size] (``first_step`` > 0: that one); ``loop`` is
-    `closed_loop`'s context. Returns (h, t_ref, evaluations made)."""
+    `closed_loop`'s context, ``solver`` as `SOLVER`, ``state`` the solver's arrays
+    (`continuous_loop`). Returns (h, t_ref, evaluations made)."""
+    t_eval, rtol, atol, max_step, first_step = solver[0], solver[1], solver[2], solver[3], solver[4]
+    t_end = t_eval[-1]
+    x, xn, K, xs, scaled, weights = state
     if first_step > 0.0:
         return first_step, t_ref, 0
     for i in range(m):
@@ -398,16 +435,19 @@ def initial_step(loop, t, t_end, x, K, xs, scaled, m, size, rtol, atol, max_step
 
 
 @kernel(inline="always")
-def attempt(loop, C, A, B, E, t, t_new, hh, x, xn, K, xs, scaled, m, size, rtol, atol, t_ref):
+def attempt(loop, tableau, t, t_new, hh, state, m, size, tol, t_ref):
     """One try of the step from t to t_new = t + hh (scipy's ``_step_impl`` up to its
     error): the stages (stage 0, K[0:size], is f at (t, x) already), the new state
     ``xn``, its derivative as the last stage (first same as last), and the error
     scaled by atol + rtol max(|x|, |xn|) per entry under control (the first m).
-    Returns (its RMS norm, the entry of the largest, t_ref)."""
+    ``tol`` = (rtol, atol). Returns (its RMS norm, the entry of the largest, t_ref)."""
     n, nc, pp, fp, dp, code, cp, rp, sw = loop
+    B, E = tableau[2], tableau[3]
+    x, xn, K, xs, scaled, weights = state
+    rtol, atol = tol
     ns = B.shape[0]
-    t_ref = reference_at(rp, t, t_ref, sw[0:3 * n])
-    t_ref = rk.stages(closed_loop, loop, 1, C, A, B, t, t + hh, hh, x, m, size, K, xs, t_ref)
+    t_ref = reference_at(rp, t, t_ref, _scratch(sw, n, nc)[0])
+    t_ref = rk.stages(closed_loop, loop, 1, tableau, (t, t + hh, hh), x, m, size, K, xs, t_ref)
     rk.advance(B, K, size, size, hh, x, xn, xn)
     t_ref = closed_loop(loop, t_new, t_ref, xn, K[ns * size:(ns + 1) * size], 0.0)
     worst = 0
@@ -422,11 +462,12 @@ def attempt(loop, C, A, B, E, t, t_new, hh, x, xn, K, xs, scaled, m, size, rtol,
 
 
 @kernel(inline="always")
-def dense_output(loop, out, k_out, t_eval, t, t_new, hh, x, K, xs, weights, P, size, t_ref):
+def dense_output(loop, out, k_out, t_eval, t, t_new, hh, state, P, size, t_ref):
     """Rows k_out, ... at every output time in (t, t_new] of the accepted step from x:
     x(t + theta hh) = x + hh sum_j b_j(theta) K_j, b_j = sum_c P[j, c] theta^(c+1)
     (scipy's ``RkDenseOutput``). Returns (the next row, t_ref)."""
     n, nc, pp, fp, dp, code, cp, rp, sw = loop
+    x, xn, K, xs, scaled, weights = state
     count = weights.shape[0]
     while k_out < t_eval.shape[0] and t_eval[k_out] <= t_new:
         theta = (t_eval[k_out] - t) / hh
@@ -440,8 +481,8 @@ def dense_output(loop, out, k_out, t_eval, t, t_new, hh, x, K, xs, weights, P, s
         rk.combine(weights, count, K, size, 0, size, xs)
         for i in range(size):
             xs[i] = x[i] + hh * xs[i]
-        t_ref = reference_at(rp, t_eval[k_out], t_ref, sw[0:3 * n])
-        _record_at(out, k_out, t_eval[k_out], xs, n, nc, code, cp, sw[0:3 * n], sw, fp)
+        t_ref = reference_at(rp, t_eval[k_out], t_ref, _scratch(sw, n, nc)[0])
+        _record_at(out, k_out, t_eval[k_out], xs, n, nc, code, cp, _scratch(sw, n, nc)[0], sw, fp)
         k_out += 1
     return k_out, t_ref
 
@@ -457,11 +498,9 @@ def continuous_loop(work, size, dims, solver, plant, control, tableau, out, stat
     C, A, B, E, P = tableau
     m = 2 * n + nc  # components under error control
     ns = B.shape[0]
-    k = (ns + 4) * size
-    x, xs, xn, K = work[:size], work[size:2 * size], work[2 * size:3 * size], work[3 * size:k]
-    scaled = work[k:k + m]
-    weights = work[k + m:k + m + ns + 1]
-    sw = work[k + m + ns + 1:]
+    w = continuous_sizes(size, n, nc, ns)
+    x, xs, xn, K = block(work, w, 0), block(work, w, 1), block(work, w, 2), block(work, w, 3)
+    scaled, weights, sw = block(work, w, 4), block(work, w, 5), block(work, w, 6)
     ref, u, mq, mdq, net, dz, acc, cw, aw = _scratch(sw, n, nc)
     t_end = t_eval[-1]
     t = t_eval[0]
@@ -479,8 +518,8 @@ def continuous_loop(work, size, dims, solver, plant, control, tableau, out, stat
     _record_at(out, 0, t, x, n, nc, code, cp, ref, sw, fp)
     k_out = 1
     loop = (n, nc, pp, fp, dp, code, cp, rp, sw)  # `closed_loop`'s context
-    h, t_ref, first_evals = initial_step(loop, t, t_end, x, K, xs, scaled, m, size, rtol, atol,
-                                         max_step, first_step, t_ref)
+    state = (x, xn, K, xs, scaled, weights)  # the solver's arrays
+    h, t_ref, first_evals = initial_step(loop, solver, t, state, m, size, t_ref)
     evals += first_evals
     status = OK
     steps = 0
@@ -504,8 +543,8 @@ def continuous_loop(work, size, dims, solver, plant, control, tableau, out, stat
             if t_new > t_end:
                 t_new = t_end
             hh = t_new - t
-            err, worst, t_ref = attempt(loop, C, A, B, E, t, t_new, hh, x, xn, K, xs, scaled, m,
-                                        size, rtol, atol, t_ref)
+            err, worst, t_ref = attempt(loop, tableau, t, t_new, hh, state, m, size, (rtol, atol),
+                                        t_ref)
             evals += ns
             if err < 1.0:
                 if err == 0.0:
@@ -515,8 +554,8 @@ def continuous_loop(work, size, dims, solver, plant, control, tableau, out, stat
                 if step_rejected:
                     factor = min(1.0, factor)
                 accepted = True
-                k_out, t_ref = dense_output(loop, out, k_out, t_eval, t, t_new, hh, x, K, xs, weights,
-                                            P, size, t_ref)
+                k_out, t_ref = dense_output(loop, out, k_out, t_eval, t, t_new, hh, state, P, size,
+                                            t_ref)
                 if hh < stats[S_H_MIN] and t_new < t_end:
                     stats[S_H_MIN] = hh
                     stats[S_T_H_MIN] = t
@@ -579,9 +618,7 @@ def run_sampled(x0, dims, setting, plant, control, tableau, out, stats):
     noise = control[3]
     B = tableau[2]
     size = x0.shape[0]
-    m = 3 * n if drive.active(dv) else 2 * n
-    work = np.zeros(size + (B.shape[0] + 1) * m + scratch_size_k(n, nc)
-                    + sensors.work_size_k(noise) + MOTOR_WORK_SIZE * n)
+    work = np.zeros(total(sampled_sizes(size, n, nc, B.shape[0], drive.active(dv), noise)))
     work[:size] = x0
     sampled_loop(work, size, dims, setting, plant, control, tableau, out, stats)
 
@@ -599,13 +636,10 @@ def sampled_loop(work, size, dims, setting, plant, control, tableau, out, stats)
     C, A, B = tableau
     ns = B.shape[0]
     motors = drive.active(dv)
-    m = 3 * n if motors else 2 * n
-    x = work[:size]
-    xs = work[size:size + m]
-    K = work[size + m:size + m + ns * m]
-    sw = work[size + m + ns * m:]
+    w = sampled_sizes(size, n, nc, ns, motors, noise)
+    x, xs, K, sw = block(work, w, 0), block(work, w, 1), block(work, w, 2), block(work, w, 3)
+    sense, dw = block(work, w, 4), block(work, w, 5)
     ref, u, mq, mdq, net, dz, acc, cw, aw = _scratch(sw, n, nc)
-    dw = work[work.shape[0] - MOTOR_WORK_SIZE * n:]
     ds = x[2 * n + nc + NQ * n:]
     ticks = int(dv[drive.TICKS]) if motors else 1
     per_tick = substeps // ticks
@@ -619,7 +653,6 @@ def sampled_loop(work, size, dims, setting, plant, control, tableau, out, stats)
     seed(noise)
     # the measurement chain (smcarm.simulation.sensors): off, one flag, for the default
     sensing = sensors.active(noise)
-    sense = sw[scratch_size_k(n, nc):]
     if sensing:
         sensors.start(noise, sense, mq[0:0])
     k_out = 0
@@ -630,6 +663,7 @@ def sampled_loop(work, size, dims, setting, plant, control, tableau, out, stats)
     t_ref = 0.0  # the time of the reference in the scratch
     oz = 2 * n
     z = x[oz:oz + nc]
+    work_k = (K, xs, ref, net, acc, aw)  # what the held steps work in
     fast = two_link_fast and n == 2 and pp[0] == arm_dynamics.TWO_LINK and ns == 4 and not motors
     at_drive = 1 + NS * n + NQ * n + nc + (2 * n if sensing else 0)
     for k in range(samples + 1):
@@ -639,8 +673,8 @@ def sampled_loop(work, size, dims, setting, plant, control, tableau, out, stats)
         for j in range(n):
             mq[j] = x[j]
             mdq[j] = x[n + j]
-        known, t_ref = sample(code, cp, rp, noise, sense, dv, ds, t, t_ref, period, mq, mdq, ref,
-                              z, dz, u, cw)
+        known, t_ref = sample(control, sense, (dv, ds), t, t_ref, period, (mq, mdq),
+                              (ref, z, dz, u, cw))
         if not known:
             status = BAD_CONTROLLER
             break
@@ -665,14 +699,13 @@ def sampled_loop(work, size, dims, setting, plant, control, tableau, out, stats)
             if motors:
                 if sub > 0 and sub % per_tick == 0:
                     drive.tick(dv, ds, n, per_tick * hk)
-                t_ref = held_step_motors(ts, te, t_ref, x, ds, hk, n, nc, C, A, B, dv, pp, fp,
-                                         dp, rp, K, xs, ref, net, acc, aw, dw)
+                t_ref = held_step_motors((ts, te, hk), t_ref, x, ds, nc, tableau, plant, rp,
+                                         work_k, dw)
             elif fast:
-                t_ref = held_step_two_link(ts, te, t_ref, x, hk, nc, C, A, B, tau, pp, fp, dp, rp,
+                t_ref = held_step_two_link((ts, te, hk), t_ref, x, nc, tableau, tau, plant, rp,
                                            ref, acc)
             else:
-                t_ref = held_step(ts, te, t_ref, x, hk, n, nc, C, A, B, tau, pp, fp, dp, rp, K, xs,
-                                  ref, net, acc, aw)
+                t_ref = held_step((ts, te, hk), t_ref, x, nc, tableau, tau, plant, rp, work_k)
             evals += ns
         advance(z, dz, period)
         joint = check_state(x, n, nc, q_max, dq_max)

@@ -51,10 +51,13 @@ def combine(w, count, K, size, lo, hi, out):
 
 
 @kernel(inline="always")
-def stages(f, ctx, first, C, A, B, t, t_end, h, x, m, size, K, xs, t_ref):
-    """Stages ``first`` .. len(C)-1 of the step of length h from (t, x) ending at t_end
-    (`stage_time`): stage s at ``K[s*size:(s+1)*size]``, its state x_s (the first m
-    entries of x advanced; they feed f) in ``xs``. Returns f's t_ref."""
+def stages(f, ctx, first, tableau, span, x, m, size, K, xs, t_ref):
+    """Stages ``first`` .. len(C)-1 of the step ``span`` = (t, t_end, h) of length h from
+    (t, x) ending at t_end (`stage_time`), ``tableau`` = (C, A, B, ...): stage s at
+    ``K[s*size:(s+1)*size]``, its state x_s (the first m entries of x advanced; they
+    feed f) in ``xs``. Returns f's t_ref."""
+    C, A, B = tableau[0], tableau[1], tableau[2]
+    t, t_end, h = span
     for s in range(first, C.shape[0]):
         ts = stage_time(C[s], t, t_end, h)
         if s == 0:
@@ -78,9 +81,10 @@ def advance(B, K, size, m, h, x, out, tmp):
 
 
 @kernel(inline="always")
-def step(f, ctx, C, A, B, t, t_end, h, x, m, K, xs, t_ref):
-    """One whole step of length h of the m entries of x, in place (stages from 0, then
-    `advance`); the stages packed with stride m in ``K``. Returns f's t_ref."""
-    t_ref = stages(f, ctx, 0, C, A, B, t, t_end, h, x, m, m, K, xs, t_ref)
-    advance(B, K, m, m, h, x, x, xs)
+def step(f, ctx, tableau, span, x, m, K, xs, t_ref):
+    """One whole step ``span`` = (t, t_end, h) of the m entries of x, in place (stages
+    from 0, then `advance`); the stages packed with stride m in ``K``. Returns f's
+    t_ref."""
+    t_ref = stages(f, ctx, 0, tableau, span, x, m, m, K, xs, t_ref)
+    advance(tableau[2], K, m, m, span[2], x, x, xs)
     return t_ref

@@ -51,17 +51,22 @@ def seed(mp):
 
 
 @kernel
-def sample(code, cp, rp, mp, chain, dv, ds, t, t_ref, period, mq, mdq, ref, z, dz, u, cw):
+def sample(control, chain, motors, t, t_ref, period, measured, held):
     """One sample (module docstring) at time t; returns (the controller's code was
     known, the time of the reference in ``ref``).
 
-    ``mq``, ``mdq`` (n): the plant's q and dq in, what the controller used out (noisy,
-    quantised, estimated). ``mp``: the measurement pack (`sensors.measurement_pack`),
-    ``chain`` its state; ``rp`` the reference pack (empty: ``ref`` holds the reference
-    already, as the caller left it; ``t_ref`` is the time it was computed at); ``dv``
-    the drive's pack (`drive.OFF` for none) and ``ds`` its state. Out: ``u`` (3n: the
-    applied torque, F̂, s), ``dz`` the controller state's derivative (``z`` is not
-    advanced: `advance`); ``cw`` the controller's scratch."""
+    ``control`` = (code, cp, rp, mp): the controller's code and pack, the reference pack
+    (empty: ``ref`` holds the reference already, as the caller left it; ``t_ref`` is the
+    time it was computed at) and the measurement pack (`sensors.measurement_pack`),
+    ``chain`` the chain's state. ``motors`` = (dv, ds): the drive's pack (`drive.OFF` for
+    none) and its state. ``measured`` = (mq, mdq), n each: the plant's q and dq in, what
+    the controller used out (noisy, quantised, estimated). ``held`` = (ref, z, dz, u, cw):
+    out, ``u`` (3n: the applied torque, F̂, s) and ``dz`` the controller state's
+    derivative (``z`` is not advanced: `advance`); ``cw`` the controller's scratch."""
+    code, cp, rp, mp = control
+    dv, ds = motors
+    mq, mdq = measured
+    ref, z, dz, u, cw = held
     n = mq.shape[0]
     if sensors.noisy(mp):
         for j in range(n):

@@ -2,7 +2,8 @@
 
 One generic step (`smcarm.simulation.rk.stages`) serves them all; the sampled loop
 takes an unrolled copy for the two-link arm and 4-stage methods
-(`kernel.held_step_two_link`, the same numbers). DP5 is the Dormand–Prince 5(4) pair that MATLAB's ode45 and scipy's RK45 use, with Shampine's
+(`kernel.held_step_two_link`, the same numbers). DP5 is the Dormand–Prince 5(4) pair
+that MATLAB's ode45 and scipy's RK45 use, with Shampine's
 quartic dense output; its coefficients are those of scipy's ``_ivp/rk.py``.
 """
 
