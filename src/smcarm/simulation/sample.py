@@ -50,7 +50,7 @@ def seed(mp):
         np.random.seed(int(mp[sensors.NOISE_SEED]))
 
 
-@kernel
+@kernel(inline="always")
 def sample(control, chain, motors, t, t_ref, period, measured, held):
     """One sample (module docstring) at time t; returns (the controller's code was
     known, the time of the reference in ``ref``).
