@@ -38,8 +38,11 @@ from smcarm.model import arm_dynamics
 from smcarm.model import dynamics as two_link
 from smcarm.model.disturbance import joint_disturbance
 from smcarm.model.friction import friction_torque, joint_friction
-from smcarm.simulation import drive, sensors
-from smcarm.simulation.layout import NQ, NS, QUAD, SIGNALS, row_layout, row_size, state_layout, state_size  # noqa: F401
+from smcarm.simulation import drive, rk, sensors
+from smcarm.simulation.blocks import block, total
+from smcarm.simulation.rk import stage_time
+from smcarm.simulation.sample import advance, reference_at, sample, seed
+from smcarm.simulation.layout import NQ, NS, QUAD, SIGNALS, row_layout, row_size, starts, state_layout, state_size  # noqa: F401
 
 STATS = ("status", "t_status", "joint", "steps", "rejected", "evaluations", "h_min", "t_h_min",
          "collapsed_steps", "t_first_collapse", "stiff_component", "rows")
@@ -51,25 +54,74 @@ OK, DIVERGED, STEP_BUDGET, STEP_TOO_SMALL, BAD_CONTROLLER = 0, 1, 2, 3, 4
 
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0  # scipy's RK45 step control
 
+#: The packs the run entry points take (`run_continuous`, `run_sampled`, their batches),
+#: each a tuple in the order named here: the adaptive solver's settings, the sampled
+#: loop's, the plant (the arm's model, friction, disturbance; the sampled loop adds the
+#: drive, `drive.OFF` for none), the controller (its code, gains, the reference; the
+#: sampled loop adds the measurement pack, `sensors.measurement_pack`) and the tableau.
+SOLVER = ("t_eval", "rtol", "atol", "max_step", "first_step", "max_steps", "q_max", "dq_max",
+          "collapse_h")
+SAMPLED = ("t_end", "period", "substeps", "output_every", "q_max", "dq_max", "two_link_fast")
+PLANT = ("pp", "fp", "dp")
+SAMPLED_PLANT = PLANT + ("dv",)
+CONTROL = ("code", "cp", "rp")
+SAMPLED_CONTROL = CONTROL + ("noise",)
+TABLEAU = ("C", "A", "B", "E", "P")
+FIXED_TABLEAU = ("C", "A", "B")
+
+#: The sampled loop's motor scratch, n entries per unit: the motors' torque at the
+#: joints, the net joint torque, the supply and copper integrands, and the RK state
+#: (q, dq, currents) of `held_step_motors`.
+MOTOR_WORK = (("motor_torque", 1), ("joint_torque", 1), ("energy_rates", 2), ("state", 3))
+W_EM, W_TQ, W_EACC, W_STATE, MOTOR_WORK_SIZE = starts(MOTOR_WORK)
+
+
+@kernel(inline="always")
+def _motor_work(dw, n):
+    return (dw[W_EM * n:W_TQ * n], dw[W_TQ * n:W_EACC * n], dw[W_EACC * n:W_STATE * n],
+            dw[W_STATE * n:MOTOR_WORK_SIZE * n])
+
+
+#: The per-run scratch, in order: the reference (3n), the controller's output u (3n:
+#: tau, F̂, s), the measured q and dq (n each), the net torque (n), the controller
+#: state's derivative (max(nc, 1)), the index integrands' sums (NQ n), the controller's
+#: work and the arm's (`scratch_sizes`).
+SCRATCH = ("ref", "u", "mq", "mdq", "net", "dz", "acc", "cw", "aw")
+#: The adaptive solver's work array: x, the stage state, the new state, the stages
+#: (len(B) + 1), the scaled errors (2n + nc), the dense-output weights, the scratch.
+CONTINUOUS_WORK = ("x", "xs", "xn", "K", "scaled", "weights", "scratch")
+#: The sampled loop's: x, the stage state and the stages of the plant's m entries, the
+#: scratch, the measurement chain's state, the motors' scratch (`MOTOR_WORK`).
+SAMPLED_WORK = ("x", "xs", "K", "scratch", "chain", "motor")
+
+
+@kernel(inline="always")
+def scratch_sizes(n, nc):
+    """The size of each `SCRATCH` block, in its order."""
+    aw = arm_dynamics.work_size_k(n)
+    return (3 * n, 3 * n, n, n, n, max(nc, 1), NQ * n, 4 * n + n * n + aw, aw)
+
 
 @kernel(inline="always")
 def _scratch(sw, n, nc):
-    """Views of the scratch: reference (3n), controller output (3n), measured q and dq,
-    controller-state derivative, integral sums, net torque, controller and arm work."""
-    ref = sw[0:3 * n]
-    u = sw[3 * n:6 * n]
-    mq = sw[6 * n:7 * n]
-    mdq = sw[7 * n:8 * n]
-    net = sw[8 * n:9 * n]
-    k = 9 * n
-    dz = sw[k:k + max(nc, 1)]
-    k += max(nc, 1)
-    acc = sw[k:k + NQ * n]
-    k += NQ * n
-    cw_end = k + 4 * n + n * n + arm_dynamics.work_size_k(n)
-    cw = sw[k:cw_end]
-    aw = sw[cw_end:]
-    return ref, u, mq, mdq, net, dz, acc, cw, aw
+    """The views of the scratch, in `SCRATCH`'s order."""
+    s = scratch_sizes(n, nc)
+    return (block(sw, s, 0), block(sw, s, 1), block(sw, s, 2), block(sw, s, 3), block(sw, s, 4),
+            block(sw, s, 5), block(sw, s, 6), block(sw, s, 7), block(sw, s, 8))
+
+
+@kernel(inline="always")
+def continuous_sizes(size, n, nc, ns):
+    """The size of each `CONTINUOUS_WORK` block (``ns`` the tableau's stages)."""
+    return (size, size, size, (ns + 1) * size, 2 * n + nc, ns + 1, scratch_size_k(n, nc))
+
+
+@kernel(inline="always")
+def sampled_sizes(size, n, nc, ns, motors, noise):
+    """The size of each `SAMPLED_WORK` block (``ns`` the tableau's stages)."""
+    m = 3 * n if motors else 2 * n
+    return (size, m, ns * m, scratch_size_k(n, nc), sensors.work_size_k(noise),
+            MOTOR_WORK_SIZE * n)
 
 
 @kernel(inline="always")
@@ -104,22 +156,6 @@ def add_integrands(t, q, dq, ref, tau, b, acc):
 
 
 @kernel(inline="always")
-def reference_at(rp, t, t_ref, ref):
-    """The time of ``ref``: it is recomputed at t unless it was computed there (RK
-    stages, sample times and step ends often share a time)."""
-    if t != t_ref:
-        reference(rp, t, ref)
-    return t
-
-
-@kernel(inline="always")
-def stage_time(c, t, t_end, h):
-    """t + c h, and exactly t_end for c = 1: a step's last stage then falls on the
-    next step's first time, and the reference computed there is reused."""
-    return t_end if c == 1.0 else t + c * h
-
-
-@kernel(inline="always")
 def rhs(t, x, dx, n, nc, pp, fp, dp, code, cp, sw):
     """dx = d/dt of the whole closed loop at x (controller in the loop, continuous
     mode); the reference at t must be in the scratch ``sw`` already. Returns False
@@ -142,42 +178,38 @@ def rhs(t, x, dx, n, nc, pp, fp, dp, code, cp, sw):
 
 
 @kernel(inline="always")
-def held_step(t, t_end, t_ref, x, h, n, nc, C, A, B, tau, pp, fp, dp, rp, K, xs, ref, net,
-              acc, aw):
+def held_plant(ctx, t, t_ref, xs, k, b):
+    """The right-hand side of `held_step` (`rk.stages`' f): k = (dq, ddq) at
+    xs = (q, dq) under the held torque, and b × the index integrands into ``acc``."""
+    tau, mp, fp, dp, rp, ref, net, acc, aw = ctx
+    n = tau.shape[0]
+    t_ref = reference_at(rp, t, t_ref, ref)
+    q, v = xs[0:n], xs[n:2 * n]
+    for j in range(n):
+        k[j] = v[j]
+    plant_acceleration(t, q, v, tau, mp, fp, dp, k[n:2 * n], net, aw)
+    add_integrands(t, q, v, ref, tau, b, acc)
+    return t_ref
+
+
+@kernel(inline="always")
+def held_step(span, t_ref, x, nc, tableau, tau, plant, rp, work):
     """One explicit RK step of length h of the plant with the torque held (sampled
     loop): the stages cover the plant's 2n entries only, and the index integrands
     are summed with the weights as they come (into ``acc``). ``ref`` holds the
     reference at ``t_ref``; returns the time of the reference it holds after. The
     plant is the one in force at the step's start (a payload event on the step grid
-    changes the plant between steps)."""
-    m = 2 * n
-    ns = B.shape[0]
-    mp = arm_dynamics.plant_at(pp, t)
+    changes the plant between steps). ``span`` = (t, t_end, h), ``plant`` as
+    `SAMPLED_PLANT`, ``work`` = (K, xs, ref, net, acc, aw) the loop's arrays."""
+    h = span[2]
+    pp, fp, dp = plant[0], plant[1], plant[2]
+    K, xs, ref, net, acc, aw = work
+    n = net.shape[0]
+    mp = arm_dynamics.plant_at(pp, span[0])
     for i in range(NQ * n):
         acc[i] = 0.0
-    for s in range(ns):
-        ts = stage_time(C[s], t, t_end, h)
-        t_ref = reference_at(rp, ts, t_ref, ref)
-        if s == 0:
-            for i in range(m):
-                xs[i] = x[i]
-        else:
-            for i in range(m):
-                a = 0.0
-                for j in range(s):
-                    a += A[s, j] * K[j * m + i]
-                xs[i] = x[i] + h * a
-        q, v = xs[0:n], xs[n:m]
-        k = K[s * m:(s + 1) * m]
-        for j in range(n):
-            k[j] = v[j]
-        plant_acceleration(ts, q, v, tau, mp, fp, dp, k[n:m], net, aw)
-        add_integrands(ts, q, v, ref, tau, B[s], acc)
-    for i in range(m):
-        a = 0.0
-        for j in range(ns):
-            a += B[j] * K[j * m + i]
-        x[i] += h * a
+    t_ref = rk.step(held_plant, (tau, mp, fp, dp, rp, ref, net, acc, aw), tableau, span, x, 2 * n,
+                    K, xs, t_ref)
     oi = 2 * n + nc
     for i in range(NQ * n):
         x[oi + i] += h * acc[i]
@@ -185,47 +217,50 @@ def held_step(t, t_end, t_ref, x, h, n, nc, C, A, B, tau, pp, fp, dp, rp, K, xs,
 
 
 @kernel(inline="always")
-def held_step_motors(t, t_end, t_ref, x, ds, h, n, nc, C, A, B, dv, pp, fp, dp, rp, K, xs,
-                     ref, net, acc, aw, dw):
+def held_motors(ctx, t, t_ref, xs, k, b):
+    """The right-hand side of `held_step_motors`: k = (dq, ddq, di/dt) at
+    xs = (q, dq, armature currents) under the drive's held voltage; b × the index
+    integrands into ``acc``, × the supply and copper integrands into ``eacc``."""
+    dv, ds, mp, fp, dp, rp, ref, net, acc, aw, em, tq, eacc = ctx
+    n = net.shape[0]
+    t_ref = reference_at(rp, t, t_ref, ref)
+    q, v, cur = xs[0:n], xs[n:2 * n], xs[2 * n:3 * n]
+    for j in range(n):
+        k[j] = v[j]
+    drive.joint_torques(dv, cur, v, em, tq)
+    plant_acceleration(t, q, v, tq, mp, fp, dp, k[n:2 * n], net, aw)
+    drive.add_stage(dv, ds, cur, v, k[2 * n:3 * n], b, eacc)
+    add_integrands(t, q, v, ref, em, b, acc)
+    return t_ref
+
+
+@kernel(inline="always")
+def held_step_motors(span, t_ref, x, ds, nc, tableau, plant, rp, work, dw):
     """`held_step` with a motor on every joint (`smcarm.simulation.drive`; ``ds`` the
-    drive's part of the state): the stages cover q, dq and the armature currents (3n),
-    the drive's voltage held; the energy integrand is the motors' torque at the
-    joints, and the supply and copper integrals are summed beside the indices.
-    ``dw``: scratch of 4n."""
-    m = 3 * n
-    mp = arm_dynamics.plant_at(pp, t)
-    ns = B.shape[0]
+    drive's part of the state): the stages cover q, dq and the armature currents (3n,
+    gathered into the scratch ``dw``'s `MOTOR_WORK` "state"), the drive's voltage held;
+    the energy integrand is the motors' torque at the joints, and the supply and
+    copper integrals are summed beside the indices. Arguments as `held_step`'s."""
+    h = span[2]
+    pp, fp, dp, dv = plant
+    K, xs, ref, net, acc, aw = work
+    n = net.shape[0]
+    mp = arm_dynamics.plant_at(pp, span[0])
     cur0 = drive.I_CUR * n
-    em, tq, eacc = dw[0:n], dw[n:2 * n], dw[2 * n:4 * n]
+    em, tq, eacc, y = _motor_work(dw, n)
     for i in range(NQ * n):
         acc[i] = 0.0
     for i in range(2 * n):
         eacc[i] = 0.0
-    for s in range(ns):
-        ts = stage_time(C[s], t, t_end, h)
-        t_ref = reference_at(rp, ts, t_ref, ref)
-        for i in range(m):
-            a = 0.0
-            for j in range(s):
-                a += A[s, j] * K[j * m + i]
-            base = x[i] if i < 2 * n else ds[cur0 + i - 2 * n]
-            xs[i] = base if s == 0 else base + h * a
-        q, v, cur = xs[0:n], xs[n:2 * n], xs[2 * n:m]
-        k = K[s * m:(s + 1) * m]
-        for j in range(n):
-            k[j] = v[j]
-        drive.joint_torques(dv, cur, v, em, tq)
-        plant_acceleration(ts, q, v, tq, mp, fp, dp, k[n:2 * n], net, aw)
-        drive.add_stage(dv, ds, cur, v, k[2 * n:m], B[s], eacc)
-        add_integrands(ts, q, v, ref, em, B[s], acc)
-    for i in range(m):
-        a = 0.0
-        for j in range(ns):
-            a += B[j] * K[j * m + i]
-        if i < 2 * n:
-            x[i] += h * a
-        else:
-            ds[cur0 + i - 2 * n] += h * a
+        y[i] = x[i]
+    for i in range(n):
+        y[2 * n + i] = ds[cur0 + i]
+    t_ref = rk.step(held_motors, (dv, ds, mp, fp, dp, rp, ref, net, acc, aw, em, tq, eacc),
+                    tableau, span, y, 3 * n, K, xs, t_ref)
+    for i in range(2 * n):
+        x[i] = y[i]
+    for i in range(n):
+        ds[cur0 + i] = y[2 * n + i]
     oi = 2 * n + nc
     for i in range(NQ * n):
         x[oi + i] += h * acc[i]
@@ -236,10 +271,12 @@ def held_step_motors(t, t_end, t_ref, x, ds, h, n, nc, C, A, B, dv, pp, fp, dp, 
 
 
 @kernel(inline="always")
-def two_link_stage(t, t_ref, q1, q2, v1, v2, tau, pp, fp, dp, rp, ref, b, acc):
-    """One stage of `held_step_two_link` at time t and plant state (q1, q2, v1, v2):
+def two_link_stage(t, t_ref, state, tau, plant, rp, ref, b, acc):
+    """One stage of `held_step_two_link` at time t and plant ``state`` = (q1, q2, v1, v2):
     returns its derivative's accelerations and the reference's time, and adds b times
     its index integrands to ``acc``."""
+    q1, q2, v1, v2 = state
+    pp, fp, dp = plant[0], plant[1], plant[2]
     t_ref = reference_at(rp, t, t_ref, ref)
     n1 = tau[0] + joint_disturbance(dp, t, 2, 0) - joint_friction(fp, 2, 0, v1)
     n2 = tau[1] + joint_disturbance(dp, t, 2, 1) - joint_friction(fp, 2, 1, v2)
@@ -250,31 +287,38 @@ def two_link_stage(t, t_ref, q1, q2, v1, v2, tau, pp, fp, dp, rp, ref, b, acc):
 
 
 @kernel(inline="always")
-def held_step_two_link(t, t_end, t_ref, x, h, nc, C, A, B, tau, pp, fp, dp, rp, ref, acc):
+def held_step_two_link(span, t_ref, x, nc, tableau, tau, plant, rp, ref, acc):
     """`held_step` for the two-link closed form and a 4-stage tableau, with the stage
     derivatives in registers instead of memory: the same operations in the same order,
-    so the same numbers (tested), in about half the time."""
+    so the same numbers (tested: `run.TWO_LINK_FAST_PATH` off runs the generic step).
+    The one specialisation of the RK stage loop (`smcarm.simulation.rk`), kept for
+    speed: a whole 10-s sampled run of the `physical` scenario at 1 kHz takes 16-25 %
+    longer through the generic `held_step` (4.1 against 5.1 ms for SMC, 5.5 against
+    6.6 ms for AF-STSMC). Arguments as `held_step`'s."""
+    t, t_end, h = span
+    C, A, B = tableau
     q1, q2, v1, v2 = x[0], x[1], x[2], x[3]
     for i in range(NQ * 2):
         acc[i] = 0.0
-    a01, a02, t_ref = two_link_stage(t, t_ref, q1, q2, v1, v2, tau, pp, fp, dp, rp, ref, B[0], acc)
+    a01, a02, t_ref = two_link_stage(t, t_ref, (q1, q2, v1, v2), tau, plant, rp, ref, B[0],
+                                     acc)
     a = A[1, 0]
     p1, p2 = q1 + h * (0.0 + a * v1), q2 + h * (0.0 + a * v2)
     w1, w2 = v1 + h * (0.0 + a * a01), v2 + h * (0.0 + a * a02)
-    a11, a12, t_ref = two_link_stage(stage_time(C[1], t, t_end, h), t_ref, p1, p2, w1, w2, tau,
-                                     pp, fp, dp, rp, ref, B[1], acc)
+    a11, a12, t_ref = two_link_stage(stage_time(C[1], t, t_end, h), t_ref, (p1, p2, w1, w2),
+                                     tau, plant, rp, ref, B[1], acc)
     a, b = A[2, 0], A[2, 1]
     r1, r2 = q1 + h * (0.0 + a * v1 + b * w1), q2 + h * (0.0 + a * v2 + b * w2)
     y1, y2 = v1 + h * (0.0 + a * a01 + b * a11), v2 + h * (0.0 + a * a02 + b * a12)
-    a21, a22, t_ref = two_link_stage(stage_time(C[2], t, t_end, h), t_ref, r1, r2, y1, y2, tau,
-                                     pp, fp, dp, rp, ref, B[2], acc)
+    a21, a22, t_ref = two_link_stage(stage_time(C[2], t, t_end, h), t_ref, (r1, r2, y1, y2),
+                                     tau, plant, rp, ref, B[2], acc)
     a, b, c = A[3, 0], A[3, 1], A[3, 2]
     s1 = q1 + h * (0.0 + a * v1 + b * w1 + c * y1)
     s2 = q2 + h * (0.0 + a * v2 + b * w2 + c * y2)
     z1 = v1 + h * (0.0 + a * a01 + b * a11 + c * a21)
     z2 = v2 + h * (0.0 + a * a02 + b * a12 + c * a22)
-    a31, a32, t_ref = two_link_stage(stage_time(C[3], t, t_end, h), t_ref, s1, s2, z1, z2, tau,
-                                     pp, fp, dp, rp, ref, B[3], acc)
+    a31, a32, t_ref = two_link_stage(stage_time(C[3], t, t_end, h), t_ref, (s1, s2, z1, z2),
+                                     tau, plant, rp, ref, B[3], acc)
     x[0] = q1 + h * (0.0 + B[0] * v1 + B[1] * w1 + B[2] * y1 + B[3] * z1)
     x[1] = q2 + h * (0.0 + B[0] * v2 + B[1] * w2 + B[2] * y2 + B[3] * z2)
     x[2] = v1 + h * (0.0 + B[0] * a01 + B[1] * a11 + B[2] * a21 + B[3] * a31)
@@ -323,18 +367,13 @@ def check_state(x, n, nc, q_max, dq_max):
 
 
 @kernel(inline="always")
-def combine(w, count, K, size, lo, hi, out):
-    """out[i] = sum_{j < count} w[j] K[j*size + i] for lo <= i < hi: a stage sum, added
-    in the order of j for each i; looped j-outer over contiguous views, which the
-    compiler vectorises."""
-    dst = out[lo:hi]
-    for i in range(dst.shape[0]):
-        dst[i] = 0.0
-    for j in range(count):
-        wj = w[j]
-        src = K[j * size + lo:j * size + hi]
-        for i in range(dst.shape[0]):
-            dst[i] += wj * src[i]
+def closed_loop(ctx, t, t_ref, xs, k, b):
+    """The right-hand side of the adaptive solver's stages (`rk.stages`' f): the
+    reference at t, then `rhs`."""
+    n, nc, pp, fp, dp, code, cp, rp, sw = ctx
+    t_ref = reference_at(rp, t, t_ref, _scratch(sw, n, nc)[0])
+    rhs(t, xs, k, n, nc, pp, fp, dp, code, cp, sw)
+    return t_ref
 
 
 @kernel
@@ -345,56 +384,123 @@ def _norm(v, m):
     return math.sqrt(acc / m)
 
 
-@kernel
-def rk_stages(A, C, t, t_end, t_ref, x, h, K, xs, size, m, n, nc, pp, fp, dp, code, cp, rp, sw):
-    """Fill stages 1 .. len(C)-1 of the flat ``K`` given stage 0 = f(t, x): the generic
-    explicit RK step of length h ending at t_end (see `stage_time`). Only the first
-    m entries (plant and controller) feed the right-hand side; the integrals are
-    combined at the end. Returns the time of the reference in the scratch."""
-    ref = sw[0:3 * n]
-    for s in range(1, C.shape[0]):
-        ts = stage_time(C[s], t, t_end, h)
-        t_ref = reference_at(rp, ts, t_ref, ref)
-        combine(A[s], s, K, size, 0, m, xs)
-        for i in range(m):
-            xs[i] = x[i] + h * xs[i]
-        rhs(ts, xs, K[s * size:(s + 1) * size], n, nc, pp, fp, dp, code, cp, sw)
-    return t_ref
-
-
 @njit(cache=True, error_model="numpy", nogil=True)
-def run_continuous(x0, n, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
-                   q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
-                   out, stats):
-    """Adaptive Dormand–Prince 5(4) with scipy's RK45 step control and dense output."""
+def run_continuous(x0, dims, solver, plant, control, tableau, out, stats):
+    """Adaptive Dormand–Prince 5(4) with scipy's RK45 step control and dense output.
+    ``dims`` = (n, nc); the packs as `SOLVER`, `PLANT`, `CONTROL`, `TABLEAU` name them."""
+    n, nc = dims
+    B = tableau[2]
     size = x0.shape[0]
-    work = np.zeros((B.shape[0] + 4) * size + 2 * n + nc + B.shape[0] + 1
-                    + scratch_size_k(n, nc))
+    work = np.zeros(total(continuous_sizes(size, n, nc, B.shape[0])))
     work[:size] = x0
-    continuous_loop(work, size, n, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
-                    q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
-                    out, stats)
+    continuous_loop(work, size, dims, solver, plant, control, tableau, out, stats)
 
 
 @kernel
 def scratch_size_k(n, nc):
-    """Entries of the per-run scratch that `_scratch` cuts into views."""
-    return 9 * n + max(nc, 1) + NQ * n + 4 * n + n * n + 2 * arm_dynamics.work_size_k(n)
+    """Entries of the per-run scratch (`SCRATCH`)."""
+    return total(scratch_sizes(n, nc))
+
+
+@kernel(inline="always")
+def initial_step(loop, solver, t, state, m, size, t_ref):
+    """The first step's length, as scipy's ``select_initial_step`` (error order 4), from
+    x and its derivative K[0:size] (``first_step`` > 0: that one); ``loop`` is
+    `closed_loop`'s context, ``solver`` as `SOLVER`, ``state`` the solver's arrays
+    (`continuous_loop`). Returns (h, t_ref, evaluations made)."""
+    t_eval, rtol, atol, max_step, first_step = solver[0], solver[1], solver[2], solver[3], solver[4]
+    t_end = t_eval[-1]
+    x, xn, K, xs, scaled, weights = state
+    if first_step > 0.0:
+        return first_step, t_ref, 0
+    for i in range(m):
+        scaled[i] = x[i] / (atol + abs(x[i]) * rtol)
+    d0 = _norm(scaled, m)
+    for i in range(m):
+        scaled[i] = K[i] / (atol + abs(x[i]) * rtol)
+    d1 = _norm(scaled, m)
+    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+    h0 = min(h0, t_end - t)
+    for i in range(size):
+        xs[i] = x[i] + h0 * K[i]
+    t_ref = closed_loop(loop, t + h0, t_ref, xs, K[size:2 * size], 0.0)
+    for i in range(m):
+        scaled[i] = (K[size + i] - K[i]) / (atol + abs(x[i]) * rtol)
+    d2 = _norm(scaled, m) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** 0.2
+    return min(100.0 * h0, h1, t_end - t, max_step), t_ref, 1
+
+
+@kernel(inline="always")
+def attempt(loop, tableau, t, t_new, hh, state, m, size, tol, t_ref):
+    """One try of the step from t to t_new = t + hh (scipy's ``_step_impl`` up to its
+    error): the stages (stage 0, K[0:size], is f at (t, x) already), the new state
+    ``xn``, its derivative as the last stage (first same as last), and the error
+    scaled by atol + rtol max(|x|, |xn|) per entry under control (the first m).
+    ``tol`` = (rtol, atol). Returns (its RMS norm, the entry of the largest, t_ref)."""
+    n, nc, pp, fp, dp, code, cp, rp, sw = loop
+    B, E = tableau[2], tableau[3]
+    x, xn, K, xs, scaled, weights = state
+    rtol, atol = tol
+    ns = B.shape[0]
+    t_ref = reference_at(rp, t, t_ref, _scratch(sw, n, nc)[0])
+    t_ref = rk.stages(closed_loop, loop, 1, tableau, (t, t + hh, hh), x, m, size, K, xs, t_ref)
+    rk.advance(B, K, size, size, hh, x, xn, xn)
+    t_ref = closed_loop(loop, t_new, t_ref, xn, K[ns * size:(ns + 1) * size], 0.0)
+    worst = 0
+    wmax = -1.0
+    rk.combine(E, ns + 1, K, size, 0, m, scaled)
+    for i in range(m):
+        scaled[i] = hh * scaled[i] / (atol + max(abs(x[i]), abs(xn[i])) * rtol)
+        if abs(scaled[i]) > wmax:
+            wmax = abs(scaled[i])
+            worst = i
+    return _norm(scaled, m), worst, t_ref
+
+
+@kernel(inline="always")
+def dense_output(loop, out, k_out, t_eval, t, t_new, hh, state, P, size, t_ref):
+    """Rows k_out, ... at every output time in (t, t_new] of the accepted step from x:
+    x(t + theta hh) = x + hh sum_j b_j(theta) K_j, b_j = sum_c P[j, c] theta^(c+1)
+    (scipy's ``RkDenseOutput``). Returns (the next row, t_ref)."""
+    n, nc, pp, fp, dp, code, cp, rp, sw = loop
+    x, xn, K, xs, scaled, weights = state
+    count = weights.shape[0]
+    while k_out < t_eval.shape[0] and t_eval[k_out] <= t_new:
+        theta = (t_eval[k_out] - t) / hh
+        for j in range(count):
+            a = 0.0
+            pw = theta
+            for c in range(P.shape[1]):
+                a += P[j, c] * pw
+                pw *= theta
+            weights[j] = a
+        rk.combine(weights, count, K, size, 0, size, xs)
+        for i in range(size):
+            xs[i] = x[i] + hh * xs[i]
+        t_ref = reference_at(rp, t_eval[k_out], t_ref, _scratch(sw, n, nc)[0])
+        _record_at(out, k_out, t_eval[k_out], xs, n, nc, code, cp, _scratch(sw, n, nc)[0], sw, fp)
+        k_out += 1
+    return k_out, t_ref
 
 
 @kernel(nogil=True)
-def continuous_loop(work, size, n, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
-                    q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
-                    out, stats):
+def continuous_loop(work, size, dims, solver, plant, control, tableau, out, stats):
     """`run_continuous` on the preallocated ``work``: x (starting as x0), xs, xn,
     K (len(B) + 1 stages), scaled errors, dense-output weights, scratch."""
+    n, nc = dims
+    t_eval, rtol, atol, max_step, first_step, max_steps, q_max, dq_max, collapse_h = solver
+    pp, fp, dp = plant
+    code, cp, rp = control
+    C, A, B, E, P = tableau
     m = 2 * n + nc  # components under error control
     ns = B.shape[0]
-    k = (ns + 4) * size
-    x, xs, xn, K = work[:size], work[size:2 * size], work[2 * size:3 * size], work[3 * size:k]
-    scaled = work[k:k + m]
-    weights = work[k + m:k + m + ns + 1]
-    sw = work[k + m + ns + 1:]
+    w = continuous_sizes(size, n, nc, ns)
+    x, xs, xn, K = block(work, w, 0), block(work, w, 1), block(work, w, 2), block(work, w, 3)
+    scaled, weights, sw = block(work, w, 4), block(work, w, 5), block(work, w, 6)
     ref, u, mq, mdq, net, dz, acc, cw, aw = _scratch(sw, n, nc)
     t_end = t_eval[-1]
     t = t_eval[0]
@@ -411,31 +517,10 @@ def continuous_loop(work, size, n, nc, t_eval, rtol, atol, max_step, first_step,
     evals = 1
     _record_at(out, 0, t, x, n, nc, code, cp, ref, sw, fp)
     k_out = 1
-    # initial step as scipy's select_initial_step (error order 4)
-    if first_step > 0.0:
-        h = first_step
-    else:
-        for i in range(m):
-            scaled[i] = x[i] / (atol + abs(x[i]) * rtol)
-        d0 = _norm(scaled, m)
-        for i in range(m):
-            scaled[i] = K[i] / (atol + abs(x[i]) * rtol)
-        d1 = _norm(scaled, m)
-        h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
-        h0 = min(h0, t_end - t)
-        for i in range(size):
-            xs[i] = x[i] + h0 * K[i]
-        t_ref = reference_at(rp, t + h0, t_ref, ref)
-        rhs(t + h0, xs, K[size:2 * size], n, nc, pp, fp, dp, code, cp, sw)
-        evals += 1
-        for i in range(m):
-            scaled[i] = (K[size + i] - K[i]) / (atol + abs(x[i]) * rtol)
-        d2 = _norm(scaled, m) / h0
-        if d1 <= 1e-15 and d2 <= 1e-15:
-            h1 = max(1e-6, h0 * 1e-3)
-        else:
-            h1 = (0.01 / max(d1, d2)) ** 0.2
-        h = min(100.0 * h0, h1, t_end - t, max_step)
+    loop = (n, nc, pp, fp, dp, code, cp, rp, sw)  # `closed_loop`'s context
+    state = (x, xn, K, xs, scaled, weights)  # the solver's arrays
+    h, t_ref, first_evals = initial_step(loop, solver, t, state, m, size, t_ref)
+    evals += first_evals
     status = OK
     steps = 0
     rejected = 0
@@ -458,24 +543,9 @@ def continuous_loop(work, size, n, nc, t_eval, rtol, atol, max_step, first_step,
             if t_new > t_end:
                 t_new = t_end
             hh = t_new - t
-            t_ref = reference_at(rp, t, t_ref, ref)
-            t_ref = rk_stages(A, C, t, t + hh, t_ref, x, hh, K, xs, size, m, n, nc,
-                              pp, fp, dp, code, cp, rp, sw)
-            combine(B, ns, K, size, 0, size, xn)
-            for i in range(size):
-                xn[i] = x[i] + hh * xn[i]
-            t_ref = reference_at(rp, t_new, t_ref, ref)
-            rhs(t_new, xn, K[ns * size:(ns + 1) * size], n, nc, pp, fp, dp, code, cp, sw)
+            err, worst, t_ref = attempt(loop, tableau, t, t_new, hh, state, m, size, (rtol, atol),
+                                        t_ref)
             evals += ns
-            worst = 0
-            wmax = -1.0
-            combine(E, ns + 1, K, size, 0, m, scaled)
-            for i in range(m):
-                scaled[i] = hh * scaled[i] / (atol + max(abs(x[i]), abs(xn[i])) * rtol)
-                if abs(scaled[i]) > wmax:
-                    wmax = abs(scaled[i])
-                    worst = i
-            err = _norm(scaled, m)
             if err < 1.0:
                 if err == 0.0:
                     factor = MAX_FACTOR
@@ -484,23 +554,8 @@ def continuous_loop(work, size, n, nc, t_eval, rtol, atol, max_step, first_step,
                 if step_rejected:
                     factor = min(1.0, factor)
                 accepted = True
-                # dense output at every output time in (t, t_new]
-                while k_out < t_eval.shape[0] and t_eval[k_out] <= t_new:
-                    # x(t + theta h) = x + h sum_j b_j(theta) K_j, b_j = sum_c P[j, c] theta^(c+1)
-                    theta = (t_eval[k_out] - t) / hh
-                    for j in range(ns + 1):
-                        a = 0.0
-                        pw = theta
-                        for c in range(P.shape[1]):
-                            a += P[j, c] * pw
-                            pw *= theta
-                        weights[j] = a
-                    combine(weights, ns + 1, K, size, 0, size, xs)
-                    for i in range(size):
-                        xs[i] = x[i] + hh * xs[i]
-                    t_ref = reference_at(rp, t_eval[k_out], t_ref, ref)
-                    _record_at(out, k_out, t_eval[k_out], xs, n, nc, code, cp, ref, sw, fp)
-                    k_out += 1
+                k_out, t_ref = dense_output(loop, out, k_out, t_eval, t, t_new, hh, state, P, size,
+                                            t_ref)
                 if hh < stats[S_H_MIN] and t_new < t_end:
                     stats[S_H_MIN] = hh
                     stats[S_T_H_MIN] = t
@@ -545,43 +600,46 @@ def _record_at(out, r, t, x, n, nc, code, cp, ref, sw, fp):
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def run_sampled(x0, n, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                pp, fp, dp, code, cp, rp, noise, dv, C, A, B, two_link_fast, out, stats):
+def run_sampled(x0, dims, setting, plant, control, tableau, out, stats):
     """Sampled-data loop: the controller runs every ``period`` with zero-order hold
     and advances its own state by forward Euler, as a discrete-time implementation
-    does; the plant is integrated between samples by ``substeps`` fixed RK steps.
+    does (one sample: `smcarm.simulation.sample.sample`); the plant is integrated
+    between samples by ``substeps`` fixed RK steps. ``dims`` = (n, nc); the packs as
+    `SAMPLED`, `SAMPLED_PLANT`, `SAMPLED_CONTROL`, `FIXED_TABLEAU` name them.
 
-    ``noise`` = (std of q, std of dq, seed): white Gaussian measurement noise on what
-    the controller sees, drawn from a generator seeded per run (so a run repeats
-    exactly, in a batch too: one run never changes thread). Entries after those three
-    configure the measurement chain (`smcarm.simulation.sensors`; its state follows
-    the scratch). ``dv``: the motors and their drive (`smcarm.simulation.drive`;
+    ``noise``, the measurement pack (`sensors.measurement_pack`): white Gaussian
+    measurement noise on what the controller sees, drawn from a generator seeded per
+    run (so a run repeats exactly, in a batch too: one run never changes thread),
+    then the measurement chain (`smcarm.simulation.sensors`; its state follows the
+    scratch). ``dv``: the motors and their drive (`smcarm.simulation.drive`;
     `drive.OFF` for none), whose state ends x0."""
+    n, nc = dims
+    dv = plant[3]
+    noise = control[3]
+    B = tableau[2]
     size = x0.shape[0]
-    m = 3 * n if drive.active(dv) else 2 * n
-    work = np.zeros(size + (B.shape[0] + 1) * m + scratch_size_k(n, nc)
-                    + sensors.work_size_k(noise) + 4 * n)
+    work = np.zeros(total(sampled_sizes(size, n, nc, B.shape[0], drive.active(dv), noise)))
     work[:size] = x0
-    sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                 pp, fp, dp, code, cp, rp, noise, dv, C, A, B, two_link_fast, out, stats)
+    sampled_loop(work, size, dims, setting, plant, control, tableau, out, stats)
 
 
 @kernel(nogil=True)
-def sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                 pp, fp, dp, code, cp, rp, noise, dv, C, A, B, two_link_fast, out, stats):
+def sampled_loop(work, size, dims, setting, plant, control, tableau, out, stats):
     """`run_sampled` on the preallocated ``work``: x (starting as x0), xs, the plant's
     RK stages, scratch, the measurement chain's state, the drive's scratch. With
     ``two_link_fast`` a two-link closed-form arm with a 4-stage tableau takes
     `held_step_two_link` (the same numbers, faster)."""
+    n, nc = dims
+    t_end, period, substeps, output_every, q_max, dq_max, two_link_fast = setting
+    pp, fp, dp, dv = plant
+    code, cp, rp, noise = control
+    C, A, B = tableau
     ns = B.shape[0]
     motors = drive.active(dv)
-    m = 3 * n if motors else 2 * n
-    x = work[:size]
-    xs = work[size:size + m]
-    K = work[size + m:size + m + ns * m]
-    sw = work[size + m + ns * m:]
+    w = sampled_sizes(size, n, nc, ns, motors, noise)
+    x, xs, K, sw = block(work, w, 0), block(work, w, 1), block(work, w, 2), block(work, w, 3)
+    sense, dw = block(work, w, 4), block(work, w, 5)
     ref, u, mq, mdq, net, dz, acc, cw, aw = _scratch(sw, n, nc)
-    dw = work[work.shape[0] - 4 * n:]
     ds = x[2 * n + nc + NQ * n:]
     ticks = int(dv[drive.TICKS]) if motors else 1
     per_tick = substeps // ticks
@@ -592,14 +650,11 @@ def sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max
     stats[S_STIFF] = -1.0
     samples = int(round(t_end / period))
     h = period / substeps
-    noisy = noise[0] > 0.0 or noise[1] > 0.0
-    if noisy:
-        np.random.seed(int(noise[2]))
+    seed(noise)
     # the measurement chain (smcarm.simulation.sensors): off, one flag, for the default
     sensing = sensors.active(noise)
-    sense = sw[scratch_size_k(n, nc):]
     if sensing:
-        sensors.start(noise, sense)
+        sensors.start(noise, sense, mq[0:0])
     k_out = 0
     evals = 0
     status = OK
@@ -608,6 +663,7 @@ def sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max
     t_ref = 0.0  # the time of the reference in the scratch
     oz = 2 * n
     z = x[oz:oz + nc]
+    work_k = (K, xs, ref, net, acc, aw)  # what the held steps work in
     fast = two_link_fast and n == 2 and pp[0] == arm_dynamics.TWO_LINK and ns == 4 and not motors
     at_drive = 1 + NS * n + NQ * n + nc + (2 * n if sensing else 0)
     for k in range(samples + 1):
@@ -617,21 +673,11 @@ def sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max
         for j in range(n):
             mq[j] = x[j]
             mdq[j] = x[n + j]
-        if noisy:
-            for j in range(n):
-                mq[j] += noise[0] * np.random.standard_normal()
-            for j in range(n):
-                mdq[j] += noise[1] * np.random.standard_normal()
-        if sensing:
-            sensors.measure(noise, sense, cp, mq, mdq)
-        t_ref = reference_at(rp, t, t_ref, ref)
-        if not controller_step(code, cp, t, mq, mdq, ref, z, dz, u, cw):
+        known, t_ref = sample(control, sense, (dv, ds), t, t_ref, period, (mq, mdq),
+                              (ref, z, dz, u, cw))
+        if not known:
             status = BAD_CONTROLLER
             break
-        if sensing:
-            sensors.actuate(noise, sense, cp, u)
-        if motors:
-            drive.command(dv, ds, u, mdq, period / ticks)
         if k % output_every == 0 and k_out < out.shape[0]:
             record(out, k_out, t, x, n, nc, ref, u, fp, net)
             if sensing:
@@ -653,17 +699,15 @@ def sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max
             if motors:
                 if sub > 0 and sub % per_tick == 0:
                     drive.tick(dv, ds, n, per_tick * hk)
-                t_ref = held_step_motors(ts, te, t_ref, x, ds, hk, n, nc, C, A, B, dv, pp, fp,
-                                         dp, rp, K, xs, ref, net, acc, aw, dw)
+                t_ref = held_step_motors((ts, te, hk), t_ref, x, ds, nc, tableau, plant, rp,
+                                         work_k, dw)
             elif fast:
-                t_ref = held_step_two_link(ts, te, t_ref, x, hk, nc, C, A, B, tau, pp, fp, dp, rp,
+                t_ref = held_step_two_link((ts, te, hk), t_ref, x, nc, tableau, tau, plant, rp,
                                            ref, acc)
             else:
-                t_ref = held_step(ts, te, t_ref, x, hk, n, nc, C, A, B, tau, pp, fp, dp, rp, K, xs,
-                                  ref, net, acc, aw)
+                t_ref = held_step((ts, te, hk), t_ref, x, nc, tableau, tau, plant, rp, work_k)
             evals += ns
-        for i in range(nc):
-            z[i] += period * dz[i]
+        advance(z, dz, period)
         joint = check_state(x, n, nc, q_max, dq_max)
         if joint:
             status = DIVERGED
@@ -678,21 +722,20 @@ def sampled_loop(work, size, n, nc, t_end, period, substeps, output_every, q_max
 
 
 @njit(cache=True, error_model="numpy", parallel=True, nogil=True)
-def batch_continuous(x0, n, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
-                     q_max, dq_max, collapse_h, pp, fp, dp, code, cp, rp, C, A, B, E, P,
-                     out, stats):
+def batch_continuous(x0, dims, solver, plant, control, tableau, out, stats):
     """`run_continuous` over the leading (batch) axis of every per-run array."""
+    pp, fp, dp = plant
+    code, cp, rp = control
     for b in prange(x0.shape[0]):
-        run_continuous(x0[b], n, nc, t_eval, rtol, atol, max_step, first_step, max_steps,
-                       q_max, dq_max, collapse_h, pp[b], fp[b], dp[b], code, cp[b], rp[b],
-                       C, A, B, E, P, out[b], stats[b])
+        run_continuous(x0[b], dims, solver, (pp[b], fp[b], dp[b]), (code, cp[b], rp[b]),
+                       tableau, out[b], stats[b])
 
 
 @njit(cache=True, error_model="numpy", parallel=True, nogil=True)
-def batch_sampled(x0, n, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                  pp, fp, dp, code, cp, rp, noise, dv, C, A, B, two_link_fast, out, stats):
+def batch_sampled(x0, dims, setting, plant, control, tableau, out, stats):
     """`run_sampled` over the leading (batch) axis of every per-run array."""
+    pp, fp, dp, dv = plant
+    code, cp, rp, noise = control
     for b in prange(x0.shape[0]):
-        run_sampled(x0[b], n, nc, t_end, period, substeps, output_every, q_max, dq_max,
-                    pp[b], fp[b], dp[b], code, cp[b], rp[b], noise[b], dv[b], C, A, B,
-                    two_link_fast, out[b], stats[b])
+        run_sampled(x0[b], dims, setting, (pp[b], fp[b], dp[b], dv[b]),
+                    (code, cp[b], rp[b], noise[b]), tableau, out[b], stats[b])
