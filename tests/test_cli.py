@@ -19,7 +19,7 @@ from cli_helpers import call, one_line_error
 
 from smcarm import cli
 from smcarm.control.registry import CONTROLLERS
-from smcarm.report.summary import RECORD_KEYS
+from smcarm.report.run_report import RECORD_KEYS
 from smcarm.scenario import load, preset_names
 
 PNG = b"\x89PNG\r\n\x1a\n"

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import pytest
 
-from smcarm import store
+from smcarm import output_folder
 from smcarm.scenario import load, preset_names
 from smcarm.scenario.schema import NAME_MAX, default_name, name_problem
 from cluster_helpers import external_cluster
@@ -106,10 +106,10 @@ def test_a_file_without_a_name_gets_one_made_of_its_stem(tmp_path):
 
 
 def test_the_default_output_folder_is_under_smcarm_out():
-    assert store.default_out("physical") == Path("smcarm-out") / "physical"
+    assert output_folder.default_out("physical") == Path("smcarm-out") / "physical"
     for bad in ("../x", "/abs", ".", "..", "a/b", ""):
-        with pytest.raises(store.OutputError):
-            store.default_out(bad)
+        with pytest.raises(output_folder.OutputError):
+            output_folder.default_out(bad)
 
 
 @pytest.mark.parametrize("command", [["run", "physical"], ["compare", "physical"],
@@ -154,14 +154,14 @@ def test_hidden_entries_do_not_make_a_folder_someone_elses(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     (out / ".DS_Store").write_bytes(b"x")
-    with store.OutputFolder(out, {"command": "run", "key": "a"}) as folder:
+    with output_folder.OutputFolder(out, {"command": "run", "key": "a"}) as folder:
         (out / "metrics.json").write_text("[]")
     assert (out / ".DS_Store").read_bytes() == b"x"
     assert folder.listed() == {out / "metrics.json"}
 
 
 def write_as_smcarm(out: Path, identity: dict, files: dict[str, str]) -> None:
-    with store.OutputFolder(out, identity):
+    with output_folder.OutputFolder(out, identity):
         for name, text in files.items():
             (out / name).parent.mkdir(parents=True, exist_ok=True)
             (out / name).write_text(text)
@@ -171,7 +171,7 @@ def test_the_manifest_lists_what_smcarm_wrote(tmp_path):
     out = tmp_path / "out"
     write_as_smcarm(out, {"command": "run", "key": "a"},
                     {"runs/smc.npz": "run", "figures/smc/q.png": "png", "report.md": "r"})
-    held = json.loads((out / store.MANIFEST).read_text())
+    held = json.loads((out / output_folder.MANIFEST).read_text())
     assert held["files"] == ["figures/smc/q.png", "report.md", "runs/smc.npz"]
     assert "open" not in held  # closed cleanly
 
@@ -183,13 +183,13 @@ def test_overwrite_removes_only_what_the_manifest_lists(tmp_path):
     (out / "figures" / "smc" / "mine.pdf").write_text("mine")   # put there by the user
     (out / "runs" / "keep.npz").write_text("mine")
     (out / "notes.txt").write_text("mine")
-    with pytest.raises(store.OutputError, match="holds the results of smcarm run a"):
-        store.OutputFolder(out, {"command": "run", "key": "b"}).__enter__()
-    with store.OutputFolder(out, {"command": "run", "key": "b"}, overwrite=True) as folder:
+    with pytest.raises(output_folder.OutputError, match="holds the results of smcarm run a"):
+        output_folder.OutputFolder(out, {"command": "run", "key": "b"}).__enter__()
+    with output_folder.OutputFolder(out, {"command": "run", "key": "b"}, overwrite=True) as folder:
         assert folder.listed() == set()
     assert sorted(p for p in tree(out) if not p.startswith(".")) == [
         "figures/smc/mine.pdf", "notes.txt", "runs/keep.npz"]
-    assert json.loads((out / store.MANIFEST).read_text())["files"] == []
+    assert json.loads((out / output_folder.MANIFEST).read_text())["files"] == []
 
 
 def test_a_manifest_cannot_point_outside_its_folder(tmp_path):
@@ -198,10 +198,10 @@ def test_a_manifest_cannot_point_outside_its_folder(tmp_path):
     victim = tmp_path / "victim.txt"
     victim.write_text("keep me")
     (out / "x.txt").write_text("x")
-    (out / store.MANIFEST).write_text(json.dumps({
+    (out / output_folder.MANIFEST).write_text(json.dumps({
         "command": "run", "key": "other",
         "files": ["../victim.txt", str(victim), "x.txt/../../victim.txt", ".smcarm.lock"]}))
-    with store.OutputFolder(out, {"command": "run", "key": "mine"}, overwrite=True):
+    with output_folder.OutputFolder(out, {"command": "run", "key": "mine"}, overwrite=True):
         pass
     assert victim.read_text() == "keep me"
     assert (out / "x.txt").exists()  # not listed (the manifest lists nothing usable)
@@ -216,9 +216,9 @@ def test_files_of_a_killed_command_are_adopted(tmp_path):
     os.utime(out / "old.txt", ns=(1, 1))
     (out / "runs").mkdir()
     (out / "runs" / "smc.npz").write_text("written by the killed command")
-    (out / store.MANIFEST).write_text(json.dumps({"command": "run", "key": "a", "files": [],
+    (out / output_folder.MANIFEST).write_text(json.dumps({"command": "run", "key": "a", "files": [],
                                                   "open": {"pid": 1, "since_ns": 10}}))
-    with store.OutputFolder(out, {"command": "run", "key": "a"}) as folder:
+    with output_folder.OutputFolder(out, {"command": "run", "key": "a"}) as folder:
         assert folder.listed() == {out / "runs" / "smc.npz"}
 
 
@@ -269,10 +269,10 @@ def test_a_run_is_refused_into_a_sweep_folder(tmp_path, no_simulation):
 
 def hold_lock(out: Path) -> subprocess.Popen:
     holder = subprocess.Popen(
-        [sys.executable, "-c", "import sys, time, pathlib; from smcarm import store; "
-         f"store.acquire_lock(pathlib.Path({str(out)!r})); print('locked', flush=True); "
+        [sys.executable, "-c", "import sys, time, pathlib; from smcarm import output_folder; "
+         f"output_folder.acquire_lock(pathlib.Path({str(out)!r})); print('locked', flush=True); "
          "time.sleep(120)"], stdout=subprocess.PIPE, text=True,
-        env={**os.environ, "PYTHONPATH": str(Path(store.__file__).parent.parent)})
+        env={**os.environ, "PYTHONPATH": str(Path(output_folder.__file__).parent.parent)})
     assert holder.stdout.readline().strip() == "locked"
     return holder
 
@@ -317,14 +317,14 @@ def test_two_concurrent_studies_on_one_folder(tmp_path, command):
 
     argv, table = CONCURRENT[command]
     out = tmp_path / "study"
-    env = {**os.environ, "PYTHONPATH": str(Path(store.__file__).parent.parent)}
+    env = {**os.environ, "PYTHONPATH": str(Path(output_folder.__file__).parent.parent)}
     first = subprocess.Popen([sys.executable, "-m", "smcarm", *argv, "--out", str(out)],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
                              start_new_session=True)
     try:
         end = time.monotonic() + 120
         while time.monotonic() < end:
-            lock = out / store.LOCK
+            lock = out / output_folder.LOCK
             if lock.exists() and lock.read_text().strip():
                 break
             assert first.poll() is None, first.communicate()
@@ -348,9 +348,9 @@ def test_a_dead_holders_lock_is_taken_over(tmp_path):
     out.mkdir()
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
-    (out / store.LOCK).write_text(f"{dead.pid}\n")
-    with store.OutputFolder(out, {"command": "sweep", "key": None}):
-        assert (out / store.LOCK).read_text().strip() == str(os.getpid())
+    (out / output_folder.LOCK).write_text(f"{dead.pid}\n")
+    with output_folder.OutputFolder(out, {"command": "sweep", "key": None}):
+        assert (out / output_folder.LOCK).read_text().strip() == str(os.getpid())
 
 
 # -- paths in a scenario are relative to the scenario file ------------------------------------
@@ -423,13 +423,13 @@ def test_a_scenario_keeps_its_urdf_path_absolute(tmp_path, monkeypatch):
 
 
 def test_the_urdfs_content_is_in_the_scenario_key(tmp_path):
-    from smcarm.study.store import scenario_hash
+    from smcarm.study.sweep_folder import scenario_hash
     path, _ = urdf_scenario(tmp_path)
     sc = load(str(path))
-    key, digest = store.scenario_key(sc), scenario_hash(sc.resolved(), sc.files)
+    key, digest = output_folder.scenario_key(sc), scenario_hash(sc.resolved(), sc.files)
     (path.parent / "good.urdf").write_text(two_link_urdf(1.0, 1.6))
     changed = load(str(path))
-    assert store.scenario_key(changed) != key
+    assert output_folder.scenario_key(changed) != key
     assert scenario_hash(changed.resolved(), changed.files) != digest
 
 
@@ -511,10 +511,10 @@ def test_a_xacro_urdf_scenario_expands_with_its_arguments(tmp_path):
 def test_the_xacro_files_are_in_the_urdf_scenario_key(tmp_path):
     """The expansion's URDF and every file it read: a changed include is another
     scenario, even where the URDF it gives is the same (a comment)."""
-    from smcarm.study.store import scenario_hash
+    from smcarm.study.sweep_folder import scenario_hash
     path = xacro_scenario(tmp_path)
     sc = load(str(path))
-    keys = {store.scenario_key(sc)}
+    keys = {output_folder.scenario_key(sc)}
     hashes = {scenario_hash(sc.resolved(), sc.files)}
     box = tmp_path / "xacro" / "parts" / "box_link.xacro"
     box.write_text(box.read_text().replace("<robot", "<!-- a comment -->\n<robot"))
@@ -524,7 +524,7 @@ def test_the_xacro_files_are_in_the_urdf_scenario_key(tmp_path):
     limits.write_text(limits.read_text().replace("-170", "-160"))
     for changed in (commented, load(str(path)),
                     load(str(path), ['arm.xacro_args={tool_mass = "0.9"}'])):
-        keys.add(store.scenario_key(changed))
+        keys.add(output_folder.scenario_key(changed))
         hashes.add(scenario_hash(changed.resolved(), changed.files))
     assert len(keys) == len(hashes) == 4
 

@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from smcarm import experiment, store
+from smcarm import experiment, output_folder
 from smcarm.scenario import load
 from test_cli import SMC_ONLY, call, one_line_error, scenario_file
 
@@ -78,7 +78,7 @@ def test_read_only_folder_is_refused(tmp_path, no_simulation):
 
 
 def test_check_folder_creates_it(tmp_path):
-    assert store.check_folder(tmp_path / "a" / "b") == tmp_path / "a" / "b"
+    assert output_folder.check_folder(tmp_path / "a" / "b") == tmp_path / "a" / "b"
     assert (tmp_path / "a" / "b").is_dir()
     assert list((tmp_path / "a" / "b").iterdir()) == []  # the probe is gone
 
@@ -138,7 +138,7 @@ def test_folder_of_another_scenario_is_refused_unless_overwrite(tmp_path, no_sim
                                                                  monkeypatch):
     out = tmp_path / "out"
     out.mkdir()
-    (out / store.MANIFEST).write_text(json.dumps({"command": "run", "scenario": "other",
+    (out / output_folder.MANIFEST).write_text(json.dumps({"command": "run", "scenario": "other",
                                                   "key": "0" * 32}))
     (out / "metrics.json").write_text("[]")
     line = refused(["compare", scenario_file(tmp_path, TWO, "two"), "--out", out])
@@ -149,7 +149,7 @@ def test_folder_of_another_scenario_is_refused_unless_overwrite(tmp_path, no_sim
     rc, _, err = call(["compare", scenario_file(tmp_path, TWO, "two"), "--out", out,
                        "--overwrite", "--quiet", "--no-figures"])
     assert rc == 0, err
-    assert json.loads((out / store.MANIFEST).read_text())["scenario"] == "two"
+    assert json.loads((out / output_folder.MANIFEST).read_text())["scenario"] == "two"
     assert (out / "mine.txt").read_text() == "not smcarm's"  # only smcarm's files replaced
 
 
@@ -177,7 +177,7 @@ def test_the_same_folder_at_the_same_time(tmp_path):
     (loser,) = [r for r in results if r[0] == 2]
     assert loser[2].startswith("smcarm: error: ") and len(loser[2].strip().splitlines()) == 1
     assert "in use by another smcarm command" in loser[2] or "holds the results" in loser[2]
-    winner = json.loads((out / store.MANIFEST).read_text())["scenario"]
+    winner = json.loads((out / output_folder.MANIFEST).read_text())["scenario"]
     assert {r["scenario"] for r in json.loads((out / "metrics.json").read_text())} == {winner}
     for path in (out / "runs").glob("*.npz"):
         with np.load(path) as data:
@@ -192,20 +192,20 @@ def test_the_same_folder_at_the_same_time(tmp_path):
 def test_locked_folder_is_refused(tmp_path, no_simulation):
     out = tmp_path / "out"
     out.mkdir()
-    fd = store.acquire_lock(out)
+    fd = output_folder.acquire_lock(out)
     try:
         line = refused(["run", scenario_file(tmp_path), "--out", out])
         assert f"is in use by another smcarm command (PID {os.getpid()})" in line
     finally:
-        store.release_lock(fd)
+        output_folder.release_lock(fd)
 
 
 def test_folder_locked_by_another_process_is_refused(tmp_path, monkeypatch):
     out = tmp_path / "out"
     out.mkdir()
     holder = subprocess.Popen(
-        [sys.executable, "-c", "import sys, time; from smcarm import store; "
-         f"store.acquire_lock(__import__('pathlib').Path({str(out)!r})); print('locked', "
+        [sys.executable, "-c", "import sys, time; from smcarm import output_folder; "
+         f"output_folder.acquire_lock(__import__('pathlib').Path({str(out)!r})); print('locked', "
          "flush=True); time.sleep(60)"], stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout.readline().strip() == "locked"
@@ -226,10 +226,10 @@ def test_stale_lock_of_a_dead_process_is_taken_over(tmp_path):
     out.mkdir()
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
-    (out / store.LOCK).write_text(f"{dead.pid}\n")
+    (out / output_folder.LOCK).write_text(f"{dead.pid}\n")
     rc, _, err = call(["run", scenario_file(tmp_path), "--out", out, "--quiet", "--no-figures"])
     assert rc == 0, err
-    assert (out / store.LOCK).read_text() == ""  # released at the end
+    assert (out / output_folder.LOCK).read_text() == ""  # released at the end
 
 
 # -- resume: finished runs are reused by their key ---------------------------------------

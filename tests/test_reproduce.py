@@ -15,7 +15,7 @@ import pytest
 
 from smcarm import cli
 from smcarm.control.registry import CONTROLLERS
-from smcarm.report.summary import RECORD_KEYS
+from smcarm.report.run_report import RECORD_KEYS
 from smcarm.thesis import tables as thesis_tables
 from smcarm.thesis.claims import chatter_span, claims, nearest_matches, table_consistency
 from smcarm.thesis.report import write_outputs

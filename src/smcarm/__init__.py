@@ -44,8 +44,8 @@ _EXPORTS = {
 
 #: Subpackages and modules reachable as attributes (``smcarm.scenario.SETTINGS``,
 #: ``smcarm.metrics.chatter``), imported on first use like the names above.
-_SUBMODULES = ("backends", "control", "deploy", "estimation", "experiment", "metrics",
-               "model", "report", "scenario", "simulation", "store", "studies", "study",
+_SUBMODULES = ("backends", "control", "deploy", "estimator_comparison", "experiment", "metrics",
+               "model", "report", "scenario", "simulation", "output_folder", "studies", "study",
                "thesis", "validate")
 
 #: The package's layers that add controllers, or variants of them, to the registry when

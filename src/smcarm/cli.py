@@ -59,7 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="smcarm", description="Design, simulate and compare robust controllers "
                 "for uncertain robot arms; reproduce the 2022 AF-STSMC thesis.", epilog=EPILOG)
     from smcarm import __version__
-    from smcarm.store import out_dir
+    from smcarm.output_folder import out_dir
     p.add_argument("--version", action="version", version=f"smcarm {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
@@ -382,17 +382,17 @@ def _scenario_for_run(args):
 
 
 def cmd_run(args, compare: bool = False) -> int:
-    from smcarm import __version__, experiment, store
+    from smcarm import __version__, experiment, output_folder
 
     sc, labels, added = _scenario_for_run(args)
     jobs = experiment.plan_scenario(sc, labels)  # refuses what cannot be met, before anything
-    out = args.out or store.default_out(sc.name)
+    out = args.out or output_folder.default_out(sc.name)
     identity = {"command": "run", "scenario": sc.name, "version": __version__,
-                "key": store.scenario_key(sc, controllers=False)}
+                "key": output_folder.scenario_key(sc, controllers=False)}
     progress = _Progress(args)
     figures = not args.no_figures and sc.outputs.figures
     formats = args.formats or sc.outputs.formats
-    with store.OutputFolder(out, identity, overwrite=args.overwrite) as folder:
+    with output_folder.OutputFolder(out, identity, overwrite=args.overwrite) as folder:
         for note in filter(None, [added, *(j.note for j in jobs)]):
             progress.note(f"smcarm: note: {note}" if not note.startswith("smcarm:") else note)
         from smcarm.report.writer import FigureWriter
@@ -437,22 +437,22 @@ def cmd_compare(args) -> int:
 def _write_run_outputs(sc, runs, folder, paths, writer, progress, *, formats, animate, exports,
                        command, elapsed, notes):
     from smcarm._io import atomic_text
-    from smcarm.report import summary
+    from smcarm.report import run_report
     from smcarm.scenario import to_toml
     from smcarm.simulation.result import finite_json
 
     out = folder.path
-    print(summary.results_text(sc, runs), flush=True)  # results first
+    print(run_report.results_text(sc, runs), flush=True)  # results first
     records = [r for run in runs for r in run.records()]
     atomic_text(out / "metrics.json", json.dumps(finite_json(records), indent=1, allow_nan=False))
-    atomic_text(out / "metrics.csv", summary.records_csv(records))
+    atomic_text(out / "metrics.csv", run_report.records_csv(records))
     atomic_text(out / "scenario.toml", to_toml(sc))
     for run in runs:
         if exports:
             run.result.export(paths[run.label].with_suffix(""), exports)
     written = {}
     if writer is not None:
-        jobs = summary.figure_jobs(sc, runs, out / "figures", paths, formats)
+        jobs = run_report.figure_jobs(sc, runs, out / "figures", paths, formats)
         _clear_figures(folder, jobs)
         started = time.perf_counter()
         try:
@@ -463,7 +463,7 @@ def _write_run_outputs(sc, runs, folder, paths, writer, progress, *, formats, an
     animation = None
     if animate or sc.outputs.animation:
         animation = _write_animation(sc, runs, out, command)
-    doc = summary.build(sc, runs, written, out, command=command, elapsed=elapsed, notes=notes,
+    doc = run_report.build(sc, runs, written, out, command=command, elapsed=elapsed, notes=notes,
                         animation=animation)
     atomic_text(out / "report.md", doc.markdown())
     atomic_text(out / "report.html", doc.html(out))
@@ -497,8 +497,8 @@ def _clear_figures(folder, jobs):
 
 
 def cmd_reproduce(args) -> int:
-    from smcarm import __version__, store
-    from smcarm.report import summary
+    from smcarm import __version__, output_folder
+    from smcarm.report import run_report
     from smcarm.thesis import tables
     from smcarm.thesis.report import preset_figure_jobs, write_outputs
     from smcarm.thesis.reproduce import DEFAULT_PRESETS, plan_reproduction, run_plan
@@ -516,14 +516,14 @@ def cmd_reproduce(args) -> int:
         for sc in plan.scenarios.values():
             if isinstance(sc.raw.get("sweep"), dict):
                 resolve(sc, samples=args.robustness)
-    out = args.out or store.default_out("reproduce" if not args.presets
+    out = args.out or output_folder.default_out("reproduce" if not args.presets
                                         else "-".join(plan.scenarios))
     identity = {"command": "reproduce", "scenario": " ".join(presets), "version": __version__,
-                "key": store.key_of(*(store.scenario_key(sc) for sc in plan.scenarios.values()))}
+                "key": output_folder.key_of(*(output_folder.scenario_key(sc) for sc in plan.scenarios.values()))}
     progress = _Progress(args)
     figures = not args.no_figures
     formats = args.formats or ("png",)
-    with store.OutputFolder(out, identity, overwrite=args.overwrite) as folder:
+    with output_folder.OutputFolder(out, identity, overwrite=args.overwrite) as folder:
         for note in dict.fromkeys(j.note for j in plan.jobs if j.note):
             progress.note(f"smcarm: note: {note}")
         from smcarm.report.writer import FigureWriter, warm_up
@@ -569,7 +569,7 @@ def cmd_reproduce(args) -> int:
                 progress.end()
                 for name, sc in rep.scenarios.items():  # results first
                     runs = [run for (p, _), run in rep.runs.items() if p == name]
-                    print(summary.results_text(sc, runs), flush=True)
+                    print(run_report.results_text(sc, runs), flush=True)
                 supported = sum(1 for c in rep.claims if c.supported)
                 decided = sum(1 for c in rep.claims if c.supported is not None)
                 undecided = len(rep.claims) - decided
@@ -601,7 +601,7 @@ def cmd_reproduce(args) -> int:
 
 def cmd_plot(args) -> int:
     """Draw saved runs: one figure per quantity, one panel per joint, one line per run."""
-    from smcarm import __version__, store
+    from smcarm import __version__, output_folder
     from smcarm.simulation.result import Result
 
     results = {}
@@ -629,10 +629,10 @@ def cmd_plot(args) -> int:
             raise UsageError(f"--quantity must be one of {', '.join(QUANTITIES)}, got {q!r}{hint}")
     quantities = list(dict.fromkeys(args.quantities)) if args.quantities else \
         joint_figure_quantities(results)
-    out = args.out or store.default_out(f"plot-{args.runs[0].stem}")
+    out = args.out or output_folder.default_out(f"plot-{args.runs[0].stem}")
     identity = {"command": "plot", "runs": [str(p.resolve()) for p in args.runs],
                 "version": __version__}
-    with store.OutputFolder(out, identity, overwrite=args.overwrite) as folder:
+    with output_folder.OutputFolder(out, identity, overwrite=args.overwrite) as folder:
         written = []
         for q in quantities:
             axes = plot_joints(results, q)

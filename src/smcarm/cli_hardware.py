@@ -1,5 +1,5 @@
 """``smcarm validate`` and ``smcarm estimate``: the command-line side of `smcarm.validate`
-and `smcarm.estimation` (registered into the main parser by `register`, dispatched
+and `smcarm.estimator_comparison` (registered into the main parser by `register`, dispatched
 through `COMMANDS`, so `smcarm.cli` needs two lines for them)."""
 
 from __future__ import annotations
@@ -80,7 +80,7 @@ def cmd_estimate(args) -> int:
     from pathlib import Path
 
     from smcarm._io import atomic_text
-    from smcarm.estimation import check, compare, markdown, table
+    from smcarm.estimator_comparison import check, compare, markdown, table
     from smcarm.scenario import load
 
     sc = load(args.scenario, args.overrides)

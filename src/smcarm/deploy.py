@@ -31,7 +31,7 @@ import math
 import numpy as np
 from numba import njit
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm._jit import OPTIONS, kernel
 from smcarm.control.base import Controller, work_size
 from smcarm.control.references import Reference

@@ -48,7 +48,7 @@ class Run:
     setting: str
     #: True when the result was loaded from a previous command's files
     reused: bool = False
-    #: the run's key (`smcarm.store.run_key`), stored with its files
+    #: the run's key (`smcarm.output_folder.run_key`), stored with its files
     key: str | None = None
 
     def __post_init__(self):
@@ -101,7 +101,7 @@ class Job:
 
     @cached_property
     def key(self) -> str:
-        from smcarm.store import run_key
+        from smcarm.output_folder import run_key
         return run_key(self.scenario, self.label, self.setting, self.settings)
 
 
@@ -405,7 +405,7 @@ def simulate_scenario(scenario: Scenario, label: str,
                       t_final: float | None = None) -> Result:
     """Run controller ``label`` on ``scenario``'s plant -- the path the CLI takes -- and
     return its `smcarm.Result`; ``settings`` and ``t_final`` override the scenario's."""
-    from smcarm import _validate as v
+    from smcarm import _checks as v
 
     v.choice("label", label, tuple(scenario.controllers))
     if t_final is not None:

@@ -44,7 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 
 #: Directions of ζ on which γ is searched: while P is chosen, and (then refined to
 #: 1e-12 rad about the least) for the bound's own P (`sta_reaching_bound`).

@@ -1,6 +1,6 @@
 """The robustness studies as the API and the commands run them: `sweep` and `tune`
 run the study (`smcarm.study.montecarlo`, `smcarm.study.tuning`) and have its report
-written (`smcarm.report.study`) in its folder, which stays locked until the report is
+written (`smcarm.report.study_report`) in its folder, which stays locked until the report is
 written.
 
 The study layer does not import the report layer: these entry points hand it the
@@ -35,10 +35,10 @@ def tune(scenario, *, controller: str, report: bool = True, **options):
 
 
 def _sweep_report(*args):
-    from smcarm.report.study import sweep_report  # matplotlib: once the table is complete
+    from smcarm.report.study_report import sweep_report  # matplotlib: once the table is complete
     return sweep_report(*args)
 
 
 def _tune_report(result, root):
-    from smcarm.report.study import tune_report
+    from smcarm.report.study_report import tune_report
     return tune_report(result, root)

@@ -54,7 +54,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:  # `smcarm validate --help` reads the tolerances below, nothing more
     import numpy as np
 
-    from smcarm.backends.plant import PlantOptions
+    from smcarm.backends.engine import PlantOptions
     from smcarm.scenario.schema import Scenario
 
 #: Indices checked, each a solver-carried "dense" integral (`smcarm.simulation.kernel.QUAD`).
@@ -117,7 +117,7 @@ def check_scenario(scenario: Scenario) -> None:
                          "electrical dynamics, which MuJoCo's plant does not have: remove "
                          "the [motors] table to validate the arm")
 
-    from smcarm._validate import number
+    from smcarm._checks import number
     from smcarm.scenario.schema import _divides
     if not _divides(scenario.engine.timestep, scenario.settings.period):
         raise ValueError(f"plant.timestep must divide the controller period (1/rate = "

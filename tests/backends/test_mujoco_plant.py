@@ -292,7 +292,7 @@ def test_the_measurement_chain_runs_on_mujocos_plant(chain):
 
 
 def test_estimate_runs_on_mujocos_plant():
-    from smcarm.estimation import compare
+    from smcarm.estimator_comparison import compare
     sc = smcarm.load_scenario("physical", ["plant.engine=mujoco", "simulation.preset=hardware-1k",
                                            "simulation.t_final=1", "sensors.encoder_counts=4096"])
     rows = compare(sc, ["afstsmc"])

@@ -12,7 +12,7 @@ from _rigid_body import Ours
 
 from smcarm import Arm
 from smcarm.model import chain as chain_module
-from smcarm.model import dynamics as dyn
+from smcarm.model import two_link as dyn
 from smcarm.model.arm_dynamics import HEAD
 from smcarm.model.chain import Chain
 from smcarm.model.robots import PLANAR3, SHIPPED, shipped

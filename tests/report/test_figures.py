@@ -497,7 +497,7 @@ def test_panels_are_titled_with_the_arm_joint_names():
 
 def test_a_figure_job_carries_the_scenario_joint_names(tmp_path):
     """A run reused from an older file has no names; the job takes the scenario's."""
-    from smcarm.report.summary import figure_jobs
+    from smcarm.report.run_report import figure_jobs
     from smcarm.scenario import load
 
     sc = load("panda")

@@ -583,7 +583,7 @@ def test_a_rejected_value_is_printed_with_all_its_digits():
                                      (1e20, "1e+20"), (-3, "-3"), (math.inf, "inf"),
                                      ("ten", "'ten'")])
 def test_number_is_the_shortest_exact_text(x, text):
-    from smcarm._validate import number
+    from smcarm._checks import number
 
     assert number(x) == text
     if isinstance(x, float) and math.isfinite(x):

@@ -21,7 +21,7 @@ import pandas as pd
 import pytest
 
 import smcarm
-from smcarm.study.store import metric_columns
+from smcarm.study.sweep_folder import metric_columns
 from study_helpers import SHORT, call, one_line_error, scheduler_args
 
 SRC = Path(smcarm.__file__).resolve().parent.parent

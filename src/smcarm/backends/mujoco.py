@@ -4,7 +4,7 @@
 answers the same questions as `smcarm.Arm` -- ``M(q)``, ``C(q, dq) dq + G(q)`` and
 ``ddq`` -- from MuJoCo's own algorithms (composite rigid body for ``M``, recursive
 Newton–Euler for the bias forces). It shares no dynamics code with
-`smcarm.model.dynamics` or `smcarm.model.rbda`, which is the point: the tests compare
+`smcarm.model.two_link` or `smcarm.model.rbda`, which is the point: the tests compare
 them, and `smcarm.backends.mujoco_plant` closes the control loop around it.
 
 The MJCF model
@@ -67,8 +67,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from smcarm import _validate as v
-from smcarm.backends.plant import INTEGRATORS
+from smcarm import _checks as v
+from smcarm.backends.engine import INTEGRATORS
 from smcarm.model.arm import Arm
 
 _PLACEHOLDER = 1.0

@@ -65,7 +65,7 @@ import numpy as np
 from numba import njit
 
 from smcarm._jit import OPTIONS
-from smcarm._validate import number
+from smcarm._checks import number
 from smcarm.control.base import Controller
 from smcarm.control.references import Reference, reference
 from smcarm.deploy import DiscreteController

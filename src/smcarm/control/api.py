@@ -27,7 +27,7 @@ The compiled building blocks below are the ones the built-in laws use, so a plug
 law computes what a built-in computes, to the bit.
 """
 
-from smcarm._validate import finite, nonnegative, per_joint, per_joint_field, positive
+from smcarm._checks import finite, nonnegative, per_joint, per_joint_field, positive
 from smcarm.control.base import Controller, gains_at, model_of, work_size
 from smcarm.control.gains import gain, offset
 from smcarm.control.surface import equivalent_control, sat, sliding_variable, sqrt_sgn, surface

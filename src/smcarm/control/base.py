@@ -45,7 +45,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm._jit import kernel
 from smcarm.control import gains as declared
 from smcarm.control.gains import Gain

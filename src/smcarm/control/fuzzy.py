@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm._jit import kernel
 
 #: Centres of NB NS ZO PS PB (thesis 5.2).

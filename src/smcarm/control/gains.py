@@ -23,7 +23,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm._jit import kernel
 
 #: The checks a gain may name, and how the docs state them.

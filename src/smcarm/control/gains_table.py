@@ -8,7 +8,7 @@ from __future__ import annotations
 import re
 import sys
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm.control.registry import CONTROLLERS
 
 

@@ -7,7 +7,7 @@ length ``n_joints``:
 * planar parameters (``masses``, ``lengths``, ``inertias``): point masses at the
   link ends in a vertical plane, as the thesis's (``Arm(...)``, `Arm.planar`,
   `Arm.thesis`); a two-link planar arm runs on the closed-form equations of
-  `smcarm.model.dynamics`, which also carry the thesis's printed and code models;
+  `smcarm.model.two_link`, which also carry the thesis's printed and code models;
 * a URDF file (`Arm.from_urdf`, ``urdf``/``base``/``tip``): the chain from link
   ``base`` to link ``tip``; with mimic joints, the arm's joints are the independent
   ones and the rest follow them (`smcarm.model.coupled`: ``n_joints``, names, limits
@@ -28,9 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm.model import arm_dynamics as ad
-from smcarm.model import dynamics as dyn
+from smcarm.model import two_link as dyn
 from smcarm.model import kinematics as kin
 from smcarm.model.disturbance import Disturbance
 from smcarm.model.friction import Friction
@@ -57,7 +57,7 @@ class Arm:
         yaw (R = Rz(yaw) Ry(pitch) Rx(roll)): a wall- or ceiling-mounted arm. Gravity
         in the base frame is Rᵀ g; kinematics stay in the base frame. Default: upright.
     model : {"physical", "thesis-printed", "thesis-code"}
-        Equations of motion of a planar two-link arm (see `smcarm.model.dynamics`);
+        Equations of motion of a planar two-link arm (see `smcarm.model.two_link`);
         other arms are always "physical".
     robot : str, optional
         A shipped model by name, or a catalogued one (`smcarm.model.robots.NAMES`).

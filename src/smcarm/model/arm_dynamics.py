@@ -4,7 +4,7 @@ An arm packs into one float vector ``mp`` (`smcarm.Arm.pack`) whose first two
 entries say what it is::
 
     mp[0]   kind: TWO_LINK (0) -- the planar two-link closed form of
-            `smcarm.model.dynamics`, its parameters at mp[2:12];
+            `smcarm.model.two_link`, its parameters at mp[2:12];
             CHAIN (1) -- any serial chain, computed by the recursive algorithms of
             `smcarm.model.rbda` (its own layout after mp[1])
     mp[1]   n, the number of joints
@@ -29,7 +29,7 @@ from __future__ import annotations
 
 from smcarm._jit import kernel
 from smcarm.model import coupled as cp
-from smcarm.model import dynamics as tl
+from smcarm.model import two_link as tl
 from smcarm.model import rbda
 
 TWO_LINK, CHAIN, SCHEDULED, COUPLED = 0, 1, 2, 3

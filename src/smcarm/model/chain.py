@@ -49,7 +49,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 
 #: Joint types and their codes in a packed joint block.
 JOINT_TYPES = ("revolute", "prismatic")
@@ -394,7 +394,7 @@ class Chain:
         moments do not act in planar motion. Gravity is ``(0, -g, 0)``; the tip is
         at the far end of the last link.
 
-        For n = 2 this is `smcarm.model.dynamics`'s "physical" model (thesis 3.63).
+        For n = 2 this is `smcarm.model.two_link`'s "physical" model (thesis 3.63).
 
         Parameters
         ----------

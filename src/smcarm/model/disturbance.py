@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm._jit import kernel
 
 KINDS = {"none": 0, "constant": 1, "sinusoid": 2, "step": 3, "noise": 4}

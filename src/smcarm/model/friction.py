@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm._jit import kernel
 
 LAWS = {"sgn": 0, "sin": 1, "tanh": 2}

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 
 
 def _rotation_error(R_target: np.ndarray, R: np.ndarray) -> np.ndarray:

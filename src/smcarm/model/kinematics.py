@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm._jit import kernel
 
 #: Elbow branch names and their signs of q2.

@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm._jit import kernel
 
 if TYPE_CHECKING:  # python-control (and scipy.signal under it) is imported by the methods

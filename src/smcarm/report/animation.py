@@ -18,7 +18,7 @@ from PIL import Image
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm.model.kinematics import fk_kernel
 from smcarm.report.figures import atomic_target, controller_colour, controller_label
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm.report.document import fmt
 from smcarm.report.writer import FigureJob
 

@@ -27,7 +27,7 @@ Sections::
     [metrics]                   grid, transient, threshold, tracking_bound
     [outputs]                   figures, formats, animation
     [controllers.LABEL]         type (registry name, default LABEL), preset, gains
-    [plant]                     smcarm.backends.plant.PlantOptions fields: engine
+    [plant]                     smcarm.backends.engine.PlantOptions fields: engine
                                 ("smcarm" | "mujoco"), MuJoCo's timestep, integrator
     [sensors]                   smcarm.simulation.sensors.Sensors fields: encoder,
                                 velocity estimate, delay, jitter (sampled mode)
@@ -52,8 +52,8 @@ from pathlib import Path
 from typing import Any
 
 
-from smcarm import _validate as v
-from smcarm.backends.plant import PlantOptions
+from smcarm import _checks as v
+from smcarm.backends.engine import PlantOptions
 from smcarm.control.base import Controller
 from smcarm.control.fuzzy import FuzzyBasis
 from smcarm.control.references import REFERENCES, Reference

@@ -45,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm._jit import kernel
 from smcarm.model import motor as mo
 from smcarm.model.motor import MOTOR_FIELDS, Motor

@@ -57,7 +57,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm._jit import kernel
 from smcarm.control.base import model_of
 from smcarm.model import arm_dynamics

@@ -35,7 +35,7 @@ from smcarm._jit import kernel
 from smcarm.control.dispatch import controller_step
 from smcarm.control.references import reference
 from smcarm.model import arm_dynamics
-from smcarm.model import dynamics as two_link
+from smcarm.model import two_link as two_link
 from smcarm.model.disturbance import joint_disturbance
 from smcarm.model.friction import friction_torque, joint_friction
 from smcarm.simulation import drive, rk, sensors

@@ -412,7 +412,7 @@ class Result:
 
         The ``.npz`` is uncompressed (compression saves about 13 % at 14 times the
         time; a 10 s run with 10 001 output rows is about 3.5 MB). ``key`` (see
-        `smcarm.store.run_key`) is stored in both files, so a rerun can tell that
+        `smcarm.output_folder.run_key`) is stored in both files, so a rerun can tell that
         they hold this very run. Non-finite numbers are written as JSON null. The
         metrics are computed first, so a run whose metrics cannot be computed writes
         nothing."""

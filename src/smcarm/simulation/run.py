@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm.control.base import Controller
 from smcarm.control.references import Reference, Sinusoid
 from smcarm.model.arm import Arm

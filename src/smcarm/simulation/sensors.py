@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm._jit import kernel
 from smcarm.simulation import estimators as est
 from smcarm.simulation.settings import NOISE_PACK

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm.simulation.tableaux import FIXED_STEP
 
 #: Plant steps per controller sample at most (`Sampled.substeps`).

@@ -3,5 +3,5 @@
 
 This layer runs the studies and stores their tables; it does not write their reports.
 The API's `smcarm.sweep` and `smcarm.tune` (`smcarm.studies`) run a study and have its
-report written (`smcarm.report.study`). Importing smcarm imports neither Dask nor Optuna.
+report written (`smcarm.report.study_report`). Importing smcarm imports neither Dask nor Optuna.
 """

@@ -9,7 +9,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from smcarm.store import out_dir
+from smcarm.output_folder import out_dir
 
 SWEEP_EPILOG = ("LAW is uniform(a,b), log_uniform(a,b), normal(mu,sigma), "
                 "truncnormal(mu,sigma,lo,hi), lognormal(mu,sigma), choice(v1,v2,...) or "
@@ -111,7 +111,7 @@ def _whole(text: str, low: int) -> int:
 
 def cmd_sweep(args) -> int:
     from smcarm.scenario.schema import adding_note, load_adding
-    from smcarm.store import default_out
+    from smcarm.output_folder import default_out
     from smcarm.studies import sweep
 
     sc, added = load_adding(args.scenario, args.overrides, args.controller or ())
@@ -139,7 +139,7 @@ def cmd_sweep(args) -> int:
 
 def cmd_tune(args) -> int:
     from smcarm.scenario.schema import adding_note, load_adding
-    from smcarm.store import default_out
+    from smcarm.output_folder import default_out
     from smcarm.studies import tune
 
     sc, added = load_adding(args.scenario, args.overrides, [args.controller])

@@ -1,12 +1,12 @@
 """Monte Carlo sweeps of a scenario on a Dask cluster, resumable.
 
 `sweep` validates the specification (`smcarm.study.spec`), draws the samples, checks
-the output folder (`smcarm.study.store`), then runs the samples not yet done in chunks
+the output folder (`smcarm.study.sweep_folder`), then runs the samples not yet done in chunks
 -- each chunk one compiled `simulate_batch` call on a worker, for one controller
 (`smcarm.study.runner`) -- writing each finished chunk as it arrives. A worker that dies
 loses only its chunk, which Dask reruns elsewhere; an interrupted sweep leaves every
 finished chunk in place for ``resume=True``. The report is written by the caller's
-``report`` (`smcarm.sweep` passes `smcarm.report.study.sweep_report`): this layer does
+``report`` (`smcarm.sweep` passes `smcarm.report.study_report.sweep_report`): this layer does
 not import the report layer.
 """
 
@@ -22,9 +22,9 @@ from pathlib import Path
 
 from smcarm._io import DiskFull, disk_full
 from smcarm.scenario.schema import Scenario, load, to_toml
-from smcarm.store import OutputFolder
+from smcarm.output_folder import OutputFolder
 from smcarm.study import runner, spec as specs
-from smcarm.study.store import FORMAT, Store, scenario_hash
+from smcarm.study.sweep_folder import FORMAT, Store, scenario_hash
 
 
 def sweep(scenario, *, vary: Sequence[str] = (), samples: int | None = None,
@@ -64,7 +64,7 @@ def sweep(scenario, *, vary: Sequence[str] = (), samples: int | None = None,
         Writes the sweep's report in ``out`` once the table is complete, the folder still
         locked: ``report(scenario, spec, table, stats, worst, worst_files, root)``, called
         after ``summary.csv`` and ``worst/*.toml`` are written
-        (`smcarm.study.summary.write_findings`). None, or a temporary folder: none of
+        (`smcarm.study.statistics.write_findings`). None, or a temporary folder: none of
         them is written.
 
     Returns
@@ -109,7 +109,7 @@ def manifest(sc: Scenario, sp: specs.SweepSpec) -> dict:
 
 
 def folder_identity(command: str, sc: Scenario) -> dict:
-    """What `smcarm.store.OutputFolder` records of a study's folder: the command (a
+    """What `smcarm.output_folder.OutputFolder` records of a study's folder: the command (a
     folder of another command is refused); the study's own manifest (``sweep.json``,
     ``tune.json``) decides whether it is the same study."""
     from smcarm import __version__
@@ -130,7 +130,7 @@ def _sweep(sc, sp, root, *, workers, scheduler, tls_config, resume, chunk_size, 
             tls_config=tls_config, chunk_size=chunk_size, retries=retries, progress=progress)
     table = store.gather(sp.paths)
     if report is not None:
-        from smcarm.study.summary import write_findings
+        from smcarm.study.statistics import write_findings
         report(sc, sp, table, *write_findings(sc, sp, table, root), root)
     return table
 

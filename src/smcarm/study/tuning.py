@@ -49,7 +49,7 @@ import numpy as np
 from smcarm._io import DiskFull, atomic_text, disk_full
 from smcarm.scenario.schema import Scenario, derived_name, load, to_toml
 from smcarm.simulation.result import COMPLETED
-from smcarm.store import OutputFolder, listed_files, remove_listed
+from smcarm.output_folder import OutputFolder, listed_files, remove_listed
 from smcarm.study import runner, spec as specs
 from smcarm.study.montecarlo import folder_identity
 from smcarm.study.spec import Parameter, SpecError
@@ -517,7 +517,7 @@ def tune(scenario, *, controller: str, trials: int | None = None, objective: str
     pareto/, report) -- default a temporary one, removed afterwards. ``report``:
     ``report(tuning, root)`` writes the report (a `Tuning`) once trials.csv, best.toml
     and pareto/ are written, the folder still locked (`smcarm.tune` passes
-    `smcarm.report.study.tune_report`); None: no report.
+    `smcarm.report.study_report.tune_report`); None: no report.
 
     Returns
     -------
@@ -571,7 +571,7 @@ def tune(scenario, *, controller: str, trials: int | None = None, objective: str
 def _open(sc, ts: TuneSpec, root: Path, resume: bool) -> dict:
     """Check ``root``'s ``tune.json`` against this study (``resume`` to continue it);
     return this study's manifest (what ``tune.json`` holds)."""
-    from smcarm.study.store import StoreError, scenario_hash
+    from smcarm.study.sweep_folder import StoreError, scenario_hash
 
     manifest = {"format": 1, "scenario": sc.name,
                 "scenario_sha256": scenario_hash(sc.resolved(), sc.files),

@@ -10,7 +10,7 @@ import time
 
 
 def register(sub) -> None:
-    from smcarm.store import out_dir
+    from smcarm.output_folder import out_dir
 
     p = sub.add_parser("plan", help="time a task for energy per cycle against cycle time, with "
                        "each controller in the loop (Optuna)")
@@ -46,7 +46,7 @@ def _check(args):
 
 
 def cmd_plan(args) -> int:
-    from smcarm import __version__, store
+    from smcarm import __version__, output_folder
     from smcarm.cli_errors import UsageError
     from smcarm.scenario.schema import load
     from smcarm.simulation.settings import Sampled
@@ -64,10 +64,10 @@ def cmd_plan(args) -> int:
         if label not in sc.controllers:
             raise UsageError(f"--controller must be one of {', '.join(sc.controllers)}, got "
                              f"{label!r}")
-    out = args.out or store.default_out(f"{sc.name}-plan")
+    out = args.out or output_folder.default_out(f"{sc.name}-plan")
     identity = {"command": "plan", "scenario": sc.name, "version": __version__,
-                "key": store.scenario_key(sc, controllers=False)}
-    with store.OutputFolder(out, identity, overwrite=args.overwrite) as folder:
+                "key": output_folder.scenario_key(sc, controllers=False)}
+    with output_folder.OutputFolder(out, identity, overwrite=args.overwrite) as folder:
         start, cpu = time.perf_counter(), time.process_time()
         results = optimise(sc, labels, trials=args.trials, factor=args.cycle_time,
                            max_stretch=args.max_stretch, seed=args.seed)

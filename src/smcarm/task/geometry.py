@@ -60,7 +60,7 @@ from pathlib import Path
 
 import numpy as np
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm.model.arm import rpy_matrix
 from smcarm.task import distance
 

@@ -64,7 +64,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm.task import distance
 from smcarm.task.geometry import Box, Capsule, Cylinder, Sphere, arm_geometry, as_samples
 

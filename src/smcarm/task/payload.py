@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm.model import arm_dynamics as ad
 from smcarm.model.chain import check_inertia
 

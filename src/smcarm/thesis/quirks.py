@@ -23,7 +23,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import ClassVar
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 from smcarm._jit import kernel
 from smcarm.control import afsmc, afstsmc, registry, smc, stsmc
 from smcarm.control.afsmc import AFSMC
@@ -34,7 +34,7 @@ from smcarm.control.gains import offset
 from smcarm.control.smc import SMC
 from smcarm.control.stsmc import STSMC, twisting
 from smcarm.control.surface import equivalent_control, reference_terms, sat, sgn, sqrt_sgn
-from smcarm.model import dynamics as two_link
+from smcarm.model import two_link as two_link
 from smcarm.model.arm_dynamics import HEAD as ARM_HEAD
 
 #: The published S-functions' coding errors a thesis law can reproduce, and their bits.

@@ -17,7 +17,7 @@ from smcarm import __version__
 from smcarm._io import atomic_text
 from smcarm.metrics import CHATTER_MIN_HZ
 from smcarm.report.document import Document, fmt
-from smcarm.report.summary import records_csv
+from smcarm.report.run_report import records_csv
 from smcarm.report.figures import membership_data
 from smcarm.report.writer import FigureJob, FigureWriter
 from smcarm.scenario.schema import to_toml

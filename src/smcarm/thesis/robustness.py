@@ -43,7 +43,7 @@ class Comparison:
 
 
 def compare(preset: str, table, folder: Path, names: dict) -> Comparison:
-    from smcarm.study.summary import joint_sum
+    from smcarm.study.statistics import joint_sum
 
     total = joint_sum(table, "IAE")
     stats, wins, verdict = {}, {}, {}
@@ -77,9 +77,9 @@ def compare(preset: str, table, folder: Path, names: dict) -> Comparison:
 def robustness(presets, samples: int, overrides=(), out=None, workers=None, scheduler=None,
                progress=None) -> list[Comparison]:
     """Sweep each preset with a [sweep] table and AF-STSMC over ``samples`` samples."""
-    from smcarm.report.study import _label
+    from smcarm.report.study_report import _label
     from smcarm.studies import sweep
-    from smcarm.study.store import StoreError
+    from smcarm.study.sweep_folder import StoreError
     from smcarm.thesis.reproduce import thesis_laws
 
     out = Path(out)
@@ -96,7 +96,7 @@ def robustness(presets, samples: int, overrides=(), out=None, workers=None, sche
         try:
             table = sweep(sc, **kw)
         except StoreError:  # an earlier reproduction's sweep of another N: regenerated
-            from smcarm.store import listed_files, remove_listed
+            from smcarm.output_folder import listed_files, remove_listed
             remove_listed(listed_files(folder), folder)  # smcarm's files only
             table = sweep(sc, **kw)
         results.append(compare(name, table, folder, {label: _label(sc, label)

@@ -20,7 +20,7 @@ from smcarm._io import atomic_text
 from smcarm.scenario.schema import Scenario, derived_name, to_toml
 from smcarm.study import runner
 from smcarm.study.spec import SweepSpec
-from smcarm.study.store import metric_columns
+from smcarm.study.sweep_folder import metric_columns
 
 #: The metric the worst samples are ranked by (summed over the joints, dense).
 SCORE = "IAE"
@@ -122,7 +122,7 @@ def write_findings(sc: Scenario, sp: SweepSpec, table, root) -> tuple:
     stats = summary(table, sp)
     atomic_text(root / "summary.csv", stats.to_csv(index=False, float_format="%.10g"))
     worst = worst_samples(table, sp)
-    from smcarm.store import listed_files, remove_listed
+    from smcarm.output_folder import listed_files, remove_listed
     # an earlier session's worst samples (smcarm's: the folder's manifest lists them)
     remove_listed([p for p in listed_files(root) if p.parent == root / "worst"], root)
     return stats, worst, write_worst(sc, sp, worst, root)

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from smcarm import _validate as v
+from smcarm import _checks as v
 
 ENGINES = ("smcarm", "mujoco")
 #: MuJoCo's integrators (``mjtIntegrator``), as MJCF names them.

@@ -30,7 +30,7 @@ def _label(sc, label: str) -> str:
 
 def box_plots(table, sp, metric: str, sc) -> Figure | None:
     """One box per controller for each joint's ``metric`` (completed runs)."""
-    from smcarm.study.summary import joints
+    from smcarm.study.statistics import joints
 
     cols = joints(table, metric)
     if not cols:
@@ -59,7 +59,7 @@ def box_plots(table, sp, metric: str, sc) -> Figure | None:
 def scatter_trends(table, sp, metric: str, sc) -> Figure | None:
     """``metric`` summed over the joints against each varied parameter, one colour per
     controller, with a least-squares line for each."""
-    from smcarm.study.summary import joint_sum, joints
+    from smcarm.study.statistics import joint_sum, joints
 
     if not joints(table, metric) or not sp.parameters:
         return None
@@ -142,7 +142,7 @@ def failure_regions(table, sp, sc) -> Figure | None:
 
 def sweep_report(sc, sp, table, stats, worst, worst_files, root) -> dict[str, Path]:
     """report.md and report.html (with figures/) for a sweep; returns their paths."""
-    from smcarm.study.summary import PLOTTED, SCORE, joint_sum, joints
+    from smcarm.study.statistics import PLOTTED, SCORE, joint_sum, joints
 
     root = Path(root)
     doc = Document(f"Robustness sweep of {sc.name}")

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from smcarm.experiment import run_scenario
-from smcarm.report import summary
+from smcarm.report import run_report
 from smcarm.report.document import fmt
 from smcarm.scenario import load
 
@@ -30,7 +30,7 @@ def runs(scenario):
 
 
 def test_results_text_names_columns_joints_and_units(scenario, runs):
-    text = summary.results_text(scenario, runs)
+    text = run_report.results_text(scenario, runs)
     head, cols, *rows = text.splitlines()[:3] + text.splitlines()[3:]
     assert "4 runs over 0–1 s" in head and "joints 1–2" in head
     assert "TV = total variation of tau" in text and "(N·m)" in text and "(Hz)" in text
@@ -48,7 +48,7 @@ def test_results_text_names_columns_joints_and_units(scenario, runs):
 def test_failed_run_shows_its_message(scenario, runs):
     bad = dataclasses.replace(runs[0], result=dataclasses.replace(
         runs[0].result, status="diverged", message="diverged at t = 0.3 s: joint 2"))
-    text = summary.results_text(scenario, [bad, *runs[1:]])
+    text = run_report.results_text(scenario, [bad, *runs[1:]])
     (line,) = [x for x in text.splitlines() if x.startswith("smc ")]
     assert "diverged" in line and line.endswith("diverged at t = 0.3 s: joint 2")
 
@@ -67,7 +67,7 @@ def test_lost_run_keeps_its_indices_and_saturation_shows_in_percent(scenario, ru
     lost = dataclasses.replace(runs[0], result=dataclasses.replace(
         r, tau=tau, q=q, torque_limit=(9.0, 1e6)))
     assert lost.result.status == "lost-tracking"  # judged as the Run is made
-    text = summary.results_text(scenario, [lost, *runs[1:]])
+    text = run_report.results_text(scenario, [lost, *runs[1:]])
     lines = text.splitlines()
     i = next(i for i, x in enumerate(lines) if x.startswith("smc "))
     first, second, why = lines[i].split(), lines[i + 1].split(), lines[i + 2].strip()
@@ -78,12 +78,12 @@ def test_lost_run_keeps_its_indices_and_saturation_shows_in_percent(scenario, ru
     assert lines[-1].startswith("warning: smc: torque at its limit") and "(joint 1 50 %)" in lines[-1]
     other = next(x for x in lines if x.startswith("stsmc "))
     assert other.split()[-1] == "–"
-    md = summary.build(scenario, [lost, *runs[1:]], {}, tmp_path, command="compare").markdown()
+    md = run_report.build(scenario, [lost, *runs[1:]], {}, tmp_path, command="compare").markdown()
     assert "| smc [lost-tracking] |" in md and "Warning: smc: torque at its limit" in md
 
 
 def test_report_has_one_table_per_joint_with_controllers_as_rows(scenario, runs, tmp_path):
-    doc = summary.build(scenario, runs, {}, tmp_path, command="compare")
+    doc = run_report.build(scenario, runs, {}, tmp_path, command="compare")
     md = doc.markdown()
     assert md.startswith("# smcarm compare: thesis-corrected")
     assert "**Contents**" in md and "(#joint-1)" in md and "(#joint-2)" in md
@@ -92,7 +92,7 @@ def test_report_has_one_table_per_joint_with_controllers_as_rows(scenario, runs,
     assert len(per_joint) == 2
     for j, t in enumerate(per_joint, 1):
         assert t.headers[0] == "controller"
-        assert [h.split(" (")[0] for h in t.headers[1:]] == [c[2] for c in summary.COLUMNS]
+        assert [h.split(" (")[0] for h in t.headers[1:]] == [c[2] for c in run_report.COLUMNS]
         assert "TV (N·m)" in t.headers and "chatter f (Hz)" in t.headers
         assert [row[0] for row in t.rows] == [r.label for r in runs]
         for row, run in zip(t.rows, runs):
@@ -102,7 +102,7 @@ def test_report_has_one_table_per_joint_with_controllers_as_rows(scenario, runs,
             freq, amp = run.result.chatter(scenario.metrics.transient)
             recs[("chatter_frequency", j, "dense")] = freq[j - 1]
             recs[("chatter_amplitude", j, "dense")] = amp[j - 1]
-            for (m, g, _, _), cell in zip(summary.COLUMNS, row[1:]):
+            for (m, g, _, _), cell in zip(run_report.COLUMNS, row[1:]):
                 if m == "saturation":  # no torque limit: no record, an empty cell
                     assert (m, j, g) not in recs and cell is None
                     continue
@@ -119,7 +119,7 @@ def test_report_lists_the_figures_with_captions(scenario, runs, tmp_path):
     for name in ("tracking", "torque", "membership_functions"):
         (folder / f"{name}.png").write_bytes(b"\x89PNG\r\n\x1a\n" + b"0" * 100)
         written[folder / name] = [folder / f"{name}.png"]
-    doc = summary.build(scenario, runs, written, tmp_path, command="run")
+    doc = run_report.build(scenario, runs, written, tmp_path, command="run")
     figs = [b[1] for b in doc.blocks if b[0] == "fig"]
     assert [f.path.as_posix() for f in figs] == [f"figures/{n}.png" for n in
                                                  ("tracking", "torque", "membership_functions")]
@@ -130,7 +130,7 @@ def test_report_lists_the_figures_with_captions(scenario, runs, tmp_path):
 
 
 def test_figure_jobs_name_files_for_what_they_show(scenario, runs, tmp_path):
-    jobs = summary.figure_jobs(scenario, runs, tmp_path, {})
+    jobs = run_report.figure_jobs(scenario, runs, tmp_path, {})
     names = [j.stem.name for j in jobs]
     # thesis-corrected's four laws slide (the phase portrait); two adapt fuzzy weights
     # (the thesis's Lyapunov function)
@@ -147,7 +147,7 @@ def test_any_number_of_joints(tmp_path):
     n = 7
     recs = [{"scenario": "seven", "controller": "smc", "label": "smc", "setting": "s",
              "joint": j, "metric": m, "grid": "dense", "value": float(j)}
-            for j in range(1, n + 1) for m, _, _, _ in summary.COLUMNS]
+            for j in range(1, n + 1) for m, _, _, _ in run_report.COLUMNS]
     result = SimpleNamespace(ok=True, completed=True, status="ok", message="completed", n_joints=n,
                              saturation=lambda transient: np.full(n, 0.5),
                              settings={"mode": "sampled", "rate": 1000.0, "substeps": 1,
@@ -159,13 +159,13 @@ def test_any_number_of_joints(tmp_path):
                          metrics=SimpleNamespace(transient=0.5, grid=0.05),
                          description="", source="seven.toml", setting_name="s",
                          controllers={"smc": object()})
-    text = summary.results_text(sc, [run])
+    text = run_report.results_text(sc, [run])
     assert "joints 1–7" in text
     assert "(joint 1 50 %, joint 2 50 %, joint 3 50 %, joint 4 50 %, joint 5 50 %, joint 6 50 %, " \
         "joint 7 50 %)" in text.splitlines()[-1]
     rows = [x.split() for x in text.splitlines() if re.match(r"^(smc)?\s+\d\s", x)]
     assert [r[1] if r[0] == "smc" else r[0] for r in rows] == [str(j) for j in range(1, n + 1)]
-    doc = summary.build(sc, [run], {}, tmp_path, command="compare")
+    doc = run_report.build(sc, [run], {}, tmp_path, command="compare")
     captions = [b[1].caption for b in doc.blocks if b[0] == "table"]
     assert [c.split(":")[0] for c in captions if c.startswith("Joint")] == \
         [f"Joint {j}" for j in range(1, n + 1)]
@@ -180,9 +180,9 @@ def test_chatter_columns_show_a_dash_for_a_smooth_torque(scenario, runs):
     calm = dataclasses.replace(run, result=dataclasses.replace(run.result, tau=smooth))
     recs = {(r["metric"], r["joint"], r["grid"]): r["value"] for r in calm.records()}
     assert recs[("chatter_frequency", 1, "dense")] < 12.0  # the band's lowest bin
-    shown = summary._records(calm)
+    shown = run_report._records(calm)
     assert np.isnan(shown[("chatter_frequency", 1, "dense")])
     assert np.isnan(shown[("chatter_amplitude", 2, "dense")])
-    text = summary.results_text(scenario, [calm])
+    text = run_report.results_text(scenario, [calm])
     row = next(x.split() for x in text.splitlines() if x.startswith(run.label + " "))
     assert row[-2:] == ["–", "–"]
