@@ -149,3 +149,50 @@ def test_simulation_and_study_do_not_import_the_report():
                  and m != "smcarm.study.cli"
                  and any(_within(t, "smcarm.report") for t in GRAPH[m]))
     assert not bad, f"the simulation or study layer imports the report: {bad}"
+
+
+#: The layers of docs/api.md#layers, lowest first: a module imports only its own layer
+#: and the ones before it. The commands (``smcarm.cli*``, ``smcarm.study.cli``,
+#: ``smcarm.task.cli``), ``smcarm.__main__`` and the package root are above them all;
+#: the underscore helpers (``smcarm._checks``, ``smcarm._jit``, ...) and
+#: ``smcarm.cli_errors`` below them all.
+LAYERS = (
+    ("smcarm.model",),
+    ("smcarm.control", "smcarm.plugins"),
+    ("smcarm.metrics", "smcarm.simulation", "smcarm.deploy", "smcarm.backends", "smcarm.task"),
+    ("smcarm.scenario", "smcarm.experiment", "smcarm.output_folder"),
+    ("smcarm.study", "smcarm.validate", "smcarm.estimator_comparison", "smcarm.lyapunov",
+     "smcarm.task.optimise"),
+    ("smcarm.report",),
+    ("smcarm.studies", "smcarm.thesis"),
+)
+COMMANDS = ("smcarm.cli", "smcarm.cli_hardware", "smcarm.study.cli", "smcarm.task.cli",
+            "smcarm.__main__")
+
+
+def layer_of(module: str) -> int | None:
+    """The index in `LAYERS` of the most specific entry that holds ``module``; None for
+    the commands, the root and the helpers below every layer."""
+    if module == PACKAGE or _within(module, *COMMANDS):
+        return None
+    best = None
+    for i, names in enumerate(LAYERS):
+        for name in names:
+            if _within(module, name) and (best is None or len(name) > len(best[1])):
+                best = (i, name)
+    return best[0] if best else None
+
+
+def test_every_module_has_its_layer():
+    helpers = {m for m in MODULES if m.partition(".")[2].startswith("_") or m == "smcarm.cli_errors"}
+    placed = {m for m in MODULES if layer_of(m) is not None}
+    commands = {m for m in MODULES if m == PACKAGE or _within(m, *COMMANDS)}
+    assert placed | helpers | commands == set(MODULES), sorted(
+        set(MODULES) - placed - helpers - commands)
+
+
+def test_no_module_imports_a_layer_above_its_own():
+    bad = sorted((m, t) for m in GRAPH for t in GRAPH[m]
+                 if layer_of(m) is not None and layer_of(t) is not None
+                 and layer_of(t) > layer_of(m))
+    assert not bad, f"imports from a lower layer up to a higher one: {bad}"
