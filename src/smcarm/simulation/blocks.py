@@ -33,3 +33,16 @@ def block(buf, sizes, i):
 def total(sizes):
     """The packed array's size."""
     return start(sizes, len(sizes))
+
+
+@kernel(inline="always")
+def at(where, n, nc):
+    """The index a n + c nc + b of a start (a, c, b) of `layout.STATE_AT` or
+    `layout.ROW_AT`, for n joints and nc controller states (constants fold)."""
+    return where[0] * n + where[1] * nc + where[2]
+
+
+@kernel(inline="always")
+def joint_at(where, n):
+    """The index a n + b of a start (a, b) of `layout.joint_starts`, for n joints."""
+    return where[0] * n + where[1]

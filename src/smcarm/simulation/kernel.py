@@ -39,10 +39,18 @@ from smcarm.model import two_link as two_link
 from smcarm.model.disturbance import joint_disturbance
 from smcarm.model.friction import friction_torque, joint_friction
 from smcarm.simulation import drive, rk, sensors
-from smcarm.simulation.blocks import block, total
+from smcarm.simulation.blocks import at, block, total
 from smcarm.simulation.rk import stage_time
 from smcarm.simulation.sample import advance, reference_at, sample, seed
-from smcarm.simulation.layout import NQ, NS, QUAD, SIGNALS, row_layout, row_size, starts, state_layout, state_size  # noqa: F401
+from smcarm.simulation.layout import (NQ, NS, QUAD, ROW_AT, ROW_END, SIGNALS, STATE_AT,  # noqa: F401
+                                      row_layout, row_size, starts, state_layout, state_size)
+
+#: Where the state's blocks and the row's columns start (`layout.STATE`, `layout.ROW`):
+#: (a, c, b) triples, entry a n + c nc + b (`blocks.at`), constants of the compiled code.
+X_Q, X_DQ, X_Z, X_INTS, X_DRIVE = (STATE_AT[name] for name in
+                                   ("q", "dq", "controller", "integrals", "drive"))
+(COL_T, COL_Q, COL_DQ, COL_QD, COL_DQD, COL_TAU, COL_FHAT, COL_FRICTION, COL_S, COL_INTS,
+ COL_Z) = (ROW_AT[name] for name in ("t", *SIGNALS, "integrals", "controller"))
 
 STATS = ("status", "t_status", "joint", "steps", "rejected", "evaluations", "h_min", "t_h_min",
          "collapsed_steps", "t_first_collapse", "stiff_component", "rows")
@@ -87,12 +95,15 @@ def _motor_work(dw, n):
 #: state's derivative (max(nc, 1)), the index integrands' sums (NQ n), the controller's
 #: work and the arm's (`scratch_sizes`).
 SCRATCH = ("ref", "u", "mq", "mdq", "net", "dz", "acc", "cw", "aw")
+SW_REF, SW_U, SW_MQ, SW_MDQ, SW_NET, SW_DZ, SW_ACC, SW_CW, SW_AW = range(len(SCRATCH))
 #: The adaptive solver's work array: x, the stage state, the new state, the stages
 #: (len(B) + 1), the scaled errors (2n + nc), the dense-output weights, the scratch.
 CONTINUOUS_WORK = ("x", "xs", "xn", "K", "scaled", "weights", "scratch")
+WC_X, WC_XS, WC_XN, WC_K, WC_SCALED, WC_WEIGHTS, WC_SCRATCH = range(len(CONTINUOUS_WORK))
 #: The sampled loop's: x, the stage state and the stages of the plant's m entries, the
 #: scratch, the measurement chain's state, the motors' scratch (`MOTOR_WORK`).
 SAMPLED_WORK = ("x", "xs", "K", "scratch", "chain", "motor")
+WS_X, WS_XS, WS_K, WS_SCRATCH, WS_CHAIN, WS_MOTOR = range(len(SAMPLED_WORK))
 
 
 @kernel(inline="always")
@@ -106,8 +117,9 @@ def scratch_sizes(n, nc):
 def _scratch(sw, n, nc):
     """The views of the scratch, in `SCRATCH`'s order."""
     s = scratch_sizes(n, nc)
-    return (block(sw, s, 0), block(sw, s, 1), block(sw, s, 2), block(sw, s, 3), block(sw, s, 4),
-            block(sw, s, 5), block(sw, s, 6), block(sw, s, 7), block(sw, s, 8))
+    return (block(sw, s, SW_REF), block(sw, s, SW_U), block(sw, s, SW_MQ), block(sw, s, SW_MDQ),
+            block(sw, s, SW_NET), block(sw, s, SW_DZ), block(sw, s, SW_ACC), block(sw, s, SW_CW),
+            block(sw, s, SW_AW))
 
 
 @kernel(inline="always")
@@ -331,37 +343,40 @@ def held_step_two_link(span, t_ref, x, nc, tableau, tau, plant, rp, ref, acc):
 
 @kernel
 def record(out, r, t, x, n, nc, ref, u, fp, f):
-    """Write output row ``r``: state, reference, the applied torque and diagnostics
-    (``f`` is scratch of n for the plant's friction)."""
+    """Write output row ``r`` (`layout.ROW`): state, reference, the applied torque and
+    diagnostics (``f`` is scratch of n for the plant's friction). ``ref`` and ``u`` are
+    joint-vector triples, (q_d, dq_d, ddq_d) and (tau, F̂, s)."""
     row = out[r]
-    row[0] = t
-    friction_torque(fp, x[n:2 * n], f)
+    row[at(COL_T, n, nc)] = t
+    q0, dq0 = at(X_Q, n, nc), at(X_DQ, n, nc)
+    friction_torque(fp, x[dq0:dq0 + n], f)
     for j in range(n):
-        row[1 + j] = x[j]
-        row[1 + n + j] = x[n + j]
-        row[1 + 2 * n + j] = ref[j]
-        row[1 + 3 * n + j] = ref[n + j]
-        row[1 + 4 * n + j] = u[j]
-        row[1 + 5 * n + j] = u[n + j]
-        row[1 + 6 * n + j] = f[j]
-        row[1 + 7 * n + j] = u[2 * n + j]
-    i0 = 1 + NS * n
-    oi = 2 * n + nc
+        row[at(COL_Q, n, nc) + j] = x[q0 + j]
+        row[at(COL_DQ, n, nc) + j] = x[dq0 + j]
+        row[at(COL_QD, n, nc) + j] = ref[j]
+        row[at(COL_DQD, n, nc) + j] = ref[n + j]
+        row[at(COL_TAU, n, nc) + j] = u[j]
+        row[at(COL_FHAT, n, nc) + j] = u[n + j]
+        row[at(COL_FRICTION, n, nc) + j] = f[j]
+        row[at(COL_S, n, nc) + j] = u[2 * n + j]
+    ints, i0 = at(X_INTS, n, nc), at(COL_INTS, n, nc)
     for i in range(NQ * n):
-        row[i0 + i] = x[oi + i]
+        row[i0 + i] = x[ints + i]
+    z, z0 = at(X_Z, n, nc), at(COL_Z, n, nc)
     for i in range(nc):
-        row[i0 + NQ * n + i] = x[2 * n + i]
+        row[z0 + i] = x[z + i]
 
 
 @kernel
 def check_state(x, n, nc, q_max, dq_max):
     """0 if the state is finite and inside its bounds, else the offending joint
     (1 … n), or n + 1 for a non-finite controller state."""
+    q0, dq0, z = at(X_Q, n, nc), at(X_DQ, n, nc), at(X_Z, n, nc)
     for j in range(n):
-        if not (abs(x[j]) <= q_max) or not (abs(x[n + j]) <= dq_max):
+        if not (abs(x[q0 + j]) <= q_max) or not (abs(x[dq0 + j]) <= dq_max):
             return j + 1
     for i in range(nc):
-        if not math.isfinite(x[2 * n + i]):
+        if not math.isfinite(x[z + i]):
             return n + 1
     return 0
 
@@ -371,7 +386,7 @@ def closed_loop(ctx, t, t_ref, xs, k, b):
     """The right-hand side of the adaptive solver's stages (`rk.stages`' f): the
     reference at t, then `rhs`."""
     n, nc, pp, fp, dp, code, cp, rp, sw = ctx
-    t_ref = reference_at(rp, t, t_ref, _scratch(sw, n, nc)[0])
+    t_ref = reference_at(rp, t, t_ref, _scratch(sw, n, nc)[SW_REF])
     rhs(t, xs, k, n, nc, pp, fp, dp, code, cp, sw)
     return t_ref
 
@@ -446,7 +461,7 @@ def attempt(loop, tableau, t, t_new, hh, state, m, size, tol, t_ref):
     x, xn, K, xs, scaled, weights = state
     rtol, atol = tol
     ns = B.shape[0]
-    t_ref = reference_at(rp, t, t_ref, _scratch(sw, n, nc)[0])
+    t_ref = reference_at(rp, t, t_ref, _scratch(sw, n, nc)[SW_REF])
     t_ref = rk.stages(closed_loop, loop, 1, tableau, (t, t + hh, hh), x, m, size, K, xs, t_ref)
     rk.advance(B, K, size, size, hh, x, xn, xn)
     t_ref = closed_loop(loop, t_new, t_ref, xn, K[ns * size:(ns + 1) * size], 0.0)
@@ -481,8 +496,8 @@ def dense_output(loop, out, k_out, t_eval, t, t_new, hh, state, P, size, t_ref):
         rk.combine(weights, count, K, size, 0, size, xs)
         for i in range(size):
             xs[i] = x[i] + hh * xs[i]
-        t_ref = reference_at(rp, t_eval[k_out], t_ref, _scratch(sw, n, nc)[0])
-        _record_at(out, k_out, t_eval[k_out], xs, n, nc, code, cp, _scratch(sw, n, nc)[0], sw, fp)
+        t_ref = reference_at(rp, t_eval[k_out], t_ref, _scratch(sw, n, nc)[SW_REF])
+        _record_at(out, k_out, t_eval[k_out], xs, n, nc, code, cp, _scratch(sw, n, nc)[SW_REF], sw, fp)
         k_out += 1
     return k_out, t_ref
 
@@ -499,8 +514,10 @@ def continuous_loop(work, size, dims, solver, plant, control, tableau, out, stat
     m = 2 * n + nc  # components under error control
     ns = B.shape[0]
     w = continuous_sizes(size, n, nc, ns)
-    x, xs, xn, K = block(work, w, 0), block(work, w, 1), block(work, w, 2), block(work, w, 3)
-    scaled, weights, sw = block(work, w, 4), block(work, w, 5), block(work, w, 6)
+    x, xs, xn, K = (block(work, w, WC_X), block(work, w, WC_XS), block(work, w, WC_XN),
+                    block(work, w, WC_K))
+    scaled, weights = block(work, w, WC_SCALED), block(work, w, WC_WEIGHTS)
+    sw = block(work, w, WC_SCRATCH)
     ref, u, mq, mdq, net, dz, acc, cw, aw = _scratch(sw, n, nc)
     t_end = t_eval[-1]
     t = t_eval[0]
@@ -594,8 +611,8 @@ def _record_at(out, r, t, x, n, nc, code, cp, ref, sw, fp):
     """Record row r at state x with the controller's output there (its state
     derivative goes to scratch); ``ref`` must be the reference at t."""
     _, u, mq, mdq, net, dz, acc, cw, aw = _scratch(sw, n, nc)
-    oz = 2 * n
-    controller_step(code, cp, t, x[0:n], x[n:2 * n], ref, x[oz:oz + nc], dz, u, cw)
+    q0, dq0, oz = at(X_Q, n, nc), at(X_DQ, n, nc), at(X_Z, n, nc)
+    controller_step(code, cp, t, x[q0:q0 + n], x[dq0:dq0 + n], ref, x[oz:oz + nc], dz, u, cw)
     record(out, r, t, x, n, nc, ref, u, fp, net)
 
 
@@ -637,10 +654,10 @@ def sampled_loop(work, size, dims, setting, plant, control, tableau, out, stats)
     ns = B.shape[0]
     motors = drive.active(dv)
     w = sampled_sizes(size, n, nc, ns, motors, noise)
-    x, xs, K, sw = block(work, w, 0), block(work, w, 1), block(work, w, 2), block(work, w, 3)
-    sense, dw = block(work, w, 4), block(work, w, 5)
+    x, xs, K = block(work, w, WS_X), block(work, w, WS_XS), block(work, w, WS_K)
+    sw, sense, dw = block(work, w, WS_SCRATCH), block(work, w, WS_CHAIN), block(work, w, WS_MOTOR)
     ref, u, mq, mdq, net, dz, acc, cw, aw = _scratch(sw, n, nc)
-    ds = x[2 * n + nc + NQ * n:]
+    ds = x[at(X_DRIVE, n, nc):]
     ticks = int(dv[drive.TICKS]) if motors else 1
     per_tick = substeps // ticks
     for i in range(stats.shape[0]):
@@ -665,7 +682,8 @@ def sampled_loop(work, size, dims, setting, plant, control, tableau, out, stats)
     z = x[oz:oz + nc]
     work_k = (K, xs, ref, net, acc, aw)  # what the held steps work in
     fast = two_link_fast and n == 2 and pp[0] == arm_dynamics.TWO_LINK and ns == 4 and not motors
-    at_drive = 1 + NS * n + NQ * n + nc + (2 * n if sensing else 0)
+    at_sensors = at(ROW_END, n, nc)  # the measurement chain's columns, then the drive's
+    at_drive = at_sensors + (2 * n if sensing else 0)
     for k in range(samples + 1):
         t = k * period
         if sensing:
@@ -681,7 +699,7 @@ def sampled_loop(work, size, dims, setting, plant, control, tableau, out, stats)
         if k % output_every == 0 and k_out < out.shape[0]:
             record(out, k_out, t, x, n, nc, ref, u, fp, net)
             if sensing:
-                sensors.record(out[k_out], 1 + NS * n + NQ * n + nc, mq, mdq)
+                sensors.record(out[k_out], at_sensors, mq, mdq)
             if motors:
                 drive.record(out[k_out], at_drive, ds, n)
             k_out += 1
