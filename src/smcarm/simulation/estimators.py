@@ -11,8 +11,9 @@ Both run inside compiled loops -- the simulator's measurement chain
                                             carried to the next sample under the
                                             torque tau applied over the period
 
-``ep`` is the packed estimator (`Difference.pack`, `EKF.pack`; layout `HEAD` then
-the kind's parameters), ``es`` its state and scratch (`state_size(ep)` entries),
+``ep`` is the packed estimator (`Difference.pack`, `EKF.pack`; layout `PACK_HEAD` then
+the kind's parameters, `ALPHA_AT` or `EKF_PACK`), ``es`` its state and scratch
+(`state_size(ep)` entries, laid out by `DIFFERENCE_STATE` or `EKF_STATE`),
 ``cp`` the controller's pack (the EKF's model is `smcarm.control.base.model_of`).
 
 Filtered difference (first-order low-pass of the backward difference, the lag
@@ -62,15 +63,39 @@ from smcarm._jit import kernel
 from smcarm.control.base import model_of
 from smcarm.model import arm_dynamics
 from smcarm.simulation import rk
+from smcarm.simulation.blocks import block, joint_at, total
+from smcarm.simulation.layout import joint_starts
 from smcarm.simulation.tableaux import RK4
 
 NONE, DIFFERENCE, EKF_KIND = 0, 1, 2
 #: Pack head: kind, n, period; the kind's parameters follow.
-HEAD = 3
-KIND_AT, N_AT, T_AT = 0, 1, 2
-# EKF parameters after HEAD: m, with disturbance, sigma_y^2[n], q_a[n], q_d[n],
-# initial variance of dq, initial variance of d
-E_M, E_DIST, E_R = HEAD, HEAD + 1, HEAD + 2
+PACK_HEAD = ("kind", "n", "period")
+HEAD = len(PACK_HEAD)
+KIND_AT, N_AT, T_AT = range(HEAD)
+#: The difference's parameters after the head: the filter's alpha.
+ALPHA_AT = HEAD
+#: The EKF's parameters after the head, as (name, entries per joint, scalar entries):
+#: m, with disturbance, σ_y², q_a, q_d per joint, the initial variances of dq and d.
+EKF_PACK = (("m", 0, 1), ("disturbance", 0, 1), ("r", 1, 0), ("qa", 1, 0), ("qd", 1, 0),
+            ("var_dq0", 0, 1), ("var_d0", 0, 1))
+#: Where each starts, as (a, b): entry a n + b (`blocks.joint_at`); E_M, E_DIST, E_R
+#: are the plain indices of the ones with no per-joint entry before them.
+E_M_AT, E_DIST_AT, E_R_AT, E_QA_AT, E_QD_AT, E_VAR_DQ0_AT, E_VAR_D0_AT = (
+    joint_starts(EKF_PACK, HEAD)[name] for name, *_ in EKF_PACK)
+E_M, E_DIST, E_R = E_M_AT[1], E_DIST_AT[1], E_R_AT[1]
+
+#: The state (and scratch) of each kind, in order. Both start with the flag "started"
+#: (0 until the first measurement). The difference: the last measured angles y and the
+#: filtered velocity v (n each). The EKF (sizes in `_ekf_sizes`): the mean x (m), the
+#: covariance P, the Jacobian F and a product T1 (m × m each, row-major), X = H P (n × m),
+#: S (n × n), the mean's RK stages and stage state (2n each), two accelerations, a
+#: torque and an innovation (n each), the arm's work.
+STARTED = 0
+DIFFERENCE_STATE = ("started", "y", "v")
+D_STARTED, D_Y, D_V = range(len(DIFFERENCE_STATE))
+EKF_STATE = ("started", "x", "P", "F", "T1", "X", "S", "Ks", "xs", "a0", "a1", "tq", "dv", "aw")
+(E_STARTED, E_X, E_P, E_F, E_T1, E_X_HP, E_S, E_KS, E_XS, E_A0, E_A1, E_TQ, E_DV,
+ E_AW) = range(len(EKF_STATE))
 
 # the mean's integrator: RK4's tableau as constants of the compiled code
 _C, _A, _B = RK4.C.copy(), RK4.A.copy(), RK4.B.copy()
@@ -199,46 +224,46 @@ def state_size_k(ep):
     kind = int(ep[KIND_AT])
     n = int(ep[N_AT])
     if kind == DIFFERENCE:
-        return 1 + 2 * n
+        return total(_difference_sizes(n))
     if kind == EKF_KIND:
-        m = int(ep[E_M])
-        ns = _B.shape[0]
-        return (1 + m + 3 * m * m + n * m + n * n + (ns + 1) * 2 * n + 4 * n
-                + arm_dynamics.work_size_k(n))
+        return total(_ekf_sizes(n, int(ep[E_M])))
     return 0
+
+
+@kernel(inline="always")
+def _difference_sizes(n):
+    """The size of each `DIFFERENCE_STATE` block."""
+    return (1, n, n)
+
+
+@kernel(inline="always")
+def _ekf_sizes(n, m):
+    """The size of each `EKF_STATE` block, for n joints and m = 2n or 3n states."""
+    ns = _B.shape[0]
+    return (1, m, m * m, m * m, m * m, n * m, n * n, ns * 2 * n, 2 * n, n, n, n, n,
+            arm_dynamics.work_size_k(n))
 
 
 # -- kernels ----------------------------------------------------------------------------
 
 
 @kernel(inline="always")
+def _difference_views(ep, es):
+    """y, v of the difference's state (`DIFFERENCE_STATE`)."""
+    s = _difference_sizes(int(ep[N_AT]))
+    return block(es, s, D_Y), block(es, s, D_V)
+
+
+@kernel(inline="always")
 def _ekf_views(ep, es):
+    """n, m, then the EKF's state blocks after "started", in `EKF_STATE`'s order."""
     n = int(ep[N_AT])
     m = int(ep[E_M])
-    ns = _B.shape[0]
-    k = 1
-    x = es[k:k + m]
-    k += m
-    P = es[k:k + m * m]
-    k += m * m
-    F = es[k:k + m * m]
-    k += m * m
-    T1 = es[k:k + m * m]
-    k += m * m
-    X = es[k:k + n * m]
-    k += n * m
-    S = es[k:k + n * n]
-    k += n * n
-    Ks = es[k:k + ns * 2 * n]
-    k += ns * 2 * n
-    xs = es[k:k + 2 * n]
-    k += 2 * n
-    a0 = es[k:k + n]
-    a1 = es[k + n:k + 2 * n]
-    tq = es[k + 2 * n:k + 3 * n]
-    dv = es[k + 3 * n:k + 4 * n]
-    aw = es[k + 4 * n:]
-    return n, m, x, P, F, T1, X, S, Ks, xs, a0, a1, tq, dv, aw
+    s = _ekf_sizes(n, m)
+    return (n, m, block(es, s, E_X), block(es, s, E_P), block(es, s, E_F), block(es, s, E_T1),
+            block(es, s, E_X_HP), block(es, s, E_S), block(es, s, E_KS), block(es, s, E_XS),
+            block(es, s, E_A0), block(es, s, E_A1), block(es, s, E_TQ), block(es, s, E_DV),
+            block(es, s, E_AW))
 
 
 @kernel
@@ -255,11 +280,12 @@ def start(ep, es, q0):
 def _initialise(ep, es, y):
     kind = int(ep[KIND_AT])
     n = int(ep[N_AT])
-    es[0] = 1.0
+    es[STARTED] = 1.0
     if kind == DIFFERENCE:
+        ys, vs = _difference_views(ep, es)
         for j in range(n):
-            es[1 + j] = y[j]
-            es[1 + n + j] = 0.0
+            ys[j] = y[j]
+            vs[j] = 0.0
     elif kind == EKF_KIND:
         n, m, x, P, F, T1, X, S, Ks, xs, a0, a1, tq, dv, aw = _ekf_views(ep, es)
         for i in range(m):
@@ -269,10 +295,10 @@ def _initialise(ep, es, y):
         for j in range(n):
             x[j] = y[j]
             P[j * m + j] = ep[E_R + j]
-            P[(n + j) * m + n + j] = ep[E_R + 3 * n]
+            P[(n + j) * m + n + j] = ep[joint_at(E_VAR_DQ0_AT, n)]
         if m > 2 * n:
             for j in range(n):
-                P[(2 * n + j) * m + 2 * n + j] = ep[E_R + 3 * n + 1]
+                P[(2 * n + j) * m + 2 * n + j] = ep[joint_at(E_VAR_D0_AT, n)]
 
 
 @kernel
@@ -280,31 +306,32 @@ def update(ep, es, cp, y, q_hat, dq_hat):
     """The estimate (q̂, dq̂) after the measured angles ``y`` (n)."""
     kind = int(ep[KIND_AT])
     n = int(ep[N_AT])
-    if es[0] == 0.0:
+    if es[STARTED] == 0.0:
         _initialise(ep, es, y)
         for j in range(n):
             q_hat[j] = y[j]
             dq_hat[j] = 0.0
         if kind == EKF_KIND:
-            x = es[1:1 + 2 * n]
+            x = _ekf_views(ep, es)[2]
             for j in range(n):
                 q_hat[j] = x[j]
                 dq_hat[j] = x[n + j]
         return
     if kind == DIFFERENCE:
         period = ep[T_AT]
-        alpha = ep[HEAD]
+        alpha = ep[ALPHA_AT]
+        ys, vs = _difference_views(ep, es)
         for j in range(n):
-            raw = (y[j] - es[1 + j]) / period
-            vj = es[1 + n + j]
+            raw = (y[j] - ys[j]) / period
+            vj = vs[j]
             vj = vj + alpha * (raw - vj)
-            es[1 + n + j] = vj
-            es[1 + j] = y[j]
+            vs[j] = vj
+            ys[j] = y[j]
             q_hat[j] = y[j]
             dq_hat[j] = vj
     elif kind == EKF_KIND:
         _ekf_update(ep, es, y)
-        x = es[1:1 + 2 * n]
+        x = _ekf_views(ep, es)[2]
         for j in range(n):
             q_hat[j] = x[j]
             dq_hat[j] = x[n + j]
@@ -313,7 +340,7 @@ def update(ep, es, cp, y, q_hat, dq_hat):
 @kernel
 def predict(ep, es, cp, tau):
     """Carry the estimate over one period under the applied torque ``tau`` (n)."""
-    if int(ep[KIND_AT]) == EKF_KIND and es[0] != 0.0:
+    if int(ep[KIND_AT]) == EKF_KIND and es[STARTED] != 0.0:
         _ekf_predict(ep, es, model_of(cp), tau)
 
 
@@ -452,10 +479,10 @@ def _ekf_predict(ep, es, mp, tau):
             P[r * m + c] = a
             P[c * m + r] = a
     for j in range(n):
-        qa = ep[E_R + n + j]
+        qa = ep[joint_at(E_QA_AT, n) + j]
         P[j * m + j] += qa * T * T * T / 3.0
         P[j * m + n + j] += qa * T * T / 2.0
         P[(n + j) * m + j] += qa * T * T / 2.0
         P[(n + j) * m + n + j] += qa * T
         if with_d:
-            P[(2 * n + j) * m + 2 * n + j] += ep[E_R + 2 * n + j] * T
+            P[(2 * n + j) * m + 2 * n + j] += ep[joint_at(E_QD_AT, n) + j] * T

@@ -39,6 +39,7 @@ import numpy as np
 from smcarm import _checks as v
 from smcarm._jit import kernel
 from smcarm.simulation import estimators as est
+from smcarm.simulation.blocks import block, total
 from smcarm.simulation.settings import NOISE_PACK
 
 VELOCITY = ("exact", "difference", "ekf")
@@ -51,6 +52,11 @@ CHAIN = ("active", "n", "delay", "jitter", "seed", "estimator_size")
 Q_STD, DQ_STD, NOISE_SEED = (NOISE_PACK.index(name) for name in ("q_std", "dq_std", "seed"))
 ACTIVE, N, DELAY, JITTER, SEED, EST_SIZE = range(len(NOISE_PACK), len(NOISE_PACK) + len(CHAIN))
 STEPS = len(NOISE_PACK) + len(CHAIN)
+#: The chain's state, in order (sizes in `_state_sizes`): the delay line (``delay``
+#: torques of n), the slot of the line that comes out next (1), the quantised angles
+#: (n), the estimator's state (`estimators.state_size_k`).
+CHAIN_STATE = ("line", "slot", "measured", "estimator")
+C_LINE, C_SLOT, C_MEASURED, C_ESTIMATOR = range(len(CHAIN_STATE))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -192,41 +198,40 @@ def estimates(mp):
 
 @kernel(inline="always")
 def _estimator_pack(mp):
-    n = int(mp[N])
-    e0 = STEPS + n
+    """The estimator's pack: after the head and the n quantisation steps."""
+    e0 = STEPS + int(mp[N])
     return mp[e0:e0 + int(mp[EST_SIZE])]
+
+
+@kernel(inline="always")
+def _state_sizes(mp):
+    """The size of each `CHAIN_STATE` block."""
+    n = int(mp[N])
+    ep = _estimator_pack(mp)
+    return (int(mp[DELAY]) * n, 1, n, est.state_size_k(ep) if ep.shape[0] > 0 else 0)
 
 
 @kernel
 def work_size_k(mp):
-    """State entries the chain needs (0 when inactive): delay line, measured angles,
-    the estimator's state."""
+    """State entries the chain needs (0 when inactive): `CHAIN_STATE`."""
     if not active(mp):
         return 0
-    n = int(mp[N])
-    ep = _estimator_pack(mp)
-    size = int(mp[DELAY]) * n + 1 + n
-    if ep.shape[0] > 0:
-        size += est.state_size_k(ep)
-    return size
+    return total(_state_sizes(mp))
 
 
 @kernel(inline="always")
 def _views(mp, sw):
-    n = int(mp[N])
-    d = int(mp[DELAY])
-    line = sw[0:d * n]
-    k = d * n
-    y = sw[k + 1:k + 1 + n]
-    es = sw[k + 1 + n:]
-    return n, d, line, k, y, es
+    """n, the delay, then the views of `CHAIN_STATE`, in its order."""
+    s = _state_sizes(mp)
+    return (int(mp[N]), int(mp[DELAY]), block(sw, s, C_LINE), block(sw, s, C_SLOT),
+            block(sw, s, C_MEASURED), block(sw, s, C_ESTIMATOR))
 
 
 @kernel
 def start(mp, sw, q0):
     """Reset the chain's state; its estimator starts from the angles ``q0`` (n), or,
     when ``q0`` is empty, from the first measurement."""
-    n, d, line, k, y, es = _views(mp, sw)
+    n, d, line, slot, y, es = _views(mp, sw)
     for i in range(sw.shape[0]):
         sw[i] = 0.0
     ep = _estimator_pack(mp)
@@ -268,7 +273,7 @@ def quantise(step, x):
 def measure(mp, sw, cp, mq, mdq):
     """In place: the measured angles ``mq`` quantised, and with an estimator the
     estimate (q̂, dq̂) into ``mq``, ``mdq``."""
-    n, d, line, k, y, es = _views(mp, sw)
+    n, d, line, slot, y, es = _views(mp, sw)
     for j in range(n):
         y[j] = quantise(mp[STEPS + j], mq[j])
         mq[j] = y[j]
@@ -281,14 +286,14 @@ def measure(mp, sw, cp, mq, mdq):
 def actuate(mp, sw, cp, u):
     """The delay line on the torque u[0:n] (in place: the applied torque comes out),
     then the estimator's prediction under it."""
-    n, d, line, k, y, es = _views(mp, sw)
+    n, d, line, slot, y, es = _views(mp, sw)
     if d > 0:
-        at = int(sw[k]) * n
+        at = int(slot[0]) * n
         for j in range(n):
             applied = line[at + j]
             line[at + j] = u[j]
             u[j] = applied
-        sw[k] = (sw[k] + 1.0) % d
+        slot[0] = (slot[0] + 1.0) % d
     ep = _estimator_pack(mp)
     if ep.shape[0] > 0:
         est.predict(ep, es, cp, u[0:n])
