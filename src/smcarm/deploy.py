@@ -54,7 +54,7 @@ NO_DQ = ("dq is needed: this controller has no estimator; give dq, or estimate i
 #: (2n), the controller's scratch (`smcarm.control.base.work_size`), then the
 #: measurement chain's state with its estimator's (`smcarm.simulation.sensors.work_size_k`).
 BUFFER = ("ref", "u", "z", "dz", "q_hat", "dq_hat", "scratch", "chain")
-_CHAIN = BUFFER.index("chain")
+B_REF, B_U, B_Z, B_DZ, B_Q_HAT, B_DQ_HAT, B_SCRATCH, B_CHAIN = range(len(BUFFER))
 
 
 @kernel
@@ -67,9 +67,10 @@ def buffer_sizes(n, nc, ws, chain):
 @kernel(inline="always")
 def _views(buf, n, nc, ws):
     """The views of the buffer, in `BUFFER`'s order (the chain's state: the rest)."""
-    s = buffer_sizes(n, nc, ws, buf.shape[0] - start(buffer_sizes(n, nc, ws, 0), _CHAIN))
-    return (block(buf, s, 0), block(buf, s, 1), block(buf, s, 2), block(buf, s, 3),
-            block(buf, s, 4), block(buf, s, 5), block(buf, s, 6), block(buf, s, 7))
+    s = buffer_sizes(n, nc, ws, buf.shape[0] - start(buffer_sizes(n, nc, ws, 0), B_CHAIN))
+    return (block(buf, s, B_REF), block(buf, s, B_U), block(buf, s, B_Z), block(buf, s, B_DZ),
+            block(buf, s, B_Q_HAT), block(buf, s, B_DQ_HAT), block(buf, s, B_SCRATCH),
+            block(buf, s, B_CHAIN))
 
 
 #: `deploy_step` status codes.
@@ -110,7 +111,7 @@ def deploy_step(code, cp, rp, mp, buf, t, q, dq, period, n, nc, ws):
 def deploy_many(code, cp, rp, mp, buf, t, q, dq, period, n, nc, ws, out):
     """`deploy_step` for each row k of ``t`` (N), ``q`` (N, n), ``dq`` (N, n); the
     torques into ``out`` (N, n). Returns (samples done, status of the first failure)."""
-    u = _views(buf, n, nc, ws)[1]
+    u = _views(buf, n, nc, ws)[B_U]
     for k in range(t.shape[0]):
         status = deploy_step(code, cp, rp, mp, buf, t[k], q[k], dq[k], period, n, nc, ws)
         if status != OK:

@@ -49,7 +49,7 @@ from smcarm import _checks as v
 from smcarm._jit import kernel
 from smcarm.model import motor as mo
 from smcarm.model.motor import MOTOR_FIELDS, Motor
-from smcarm.simulation.layout import DRIVE_STATE
+from smcarm.simulation.layout import DRIVE_STATE, MOTOR_SIGNALS
 
 DRIVES = ("voltage", "current")
 VOLTAGE, CURRENT = 0, 1
@@ -248,11 +248,14 @@ def add_stage(dv, ds, current, dq, di, b, acc):
         acc[n + j] += b * (mj[mo.RA] * i * i)
 
 
+#: Where each of `layout.MOTOR_SIGNALS` is in the drive's state (`DRIVE_STATE`), in order.
+RECORDED = tuple(DRIVE_STATE.index(name) for name in MOTOR_SIGNALS)
+
+
 @kernel
 def record(row, at, ds, n):
-    """`layout.MOTOR_SIGNALS` into row[at:at + 4n]."""
-    for j in range(n):
-        row[at + j] = ds[I_VOLT * n + j]
-        row[at + n + j] = ds[I_CUR * n + j]
-        row[at + 2 * n + j] = ds[I_SUPPLY * n + j]
-        row[at + 3 * n + j] = ds[I_COPPER * n + j]
+    """`layout.MOTOR_SIGNALS` into row[at:at + len(MOTOR_SIGNALS) n], n columns each."""
+    for k in range(len(RECORDED)):
+        src = RECORDED[k] * n
+        for j in range(n):
+            row[at + k * n + j] = ds[src + j]
