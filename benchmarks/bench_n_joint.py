@@ -88,7 +88,8 @@ def plain_python_panda(scenario, label, model):
     import pinocchio as pin
 
     data = model.createData()
-    ctrl = scenario.controllers[label]
+    # the gains the simulator runs: the preset's acceleration-unit gains in N·m
+    ctrl = scenario.controllers[label].in_torque_units(scenario.plant)
     n = scenario.n_joints
     ref = scenario.reference
     amp, w = np.broadcast_to(ref.amplitude, (n,)), np.broadcast_to(ref.frequency, (n,))
@@ -109,7 +110,8 @@ def plain_python_panda(scenario, label, model):
     q = np.array(scenario.initial.q, dtype=float)
     dq = np.zeros(n)
     z = np.zeros(n)
-    theta = np.full((n, centres.size), ctrl.theta0)
+    theta0 = np.broadcast_to(np.asarray(ctrl.theta0, dtype=float), (n,))  # per joint
+    theta = np.repeat(theta0[:, None], centres.size, axis=1)
     iae = np.zeros(n)
     e_prev = None
     for k in range(samples + 1):
