@@ -99,7 +99,7 @@ def deploy_step(code, cp, rp, mp, buf, t, q, dq, period, n, nc, ws):
         qh[j] = q[j]
         dqh[j] = dq[j]
     known, _ = sample((code, cp, rp, mp), chain, (drive.OFF, buf[0:0]), t, math.nan, period,
-                      (qh, dqh), (ref, z, dz, u, w))
+                      (qh, dqh), (ref, z, dz, u, w), True, False)
     if not known:
         return UNKNOWN_CODE
     advance(z, dz, period)

@@ -623,102 +623,146 @@ def run_sampled(x0, dims, setting, plant, control, tableau, out, stats):
     sampled_loop(work, size, dims, setting, plant, control, tableau, out, stats)
 
 
-@kernel(nogil=True)
-def sampled_loop(work, size, dims, setting, plant, control, tableau, out, stats):
-    """`run_sampled` on the preallocated ``work``: x (starting as x0), xs, the plant's
-    RK stages, scratch, the measurement chain's state, the drive's scratch. With
-    ``two_link_fast`` a two-link closed-form arm with a 4-stage tableau takes
-    `held_step_two_link` (the same numbers, faster)."""
+def _sampled_loop(CHAIN: bool, MOTORS: bool, FAST: bool, GENERIC: bool):
+    """The sampled loop compiled with only the blocks a run may use (constants of the
+    compiled code: numba drops the code of a block that is off before it types it,
+    so its kernels are not compiled): ``CHAIN`` the measurement chain, ``MOTORS``
+    the motors, ``FAST`` the two-link held step, ``GENERIC`` the generic held step.
+    A block that is on runs where its pack says so, as in `sampled_loop` (all on)."""
+
+    def sampled_loop(work, size, dims, setting, plant, control, tableau, out, stats):
+        """`run_sampled` on the preallocated ``work``: x (starting as x0), xs, the plant's
+        RK stages, scratch, the measurement chain's state, the drive's scratch. With
+        ``two_link_fast`` a two-link closed-form arm with a 4-stage tableau takes
+        `held_step_two_link` (the same numbers, faster)."""
+        n, nc = dims
+        t_end, period, substeps, output_every, q_max, dq_max, two_link_fast = setting
+        pp, fp, dp, dv = plant
+        code, cp, rp, noise = control
+        C, A, B = tableau
+        ns = B.shape[0]
+        motors = drive.active(dv)
+        w = sampled_sizes(size, n, nc, ns, motors, noise)
+        x, xs, K, sw = block(work, w, 0), block(work, w, 1), block(work, w, 2), block(work, w, 3)
+        sense, dw = block(work, w, 4), block(work, w, 5)
+        ref, u, mq, mdq, net, dz, acc, cw, aw = _scratch(sw, n, nc)
+        ds = x[2 * n + nc + NQ * n:]
+        ticks = int(dv[drive.TICKS]) if motors else 1
+        per_tick = substeps // ticks
+        for i in range(stats.shape[0]):
+            stats[i] = 0.0
+        stats[S_H_MIN] = period / substeps
+        stats[S_T_COLLAPSE] = math.nan
+        stats[S_STIFF] = -1.0
+        samples = int(round(t_end / period))
+        h = period / substeps
+        seed(noise)
+        # the measurement chain (smcarm.simulation.sensors): off, one flag, for the default
+        sensing = sensors.active(noise)
+        if CHAIN and sensing:
+            sensors.start(noise, sense, mq[0:0])
+        k_out = 0
+        evals = 0
+        status = OK
+        t = 0.0
+        reference(rp, 0.0, ref)
+        t_ref = 0.0  # the time of the reference in the scratch
+        oz = 2 * n
+        z = x[oz:oz + nc]
+        work_k = (K, xs, ref, net, acc, aw)  # what the held steps work in
+        fast = two_link_fast and n == 2 and pp[0] == arm_dynamics.TWO_LINK and ns == 4 and not motors
+        at_drive = 1 + NS * n + NQ * n + nc + (2 * n if sensing else 0)
+        for k in range(samples + 1):
+            t = k * period
+            if CHAIN and sensing:
+                t = sensors.sample_time(noise, k, samples, period)
+            for j in range(n):
+                mq[j] = x[j]
+                mdq[j] = x[n + j]
+            known, t_ref = sample(control, sense, (dv, ds), t, t_ref, period, (mq, mdq),
+                                  (ref, z, dz, u, cw), CHAIN, MOTORS)
+            if not known:
+                status = BAD_CONTROLLER
+                break
+            if k % output_every == 0 and k_out < out.shape[0]:
+                record(out, k_out, t, x, n, nc, ref, u, fp, net)
+                if CHAIN and sensing:
+                    sensors.record(out[k_out], 1 + NS * n + NQ * n + nc, mq, mdq)
+                if MOTORS and motors:
+                    drive.record(out[k_out], at_drive, ds, n)
+                k_out += 1
+            if k == samples:
+                break
+            tau = u[0:n]
+            t_next = (k + 1) * period
+            hk = h
+            if CHAIN and sensing:
+                t_next = sensors.sample_time(noise, k + 1, samples, period)
+                hk = (t_next - t) / substeps
+            for sub in range(substeps):
+                ts = t + sub * hk
+                te = t_next if sub == substeps - 1 else t + (sub + 1) * hk
+                if MOTORS and motors:
+                    if sub > 0 and sub % per_tick == 0:
+                        drive.tick(dv, ds, n, per_tick * hk)
+                    t_ref = held_step_motors((ts, te, hk), t_ref, x, ds, nc, tableau, plant, rp,
+                                             work_k, dw)
+                elif FAST and fast:
+                    t_ref = held_step_two_link((ts, te, hk), t_ref, x, nc, tableau, tau, plant, rp,
+                                               ref, acc)
+                elif GENERIC:
+                    t_ref = held_step((ts, te, hk), t_ref, x, nc, tableau, tau, plant, rp, work_k)
+                evals += ns
+            advance(z, dz, period)
+            joint = check_state(x, n, nc, q_max, dq_max)
+            if joint:
+                status = DIVERGED
+                stats[S_JOINT] = joint
+                t = (k + 1) * period
+                break
+        stats[S_STATUS] = status
+        stats[S_T_STATUS] = t
+        stats[S_STEPS] = evals // ns
+        stats[S_EVALS] = evals
+        stats[S_ROWS] = k_out
+
+    sampled_loop.__qualname__ = "sampled_loop"  # the name it is cached and pickled by
+    return kernel(nogil=True)(sampled_loop)
+
+
+sampled_loop = _sampled_loop(True, True, True, True)
+_SAMPLED_LOOPS = {(True, True, True, True): sampled_loop}
+
+
+def sampled_variant(n, setting, plant, control, tableau) -> tuple[bool, bool, bool, bool]:
+    """The blocks one sampled run uses (`_sampled_loop`'s flags), read from its packs
+    as the loop reads them."""
+    pp, dv, noise = plant[0], plant[3], control[3]
+    motors = bool(drive.active.py_func(dv))
+    fast = bool(setting[6] and n == 2 and pp[0] == arm_dynamics.TWO_LINK
+                and tableau[2].shape[0] == 4 and not motors)
+    return bool(sensors.active.py_func(noise)), motors, fast, not fast
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def sampled_work_size(size, dims, plant, control, ns):
+    """Entries of `run_sampled`'s work array."""
     n, nc = dims
-    t_end, period, substeps, output_every, q_max, dq_max, two_link_fast = setting
-    pp, fp, dp, dv = plant
-    code, cp, rp, noise = control
-    C, A, B = tableau
-    ns = B.shape[0]
-    motors = drive.active(dv)
-    w = sampled_sizes(size, n, nc, ns, motors, noise)
-    x, xs, K, sw = block(work, w, 0), block(work, w, 1), block(work, w, 2), block(work, w, 3)
-    sense, dw = block(work, w, 4), block(work, w, 5)
-    ref, u, mq, mdq, net, dz, acc, cw, aw = _scratch(sw, n, nc)
-    ds = x[2 * n + nc + NQ * n:]
-    ticks = int(dv[drive.TICKS]) if motors else 1
-    per_tick = substeps // ticks
-    for i in range(stats.shape[0]):
-        stats[i] = 0.0
-    stats[S_H_MIN] = period / substeps
-    stats[S_T_COLLAPSE] = math.nan
-    stats[S_STIFF] = -1.0
-    samples = int(round(t_end / period))
-    h = period / substeps
-    seed(noise)
-    # the measurement chain (smcarm.simulation.sensors): off, one flag, for the default
-    sensing = sensors.active(noise)
-    if sensing:
-        sensors.start(noise, sense, mq[0:0])
-    k_out = 0
-    evals = 0
-    status = OK
-    t = 0.0
-    reference(rp, 0.0, ref)
-    t_ref = 0.0  # the time of the reference in the scratch
-    oz = 2 * n
-    z = x[oz:oz + nc]
-    work_k = (K, xs, ref, net, acc, aw)  # what the held steps work in
-    fast = two_link_fast and n == 2 and pp[0] == arm_dynamics.TWO_LINK and ns == 4 and not motors
-    at_drive = 1 + NS * n + NQ * n + nc + (2 * n if sensing else 0)
-    for k in range(samples + 1):
-        t = k * period
-        if sensing:
-            t = sensors.sample_time(noise, k, samples, period)
-        for j in range(n):
-            mq[j] = x[j]
-            mdq[j] = x[n + j]
-        known, t_ref = sample(control, sense, (dv, ds), t, t_ref, period, (mq, mdq),
-                              (ref, z, dz, u, cw))
-        if not known:
-            status = BAD_CONTROLLER
-            break
-        if k % output_every == 0 and k_out < out.shape[0]:
-            record(out, k_out, t, x, n, nc, ref, u, fp, net)
-            if sensing:
-                sensors.record(out[k_out], 1 + NS * n + NQ * n + nc, mq, mdq)
-            if motors:
-                drive.record(out[k_out], at_drive, ds, n)
-            k_out += 1
-        if k == samples:
-            break
-        tau = u[0:n]
-        t_next = (k + 1) * period
-        hk = h
-        if sensing:
-            t_next = sensors.sample_time(noise, k + 1, samples, period)
-            hk = (t_next - t) / substeps
-        for sub in range(substeps):
-            ts = t + sub * hk
-            te = t_next if sub == substeps - 1 else t + (sub + 1) * hk
-            if motors:
-                if sub > 0 and sub % per_tick == 0:
-                    drive.tick(dv, ds, n, per_tick * hk)
-                t_ref = held_step_motors((ts, te, hk), t_ref, x, ds, nc, tableau, plant, rp,
-                                         work_k, dw)
-            elif fast:
-                t_ref = held_step_two_link((ts, te, hk), t_ref, x, nc, tableau, tau, plant, rp,
-                                           ref, acc)
-            else:
-                t_ref = held_step((ts, te, hk), t_ref, x, nc, tableau, tau, plant, rp, work_k)
-            evals += ns
-        advance(z, dz, period)
-        joint = check_state(x, n, nc, q_max, dq_max)
-        if joint:
-            status = DIVERGED
-            stats[S_JOINT] = joint
-            t = (k + 1) * period
-            break
-    stats[S_STATUS] = status
-    stats[S_T_STATUS] = t
-    stats[S_STEPS] = evals // ns
-    stats[S_EVALS] = evals
-    stats[S_ROWS] = k_out
+    return total(sampled_sizes(size, n, nc, ns, drive.active(plant[3]), control[3]))
+
+
+def run_sampled_one(x0, dims, setting, plant, control, tableau, out, stats):
+    """`run_sampled` for one run, through the loop compiled for its blocks only
+    (`sampled_variant`): a first run compiles what it uses, not every block, and
+    no entry point above the loop."""
+    flags = sampled_variant(dims[0], setting, plant, control, tableau)
+    loop = _SAMPLED_LOOPS.get(flags)
+    if loop is None:
+        loop = _SAMPLED_LOOPS[flags] = _sampled_loop(*flags)
+    size = x0.shape[0]
+    work = np.zeros(sampled_work_size(size, dims, plant, control, tableau[2].shape[0]))
+    work[:size] = x0
+    loop(work, size, dims, setting, plant, control, tableau, out, stats)
 
 
 @njit(cache=True, error_model="numpy", parallel=True, nogil=True)

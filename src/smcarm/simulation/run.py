@@ -204,8 +204,8 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
                    bool(TWO_LINK_FAST_PATH))  # as k.SAMPLED names them
         tableau = (tab.C, tab.A, tab.B)
         if size == 1:
-            k.run_sampled(X0[0], (n, nc), setting, (pp[0], fp[0], dp[0], dv[0]),
-                          (code, cp[0], rp[0], noise_p[0]), tableau, rows[0], stats[0])
+            k.run_sampled_one(X0[0], (n, nc), setting, (pp[0], fp[0], dp[0], dv[0]),
+                              (code, cp[0], rp[0], noise_p[0]), tableau, rows[0], stats[0])
         else:
             k.batch_sampled(X0, (n, nc), setting, (pp, fp, dp, dv), (code, cp, rp, noise_p),
                             tableau, rows, stats)

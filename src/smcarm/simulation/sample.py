@@ -51,9 +51,13 @@ def seed(mp):
 
 
 @kernel(inline="always")
-def sample(control, chain, motors, t, t_ref, period, measured, held):
+def sample(control, chain, motors, t, t_ref, period, measured, held, with_chain, with_motors):
     """One sample (module docstring) at time t; returns (the controller's code was
     known, the time of the reference in ``ref``).
+
+    ``with_chain`` and ``with_motors``: whether the measurement chain and the motors
+    may be on, constants of the caller (False: their code is not compiled in; True:
+    the packs say whether they are on).
 
     ``control`` = (code, cp, rp, mp): the controller's code and pack, the reference pack
     (empty: ``ref`` holds the reference already, as the caller left it; ``t_ref`` is the
@@ -74,15 +78,15 @@ def sample(control, chain, motors, t, t_ref, period, measured, held):
         for j in range(n):
             mdq[j] += mp[sensors.DQ_STD] * np.random.standard_normal()
     sensing = sensors.active(mp)
-    if sensing:
+    if with_chain and sensing:
         sensors.measure(mp, chain, cp, mq, mdq)
     if rp.shape[0] > 0:
         t_ref = reference_at(rp, t, t_ref, ref)
     if not controller_step(code, cp, t, mq, mdq, ref, z, dz, u, cw):
         return False, t_ref
-    if sensing:
+    if with_chain and sensing:
         sensors.actuate(mp, chain, cp, u)
-    if drive.active(dv):
+    if with_motors and drive.active(dv):
         drive.command(dv, ds, u, mdq, period / int(dv[drive.TICKS]))
     return True, t_ref
 
