@@ -722,7 +722,7 @@ def test_needs_compiling_reads_the_cache_index():
     from smcarm.experiment import needs_compiling, plan
     from smcarm.simulation import kernel
     smcarm.simulate(smcarm.Arm.thesis(), smcarm.SMC(), t_final=0.01)  # compiled now
-    assert _cache.compiled(kernel.run_sampled)
+    assert _cache.compiled(kernel.sampled_loop)  # every variant of the loop: one index
     assert not needs_compiling([plan(load(PRESET), "smc")])
 
     class Fake:

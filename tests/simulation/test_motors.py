@@ -229,12 +229,12 @@ def test_a_controller_without_a_model_knows_the_rotors(monkeypatch):
     arm = smcarm.Arm.thesis()
     motors = Motors(gear_ratio=20.0)
     captured = {}
-    real = kernel.run_sampled
+    real = kernel.run_sampled_one  # a single run's entry point
 
     def spy(x0, dims, setting, plant, control, *rest):
         captured["pp"], captured["cp"] = plant[0].copy(), control[1].copy()
         return real(x0, dims, setting, plant, control, *rest)
-    monkeypatch.setattr(kernel, "run_sampled", spy)
+    monkeypatch.setattr(kernel, "run_sampled_one", spy)
     smcarm.simulate(arm, _pushing_pid(), motors=motors, t_final=0.01)
     plant = motors.with_rotors(arm)
     np.testing.assert_array_equal(captured["pp"], plant.pack())

@@ -158,6 +158,9 @@ class Arm:
                                if chain.coupling is None else chain._replace(
                                    coupling=chain.coupling.replace(armature=np.array(per_joint))))
         object.__setattr__(self, "_packed", self._pack())
+        # what this class's own kernel calls get: a writable copy, since the compiled
+        # loops see writable packs and numba compiles a read-only one apart (~1.5 s)
+        object.__setattr__(self, "_kernel_pack", self._packed.copy())
 
     # -- constructors -------------------------------------------------------------------
 
@@ -457,21 +460,21 @@ class Arm:
         """M(q), shape (n, n), symmetric positive definite."""
         q = self._q(q)
         M = np.empty((self.n_joints, self.n_joints))
-        ad.mass_matrix(self._packed, q, M, self._work())
+        ad.mass_matrix(self._kernel_pack, q, M, self._work())
         return M
 
     def coriolis_matrix(self, q, dq) -> np.ndarray:
         """C(q, dq), shape (n, n), with dM/dt − 2C skew-symmetric."""
         q, dq = self._q(q), self._q(dq, "dq")
         C = np.empty((self.n_joints, self.n_joints))
-        ad.coriolis_matrix(self._packed, q, dq, C, self._work())
+        ad.coriolis_matrix(self._kernel_pack, q, dq, C, self._work())
         return C
 
     def gravity_vector(self, q) -> np.ndarray:
         """G(q), shape (n,)."""
         q = self._q(q)
         g = np.empty(self.n_joints)
-        ad.gravity(self._packed, q, g, self._work())
+        ad.gravity(self._kernel_pack, q, g, self._work())
         return g
 
     def bias_forces(self, q, dq) -> np.ndarray:
@@ -484,7 +487,7 @@ class Arm:
         q, dq = self._q(q), self._q(dq, "dq")
         v_r, a_r = self._q(v_r, "v_r"), self._q(a_r, "a_r")
         tau = np.empty(self.n_joints)
-        ad.slotine_li(self._packed, q, dq, v_r, a_r, tau, self._work())
+        ad.slotine_li(self._kernel_pack, q, dq, v_r, a_r, tau, self._work())
         return tau
 
     def forward_dynamics(self, q, dq, tau, *, friction: Friction | None = None,
@@ -497,20 +500,20 @@ class Arm:
         if disturbance is not None:
             net += disturbance.torque(v.finite("t", t), self.n_joints)
         ddq = np.empty(self.n_joints)
-        ad.forward_dynamics(self._packed, q, dq, net, ddq, self._work())
+        ad.forward_dynamics(self._kernel_pack, q, dq, net, ddq, self._work())
         return ddq
 
     def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
         """tau = M(q) ddq + C(q, dq) dq + G(q), shape (n,)."""
         q, dq, ddq = self._q(q), self._q(dq, "dq"), self._q(ddq, "ddq")
         tau = np.empty(self.n_joints)
-        ad.inverse_dynamics(self._packed, q, dq, ddq, tau, self._work())
+        ad.inverse_dynamics(self._kernel_pack, q, dq, ddq, tau, self._work())
         return tau
 
     def kinetic_energy(self, q, dq) -> float:
         """½ dqᵀ M(q) dq, J (the rotors' ½ Σ armature_i dq_i² included, as M is)."""
         q, dq = self._q(q), self._q(dq, "dq")
-        return float(ad.kinetic_energy(self._packed, q, dq, self._work()))
+        return float(ad.kinetic_energy(self._kernel_pack, q, dq, self._work()))
 
     def potential_energy(self, q) -> float:
         """Gravitational potential, J (planar arms: zero at shoulder height).
@@ -521,7 +524,7 @@ class Arm:
         if self.model == "thesis-code":
             raise ValueError("model 'thesis-code' has no potential energy: its gravity vector "
                              "is not conservative; use model 'physical' or 'thesis-printed'")
-        return float(ad.potential_energy(self._packed, self._q(q), self._work()))
+        return float(ad.potential_energy(self._kernel_pack, self._q(q), self._work()))
 
     def total_energy(self, q, dq) -> float:
         return self.kinetic_energy(q, dq) + self.potential_energy(q)

@@ -269,6 +269,11 @@ def _add_matrix(mp, at, x, out):
             out[ci * n + cj] += ai * aj * x[i * m + j]
 
 
+#: `_project`'s kinds, as NumPy integers: a literal would compile it once per kind
+#: (`smcarm._jit.offset`).
+_INVERSE, _SLOTINE_LI, _GRAVITY = np.int64(0), np.int64(1), np.int64(2)
+
+
 @kernel
 def _project(mp, q, dq, v, a_r, tau, kind, work):
     """tau = sum_p G_p^T f_p with f_p the path's ``kind``: 0 inverse dynamics at
@@ -304,19 +309,19 @@ def _project(mp, q, dq, v, a_r, tau, kind, work):
 @kernel
 def inverse_dynamics(mp, q, dq, ddq, tau, work):
     """tau_r = M_r ddq + h_r = G^T tau(q_full, G dq, G ddq) (+ armature ddq)."""
-    _project(mp, q, dq, ddq, ddq, tau, 0, work)
+    _project(mp, q, dq, ddq, ddq, tau, _INVERSE, work)
 
 
 @kernel
 def slotine_li(mp, q, dq, v, a, tau, work):
     """M_r a + C_r v + G_r = sum_p G_p^T (the path's Slotine--Li term at G_p v, G_p a)."""
-    _project(mp, q, dq, v, a, tau, 1, work)
+    _project(mp, q, dq, v, a, tau, _SLOTINE_LI, work)
 
 
 @kernel
 def gravity(mp, q, g, work):
     """G_r = sum_p G_p^T G_p(q_p)."""
-    _project(mp, q, q, q, q, g, 2, work)
+    _project(mp, q, q, q, q, g, _GRAVITY, work)
 
 
 @kernel

@@ -744,7 +744,7 @@ def sampled_variant(n, setting, plant, control, tableau) -> tuple[bool, bool, bo
     return bool(sensors.active.py_func(noise)), motors, fast, not fast
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
+@kernel
 def sampled_work_size(size, dims, plant, control, ns):
     """Entries of `run_sampled`'s work array."""
     n, nc = dims
