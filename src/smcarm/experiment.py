@@ -241,7 +241,7 @@ def needs_compiling(jobs: Iterable[Job]) -> bool:
     from smcarm import _cache
     from smcarm.simulation import kernel
 
-    entries = {"sampled": kernel.sampled_loop, "continuous": kernel.run_continuous}
+    entries = {"sampled": kernel.sampled_loop, "continuous": kernel.continuous_loop}
     modes = {job.settings.mode for job in jobs}
     return any(not _cache.compiled(entries[m]) for m in modes if m in entries)
 

@@ -397,6 +397,22 @@ def run_continuous(x0, dims, solver, plant, control, tableau, out, stats):
 
 
 @kernel
+def continuous_work_size(size, dims, ns):
+    """Entries of `run_continuous`'s work array (``ns`` the tableau's stages)."""
+    return total(continuous_sizes(size, dims[0], dims[1], ns))
+
+
+def run_continuous_one(x0, dims, solver, plant, control, tableau, out, stats):
+    """`run_continuous` for one run: its work array allocated here, so that a first
+    run compiles no entry point above `continuous_loop` (one would generate machine
+    code for the whole call tree again)."""
+    size = x0.shape[0]
+    work = np.zeros(continuous_work_size(size, dims, tableau[2].shape[0]))
+    work[:size] = x0
+    continuous_loop(work, size, dims, solver, plant, control, tableau, out, stats)
+
+
+@kernel
 def scratch_size_k(n, nc):
     """Entries of the per-run scratch (`SCRATCH`)."""
     return total(scratch_sizes(n, nc))

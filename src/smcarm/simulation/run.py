@@ -180,8 +180,8 @@ def simulate_batch(arms: Sequence[Arm] | Arm, controllers: Sequence[Controller] 
         if size == 1:
             # one run goes straight to the serial kernel: threads may run several at
             # once, and numba's default threading layer cannot nest parallel regions
-            k.run_continuous(X0[0], (n, nc), solver, (pp[0], fp[0], dp[0]), (code, cp[0], rp[0]),
-                             tableau, rows[0], stats[0])
+            k.run_continuous_one(X0[0], (n, nc), solver, (pp[0], fp[0], dp[0]),
+                                 (code, cp[0], rp[0]), tableau, rows[0], stats[0])
         else:
             k.batch_continuous(X0, (n, nc), solver, (pp, fp, dp), (code, cp, rp), tableau, rows,
                                stats)
