@@ -7,7 +7,7 @@ Rows (each in its own empty output folder, from a temporary working directory):
 
 * ``smcarm run physical --controller afstsmc --no-figures``, empty cache: the first
   compile of the kernels a run uses (the README's "The first run compiles the numerical
-  kernels (A-B s on 2 cores: C s measured ...)");
+  kernels it uses (about N s on 2 cores: C s measured ...)", within 20 %);
 * the same with the cache warm: "later runs start in about a second" is this row's
   wall time minus the simulation;
 * ``smcarm reproduce``, empty cache, figures included: the README's first command after
@@ -50,10 +50,15 @@ def timed(args, env, cwd):
     return wall, cpu
 
 
+#: How far from the README's "about N s" a measurement may lie and still be "about" it.
+ABOUT = 0.2
+
+
 def stated_compile_range(readme: str):
-    """(low, high) seconds of the README's "compiles the numerical kernels (A-B s"."""
-    m = re.search(r"compiles the numerical kernels \((\d+)-(\d+) s", readme)
-    return (float(m.group(1)), float(m.group(2))) if m else None
+    """(low, high) seconds of the README's "compiles the numerical kernels it uses (about
+    N s": N within `ABOUT`."""
+    m = re.search(r"compiles the numerical kernels it uses \(about (\d+) s", readme)
+    return (float(m.group(1)) * (1 - ABOUT), float(m.group(1)) * (1 + ABOUT)) if m else None
 
 
 def main(argv=None):
@@ -81,10 +86,12 @@ def main(argv=None):
         print(f"    {name:26s} {wall:8.1f} {cpu:8.1f}")
     wall = rows["run, empty cache"][0]
     if stated is None:
-        print("    README.md states no compile range (\"compiles the numerical kernels (A-B s\")")
+        print("    README.md states no compile time (\"compiles the numerical kernels it uses "
+              "(about N s\")")
     else:
         inside = stated[0] <= wall <= stated[1]
-        print(f"    README.md states {stated[0]:.0f}-{stated[1]:.0f} s for the first run: "
+        print(f"    README.md states about {sum(stated) / 2:.0f} s for the first run "
+              f"({stated[0]:.0f}-{stated[1]:.0f} s): "
               f"{wall:.1f} s measured is {'inside' if inside else 'OUTSIDE'} it")
     if args.json:
         args.json.write_text(json.dumps({k: {"wall_s": w, "cpu_s": c}

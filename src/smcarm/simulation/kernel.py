@@ -35,7 +35,7 @@ from smcarm._jit import kernel
 from smcarm.control.dispatch import controller_step
 from smcarm.control.references import reference
 from smcarm.model import arm_dynamics
-from smcarm.model import two_link as two_link
+from smcarm.model import two_link
 from smcarm.model.disturbance import joint_disturbance
 from smcarm.model.friction import friction_torque, joint_friction
 from smcarm.simulation import drive, rk, sensors
@@ -125,7 +125,7 @@ def _scratch(sw, n, nc):
 @kernel(inline="always")
 def continuous_sizes(size, n, nc, ns):
     """The size of each `CONTINUOUS_WORK` block (``ns`` the tableau's stages)."""
-    return (size, size, size, (ns + 1) * size, 2 * n + nc, ns + 1, scratch_size_k(n, nc))
+    return (size, size, size, (ns + 1) * size, at(X_INTS, n, nc), ns + 1, scratch_size_k(n, nc))
 
 
 @kernel(inline="always")
@@ -173,15 +173,15 @@ def rhs(t, x, dx, n, nc, pp, fp, dp, code, cp, sw):
     mode); the reference at t must be in the scratch ``sw`` already. Returns False
     for an unknown controller code."""
     ref, u, mq, mdq, net, dz, acc, cw, aw = _scratch(sw, n, nc)
-    q, dq = x[0:n], x[n:2 * n]
-    oz = 2 * n
+    q, dq = x[at(X_Q, n, nc):at(X_DQ, n, nc)], x[at(X_DQ, n, nc):at(X_Z, n, nc)]
+    oz = at(X_Z, n, nc)
     known = controller_step(code, cp, t, q, dq, ref, x[oz:oz + nc], dx[oz:oz + nc], u, cw)
     tau = u[0:n]
     for j in range(n):
         dx[j] = dq[j]
     plant_acceleration(t, q, dq, tau, arm_dynamics.plant_at(pp, t), fp, dp, dx[n:2 * n], net,
                        aw)
-    oi = oz + nc
+    oi = at(X_INTS, n, nc)
     ints = dx[oi:oi + NQ * n]
     for i in range(NQ * n):
         ints[i] = 0.0
@@ -222,7 +222,7 @@ def held_step(span, t_ref, x, nc, tableau, tau, plant, rp, work):
         acc[i] = 0.0
     t_ref = rk.step(held_plant, (tau, mp, fp, dp, rp, ref, net, acc, aw), tableau, span, x, 2 * n,
                     K, xs, t_ref)
-    oi = 2 * n + nc
+    oi = at(X_INTS, n, nc)
     for i in range(NQ * n):
         x[oi + i] += h * acc[i]
     return t_ref
@@ -273,7 +273,7 @@ def held_step_motors(span, t_ref, x, ds, nc, tableau, plant, rp, work, dw):
         x[i] = y[i]
     for i in range(n):
         ds[cur0 + i] = y[2 * n + i]
-    oi = 2 * n + nc
+    oi = at(X_INTS, n, nc)
     for i in range(NQ * n):
         x[oi + i] += h * acc[i]
     for i in range(n):
@@ -335,7 +335,7 @@ def held_step_two_link(span, t_ref, x, nc, tableau, tau, plant, rp, ref, acc):
     x[1] = q2 + h * (0.0 + B[0] * v2 + B[1] * w2 + B[2] * y2 + B[3] * z2)
     x[2] = v1 + h * (0.0 + B[0] * a01 + B[1] * a11 + B[2] * a21 + B[3] * a31)
     x[3] = v2 + h * (0.0 + B[0] * a02 + B[1] * a12 + B[2] * a22 + B[3] * a32)
-    oi = 4 + nc
+    oi = at(X_INTS, 2, nc)
     for i in range(NQ * 2):
         x[oi + i] += h * acc[i]
     return t_ref
@@ -527,7 +527,7 @@ def continuous_loop(work, size, dims, solver, plant, control, tableau, out, stat
     pp, fp, dp = plant
     code, cp, rp = control
     C, A, B, E, P = tableau
-    m = 2 * n + nc  # components under error control
+    m = at(X_INTS, n, nc)  # the components under error control: q, dq, controller state
     ns = B.shape[0]
     w = continuous_sizes(size, n, nc, ns)
     x, xs, xn, K = (block(work, w, WC_X), block(work, w, WC_XS), block(work, w, WC_XN),
@@ -701,7 +701,7 @@ def _sampled_loop(CHAIN: bool, MOTORS: bool, FAST: bool, GENERIC: bool):
         t = 0.0
         reference(rp, 0.0, ref)
         t_ref = 0.0  # the time of the reference in the scratch
-        oz = 2 * n
+        oz = at(X_Z, n, nc)
         z = x[oz:oz + nc]
         work_k = (K, xs, ref, net, acc, aw)  # what the held steps work in
         fast = two_link_fast and n == 2 and pp[0] == arm_dynamics.TWO_LINK and ns == 4 and not motors

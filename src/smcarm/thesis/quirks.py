@@ -34,7 +34,7 @@ from smcarm.control.gains import offset
 from smcarm.control.smc import SMC
 from smcarm.control.stsmc import STSMC, twisting
 from smcarm.control.surface import equivalent_control, reference_terms, sat, sgn, sqrt_sgn
-from smcarm.model import two_link as two_link
+from smcarm.model import two_link
 from smcarm.model.arm_dynamics import HEAD as ARM_HEAD
 
 #: The published S-functions' coding errors a thesis law can reproduce, and their bits.
