@@ -59,6 +59,7 @@ import numpy as np
 
 from smcarm._jit import kernel
 from smcarm.model import rbda
+from smcarm.model.cholesky import cholesky
 from smcarm.model.chain import _offsets
 
 #: ``mp[0]`` of a coupled pack (`smcarm.model.arm_dynamics`'s kinds: 0, 1, 2 taken).
@@ -360,25 +361,26 @@ def _reduce_matrix(mp, q, dq, out, coriolis, work):
 
 
 @kernel
-def mass_matrix(mp, q, M, work):
-    """M_r = sum_p G_p^T M_p G_p + diag(armature); writes the (n, n) array M."""
+def _reduced_matrix(mp, q, dq, coriolis, out, work):
+    """`_reduce_matrix` into the (n, n) array ``out``."""
     n = int(mp[H_N])
     r = work[0:n * n]
-    _reduce_matrix(mp, q, q, r, False, work)
+    _reduce_matrix(mp, q, dq, r, coriolis, work)
     for i in range(n):
         for j in range(n):
-            M[i, j] = r[i * n + j]
+            out[i, j] = r[i * n + j]
+
+
+@kernel
+def mass_matrix(mp, q, M, work):
+    """M_r = sum_p G_p^T M_p G_p + diag(armature); writes the (n, n) array M."""
+    _reduced_matrix(mp, q, q, False, M, work)
 
 
 @kernel
 def coriolis_matrix(mp, q, dq, C, work):
     """C_r = sum_p G_p^T C_p(q_p, G_p dq) G_p; writes the (n, n) array C."""
-    n = int(mp[H_N])
-    r = work[0:n * n]
-    _reduce_matrix(mp, q, dq, r, True, work)
-    for i in range(n):
-        for j in range(n):
-            C[i, j] = r[i * n + j]
+    _reduced_matrix(mp, q, dq, True, C, work)
 
 
 @kernel
@@ -408,17 +410,10 @@ def forward_dynamics(mp, q, dq, tau, ddq, work):
     for i in range(n):
         ddq[i] = tau[i] - ddq[i]
     # Cholesky M_r = L L^T in place (lower triangle), then two triangular solves
-    for j in range(n):
-        d = r[j * n + j]
-        for k in range(j):
-            d -= r[j * n + k] * r[j * n + k]
-        d = math.sqrt(d)
-        r[j * n + j] = d
-        for i in range(j + 1, n):
-            s = r[i * n + j]
-            for k in range(j):
-                s -= r[i * n + k] * r[j * n + k]
-            r[i * n + j] = s / d
+    if not cholesky(r, n):
+        for i in range(n):
+            ddq[i] = math.nan  # no physical M_r: a diverged state
+        return
     for i in range(n):
         s = ddq[i]
         for k in range(i):

@@ -62,6 +62,7 @@ from smcarm import _checks as v
 from smcarm._jit import kernel
 from smcarm.control.base import model_of
 from smcarm.model import arm_dynamics
+from smcarm.model.cholesky import cholesky
 from smcarm.simulation import rk
 from smcarm.simulation.blocks import block, joint_at, total
 from smcarm.simulation.layout import joint_starts
@@ -345,26 +346,6 @@ def predict(ep, es, cp, tau):
 
 
 @kernel
-def _cholesky(S, n):
-    """In place: the lower Cholesky factor of the symmetric positive definite S (n×n,
-    row-major); False if S is not positive definite."""
-    for j in range(n):
-        d = S[j * n + j]
-        for k in range(j):
-            d -= S[j * n + k] * S[j * n + k]
-        if not (d > 0.0):
-            return False
-        d = math.sqrt(d)
-        S[j * n + j] = d
-        for i in range(j + 1, n):
-            a = S[i * n + j]
-            for k in range(j):
-                a -= S[i * n + k] * S[j * n + k]
-            S[i * n + j] = a / d
-    return True
-
-
-@kernel
 def _ekf_update(ep, es, y):
     n, m, x, P, F, T1, X, S, Ks, xs, a0, a1, tq, dv, aw = _ekf_views(ep, es)
     # S = H P H^T + R (H selects q), X = H P (n × m)
@@ -374,7 +355,7 @@ def _ekf_update(ep, es, y):
         S[i * n + i] += ep[E_R + i]
         for j in range(m):
             X[i * m + j] = P[i * m + j]
-    if not _cholesky(S, n):
+    if not cholesky(S, n):
         return
     # X <- S^-1 H P by forward and back substitution, column by column
     for c in range(m):
