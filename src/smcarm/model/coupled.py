@@ -340,20 +340,9 @@ def _reduce_matrix(mp, q, dq, out, coriolis, work):
         rbda._transforms(cp, qp, w)
         wm = m * rbda.WORK_JOINT_SIZE
         if coriolis:
-            # C_p's columns by the Slotine--Li recursion (rbda.coriolis_matrix), kept in
-            # the rbda work's own n_p x n_p matrix slot, which that recursion leaves alone
+            # C_p into the rbda work's own n_p x n_p matrix slot (as CRBA's M_p below)
             _map(mp, at, dq, dqp, False)
-            t = wm + m * m
-            zero, unit, col = w[t:t + m], w[t + m:t + 2 * m], w[t + 2 * m:t + 3 * m]
-            for i in range(m):
-                zero[i] = 0.0
-                unit[i] = 0.0
-            for j in range(m):
-                unit[j] = 1.0
-                rbda._slotine_li(cp, dqp, unit, zero, 0.0, col, w)
-                unit[j] = 0.0
-                for i in range(m):
-                    w[wm + i * m + j] = col[i]
+            rbda.coriolis_columns(cp, dqp, w)
         else:
             rbda._crba(cp, w)
         _add_matrix(mp, at, w[wm:], out)

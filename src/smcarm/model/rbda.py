@@ -730,7 +730,21 @@ def coriolis_matrix(mp, q, dq, C, work):
     """
     n = int(mp[N])
     _transforms(mp, q, work)
-    t = n * WORK_JOINT_SIZE + n * n
+    coriolis_columns(mp, dq, work)
+    wm = n * WORK_JOINT_SIZE
+    for i in range(n):
+        for j in range(n):
+            C[i, j] = work[wm + i * n + j]
+
+
+@kernel
+def coriolis_columns(mp, dq, work):
+    """C(q, dq) row-major into the work's n x n matrix slot (at n `WORK_JOINT_SIZE`),
+    the transforms at q already in ``work``: column j is the Slotine--Li recursion
+    with v = e_j, a = 0 and no gravity (which leaves that slot alone)."""
+    n = int(mp[N])
+    wm = n * WORK_JOINT_SIZE
+    t = wm + n * n
     zero, unit, col = work[t:t + n], work[t + n:t + 2 * n], work[t + 2 * n:t + 3 * n]
     for i in range(n):
         zero[i] = 0.0
@@ -740,7 +754,7 @@ def coriolis_matrix(mp, q, dq, C, work):
         _slotine_li(mp, dq, unit, zero, 0.0, col, work)
         unit[j] = 0.0
         for i in range(n):
-            C[i, j] = col[i]
+            work[wm + i * n + j] = col[i]
 
 
 @kernel

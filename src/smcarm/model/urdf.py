@@ -472,7 +472,7 @@ def _limits(joints):
             for side, value in enumerate((joint.limit.lower, joint.limit.upper)):
                 if value is not None:
                     limits[k, side] = float(value)
-    # <limit velocity effort>: required by the URDF spec on revolute and prismatic
+    # <limit velocity effort>: required by the URDF format on revolute and prismatic
     # joints, optional on continuous ones; 0 or absent means none given
     speed, effort = np.full(n, np.inf), np.full(n, np.inf)
     for k, joint in enumerate(joints):
