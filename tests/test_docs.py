@@ -156,7 +156,6 @@ def test_writing_a_controller_runs_as_printed(tmp_path, monkeypatch):
 #: and packages whose __init__ is empty (their modules have sections).
 API_INTERNAL = {"smcarm.cli", "smcarm.cli_errors", "smcarm.cli_hardware", "smcarm.study.cli",
                 "smcarm.task.cli", "smcarm.simulation.kernel", "smcarm.simulation.layout",
-                "smcarm.simulation.blocks",
                 "smcarm.control.dispatch", "smcarm.backends", "smcarm.report"}
 
 

@@ -39,7 +39,7 @@ from smcarm.model.arm import Arm
 from smcarm.simulation import drive
 from smcarm.simulation import estimators as est
 from smcarm.simulation import sensors as sensors_
-from smcarm.simulation.blocks import block, start
+from smcarm._packing import block, start
 from smcarm.simulation.sample import advance, sample, seed
 from smcarm.simulation.settings import MeasurementNoise
 

@@ -322,8 +322,9 @@ def test_noise_deterministic_by_seed():
 def _sines(d: Disturbance, n: int, ts) -> np.ndarray:
     """The noise as its definition says: the mean of its sinusoids, each evaluated by
     NumPy from the frequencies and phases `Disturbance.pack` drew."""
-    from smcarm.model.disturbance import NOISE_TERMS, noise_layout
-    fo, po = noise_layout(n)[:2]
+    from smcarm._packing import index
+    from smcarm.model.disturbance import D_TERMS_FREQUENCY, D_TERMS_PHASE, NOISE_TERMS
+    fo, po = index(D_TERMS_FREQUENCY, n), index(D_TERMS_PHASE, n)
     p = d.pack(n)
     f, phase = p[fo:fo + NOISE_TERMS], p[po:po + n * NOISE_TERMS].reshape(n, NOISE_TERMS)
     a = np.broadcast_to(d.amplitude, (n,))

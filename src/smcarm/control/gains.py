@@ -24,7 +24,7 @@ import dataclasses
 from dataclasses import dataclass
 
 from smcarm import _checks as v
-from smcarm._jit import kernel
+from smcarm._packing import joint_at, starts
 
 #: The checks a gain may name, and how the docs state them.
 CHECKS = {"finite": (v.finite, "finite"), "positive": (v.positive, "> 0"),
@@ -193,22 +193,12 @@ def declare(cls, inherited: tuple[Gain, ...]) -> tuple[Gain, ...]:
 
 def layout(gains: tuple[Gain, ...]) -> dict[str, tuple[int, int]]:
     """Where each packed gain starts, as ``(a, b)``: at ``a n + b`` after the gains'
-    start; ``"end"`` where a block the class packs after them starts."""
-    out, a, b = {}, 0, 0
-    for g in gains:
-        if not g.packed:
-            continue
-        out[g.name] = (a, b)
-        if g.per_joint:
-            a += 1
-        else:
-            b += 1
-    out["end"] = (a, b)
-    return out
+    start; ``"end"`` where a block the class packs after them starts. The gains are a
+    (per joint, scalar) declaration of `smcarm._packing`, in declaration order."""
+    return starts([(g.name, 1, 0) if g.per_joint else (g.name, 0, 1)
+                   for g in gains if g.packed])
 
 
-@kernel(inline="always")
-def offset(where, n):
-    """The index ``a n + b`` of an ``(a, b)`` from `Controller.offsets`, after the gains'
-    start (`smcarm.control.base.gains_at`)."""
-    return where[0] * n + where[1]
+#: The index ``a n + b`` of an ``(a, b)`` from `Controller.offsets`, after the gains'
+#: start (`smcarm.control.base.gains_at`): `smcarm._packing.joint_at`.
+offset = joint_at

@@ -2,7 +2,9 @@
 
 Each reference packs into a float vector ``rp`` = (kind, n, parameters...) evaluated
 by the compiled `reference` kernel, which writes q_d, dq_d and ddq_d of the n joints
-into ``ref[0:n]``, ``ref[n:2n]`` and ``ref[2n:3n]``. Per-joint parameters are a
+into ``ref[0:n]``, ``ref[n:2n]`` and ``ref[2n:3n]``. Each kind declares its
+parameters' blocks (`HEAD`, then the class's ``BLOCKS``; `smcarm._packing`), and the
+kernel reads them at the starts the declarations give. Per-joint parameters are a
 number for every joint or one number per joint.
 
 Kinds: `Sinusoid` (the thesis's q_d = (0.5 sin t, 0.3 sin t)), `Step`, `Quintic`
@@ -22,10 +24,33 @@ import numpy as np
 
 from smcarm import _checks as v
 from smcarm._jit import kernel
+from smcarm._packing import block, joint_at, pack, starts
 from smcarm.model.kinematics import ELBOWS, SINGULAR_TOL, cartesian_to_joint, cartesian_to_joint_kernel
 
-P = 2  # parameters start after (kind, n)
 SINUSOID, STEP, QUINTIC, CIRCLE, LINE, PIECEWISE = range(6)
+
+#: Every reference's first blocks, as (name, entries per joint, scalar entries); each
+#: kind's own ``BLOCKS`` follow.
+HEAD = (("kind", 0, 1), ("joints", 0, 1))
+KIND_AT, JOINTS_AT = (starts(HEAD)[name][1] for name, *_ in HEAD)  # plain indices
+SINUSOID_BLOCKS = (("amplitude", 1, 0), ("frequency", 1, 0), ("phase", 1, 0), ("offset", 1, 0))
+STEP_BLOCKS = (("initial", 1, 0), ("final", 1, 0), ("time", 0, 1))
+QUINTIC_BLOCKS = (("start", 1, 0), ("stop", 1, 0), ("t0", 0, 1), ("duration", 0, 1))
+#: A Cartesian path's blocks end in the planar arm's link lengths and elbow sign.
+ARM_BLOCKS = (("lengths", 0, 2), ("elbow", 0, 1))
+CIRCLE_BLOCKS = (("centre", 0, 2), ("radius", 0, 1), ("rate", 0, 1), ("phase", 0, 1),
+                 *ARM_BLOCKS)
+LINE_BLOCKS = (("start", 0, 2), ("stop", 0, 2), ("t0", 0, 1), ("duration", 0, 1), *ARM_BLOCKS)
+#: A piecewise trajectory's fixed blocks; its breaks (segments + 1) and coefficients
+#: (segments × n × (degree + 1)) follow, sized at run time (`piecewise_reference`).
+PIECEWISE_BLOCKS = (("segments", 0, 1), ("degree", 0, 1))
+S_AMPLITUDE, S_FREQUENCY, S_PHASE, S_OFFSET, _ = starts(SINUSOID_BLOCKS, len(HEAD)).values()
+ST_INITIAL, ST_FINAL, ST_TIME, _ = starts(STEP_BLOCKS, len(HEAD)).values()
+Q_START, Q_STOP, Q_T0, Q_DURATION, _ = starts(QUINTIC_BLOCKS, len(HEAD)).values()
+C_CENTRE, C_RADIUS, C_RATE, C_PHASE, C_LENGTHS, C_ELBOW, _ = starts(
+    CIRCLE_BLOCKS, len(HEAD)).values()
+L_START, L_STOP, L_T0, L_DURATION, L_LENGTHS, L_ELBOW, _ = starts(LINE_BLOCKS, len(HEAD)).values()
+PW_SEGMENTS, PW_DEGREE, PW_TAIL = starts(PIECEWISE_BLOCKS, len(HEAD)).values()
 
 
 @kernel
@@ -45,34 +70,31 @@ def quintic_profile(t, t0, duration):
 @kernel
 def reference(rp, t, ref):
     """q_d, dq_d, ddq_d at time ``t`` into ref[0:n], ref[n:2n], ref[2n:3n]."""
-    kind = int(rp[0])
-    n = int(rp[1])
+    kind = int(rp[KIND_AT])
+    n = int(rp[JOINTS_AT])
     if kind == SINUSOID:
-        # amplitude[n], frequency[n], phase[n], offset[n]
         x_prev = math.nan
         s = c = 0.0
         for j in range(n):
-            a, w = rp[P + j], rp[P + n + j]
-            x = w * t + rp[P + 2 * n + j]
-            if x != x_prev:  # the thesis's joints share one angle: one sin, one cos
+            a, w = rp[joint_at(S_AMPLITUDE, n) + j], rp[joint_at(S_FREQUENCY, n) + j]
+            x = w * t + rp[joint_at(S_PHASE, n) + j]
+            if x != x_prev:  # joints that share one angle: one sin, one cos
                 s, c = math.sin(x), math.cos(x)
                 x_prev = x
-            ref[j] = rp[P + 3 * n + j] + a * s
+            ref[j] = rp[joint_at(S_OFFSET, n) + j] + a * s
             ref[n + j] = a * w * c
             ref[2 * n + j] = -a * w * w * s
     elif kind == STEP:
-        # initial[n], final[n], time
-        k = P + n if t >= rp[P + 2 * n] else P
+        k = joint_at(ST_FINAL if t >= rp[joint_at(ST_TIME, n)] else ST_INITIAL, n)
         for j in range(n):
             ref[j] = rp[k + j]
             ref[n + j] = 0.0
             ref[2 * n + j] = 0.0
     elif kind == QUINTIC:
-        # start[n], end[n], t0, duration
-        s, ds, dds = quintic_profile(t, rp[P + 2 * n], rp[P + 2 * n + 1])
+        s, ds, dds = quintic_profile(t, rp[joint_at(Q_T0, n)], rp[joint_at(Q_DURATION, n)])
         for j in range(n):
-            d = rp[P + n + j] - rp[P + j]
-            ref[j] = rp[P + j] + d * s
+            d = rp[joint_at(Q_STOP, n) + j] - rp[joint_at(Q_START, n) + j]
+            ref[j] = rp[joint_at(Q_START, n) + j] + d * s
             ref[n + j] = d * ds
             ref[2 * n + j] = d * dds
     elif kind == PIECEWISE:
@@ -84,39 +106,40 @@ def reference(rp, t, ref):
 
 @kernel
 def piecewise_reference(rp, t, n, ref):
-    """A `JointTrajectory`: m segments of degree d, breaks at rp[P+2 : P+3+m], then
-    segment i's coefficients of joint j (ascending powers of t - breaks[i]) at
-    rp[c + (i n + j)(d + 1)]. Before the first break it holds the first point, after
-    the last the last, at rest; the segment is found by bisection."""
-    m = int(rp[P])
-    d = int(rp[P + 1])
-    b = P + 2
-    c = b + m + 1
-    rest = t < rp[b] or t > rp[b + m]
-    if t < rp[b]:
+    """A `JointTrajectory`: m segments of degree d (`PIECEWISE_BLOCKS`), then the
+    breaks (m + 1) and segment i's coefficients of joint j (ascending powers of
+    t - breaks[i]) at coefficients[(i n + j)(d + 1)]. Before the first break it holds
+    the first point, after the last the last, at rest; the segment is found by
+    bisection."""
+    m = int(rp[joint_at(PW_SEGMENTS, n)])
+    d = int(rp[joint_at(PW_DEGREE, n)])
+    tail, sizes = rp[joint_at(PW_TAIL, n):], (m + 1, m * n * (d + 1))
+    br, cf = block(tail, sizes, 0), block(tail, sizes, 1)
+    rest = t < br[0] or t > br[m]
+    if t < br[0]:
         i, tau = 0, 0.0
-    elif t >= rp[b + m]:
-        i, tau = m - 1, rp[b + m] - rp[b + m - 1]
+    elif t >= br[m]:
+        i, tau = m - 1, br[m] - br[m - 1]
     else:
         lo, hi = 0, m - 1
         while lo < hi:  # the last segment whose break is <= t
             mid = (lo + hi + 1) // 2
-            if rp[b + mid] <= t:
+            if br[mid] <= t:
                 lo = mid
             else:
                 hi = mid - 1
-        i, tau = lo, t - rp[b + lo]
+        i, tau = lo, t - br[lo]
     for j in range(n):
-        k0 = c + (i * n + j) * (d + 1)
-        q = rp[k0 + d]
-        dq = d * rp[k0 + d] if d >= 1 else 0.0
-        ddq = d * (d - 1) * rp[k0 + d] if d >= 2 else 0.0
+        k0 = (i * n + j) * (d + 1)
+        q = cf[k0 + d]
+        dq = d * cf[k0 + d] if d >= 1 else 0.0
+        ddq = d * (d - 1) * cf[k0 + d] if d >= 2 else 0.0
         for k in range(d - 1, -1, -1):
-            q = q * tau + rp[k0 + k]
+            q = q * tau + cf[k0 + k]
             if k >= 1:
-                dq = dq * tau + k * rp[k0 + k]
+                dq = dq * tau + k * cf[k0 + k]
             if k >= 2:
-                ddq = ddq * tau + k * (k - 1) * rp[k0 + k]
+                ddq = ddq * tau + k * (k - 1) * cf[k0 + k]
         ref[j] = q
         ref[n + j] = 0.0 if rest else dq
         ref[2 * n + j] = 0.0 if rest else ddq
@@ -125,57 +148,75 @@ def piecewise_reference(rp, t, n, ref):
 @kernel
 def cartesian_path(rp, t):
     """End-effector (x, y, dx, dy, ddx, ddy) of a Cartesian reference."""
-    kind = int(rp[0])
-    if kind == CIRCLE:
-        cx, cy, radius, w, phase = rp[P], rp[P + 1], rp[P + 2], rp[P + 3], rp[P + 4]
+    if int(rp[KIND_AT]) == CIRCLE:
+        c0, radius = joint_at(C_CENTRE, 2), rp[joint_at(C_RADIUS, 2)]
+        w, phase = rp[joint_at(C_RATE, 2)], rp[joint_at(C_PHASE, 2)]
+        cx, cy = rp[c0], rp[c0 + 1]
         a = w * t + phase
         c, s = math.cos(a), math.sin(a)
         return (cx + radius * c, cy + radius * s, -radius * w * s, radius * w * c,
                 -radius * w * w * c, -radius * w * w * s)
-    s, ds, dds = quintic_profile(t, rp[P + 4], rp[P + 5])
-    dx, dy = rp[P + 2] - rp[P], rp[P + 3] - rp[P + 1]
-    return rp[P] + dx * s, rp[P + 1] + dy * s, dx * ds, dy * ds, dx * dds, dy * dds
-
-
-#: Where a Cartesian reference keeps the arm's link lengths and elbow sign.
-ARM_AT = P + 11
+    s, ds, dds = quintic_profile(t, rp[joint_at(L_T0, 2)], rp[joint_at(L_DURATION, 2)])
+    x0, x1 = joint_at(L_START, 2), joint_at(L_STOP, 2)
+    dx, dy = rp[x1] - rp[x0], rp[x1 + 1] - rp[x0 + 1]
+    return rp[x0] + dx * s, rp[x0 + 1] + dy * s, dx * ds, dy * ds, dx * dds, dy * dds
 
 
 @kernel
 def cartesian_reference(rp, t):
     """Joint reference of a Cartesian path through IK and the Jacobian (thesis 3.24–3.28).
 
-    Lengths and elbow branch sit at rp[ARM_AT:ARM_AT+3]; an unreachable or singular
-    point gives NaN, which the simulator reports as divergence (paths are checked
-    when packed, so this only guards the kernel)."""
+    The link lengths and elbow branch end the path's blocks (`ARM_BLOCKS`); an
+    unreachable or singular point gives NaN, which the simulator reports as divergence
+    (paths are checked when packed, so this only guards the kernel)."""
     x, y, dx, dy, ddx, ddy = cartesian_path(rp, t)
-    a = ARM_AT
-    r = cartesian_to_joint_kernel(rp[a], rp[a + 1], x, y, dx, dy, ddx, ddy, rp[a + 2], SINGULAR_TOL)
+    circle = int(rp[KIND_AT]) == CIRCLE
+    a = joint_at(C_LENGTHS if circle else L_LENGTHS, 2)
+    e = rp[joint_at(C_ELBOW if circle else L_ELBOW, 2)]
+    r = cartesian_to_joint_kernel(rp[a], rp[a + 1], x, y, dx, dy, ddx, ddy, e, SINGULAR_TOL)
     if r[6] != 0:
         return math.nan, math.nan, math.nan, math.nan, math.nan, math.nan
     return r[0], r[1], r[2], r[3], r[4], r[5]
 
 
 class Reference:
-    """Base of all references: `pack` for the kernel, `evaluate` for users."""
+    """Base of all references: `pack` for the kernel, `evaluate` for users. A kind
+    declares ``kind``, its parameters' ``BLOCKS`` and ``_values`` (one value per
+    block)."""
 
     kind: ClassVar[int]
+    BLOCKS: ClassVar[tuple]
 
-    def _params(self, arm, n: int) -> list[float]:
+    def _values(self, arm, n: int) -> dict:
         raise NotImplementedError
 
     def _broadcast(self, name, n):
         return v.broadcast(f"reference.{name}", getattr(self, name), n)
 
+    def _joints(self, arm, n) -> int:
+        """n as given, else the arm's joints, else the longest per-joint tuple of the
+        reference's own values."""
+        if n is not None:
+            return n
+        if arm is not None:
+            return arm.n_joints
+        sizes = [len(x) for x in vars(self).values() if isinstance(x, tuple)
+                 and all(isinstance(e, (int, float)) for e in x)]
+        if not sizes:
+            raise ValueError(f"{type(self).__name__}: give the arm or n: the reference's "
+                             f"values do not say how many joints it has")
+        return max(sizes)
+
     def pack(self, arm=None, n: int | None = None) -> np.ndarray:
-        """(kind, n, parameters) for the kernel; n from ``arm`` (default 2)."""
-        n = n if n is not None else (arm.n_joints if arm is not None else 2)
-        return np.array([self.kind, n, *self._params(arm, n)], dtype=float)
+        """(kind, n, parameters) for the kernel, laid out by `HEAD` and ``BLOCKS``; n
+        from ``n``, else ``arm``, else the reference's per-joint values."""
+        n = self._joints(arm, n)
+        return pack(HEAD + self.BLOCKS, n, kind=self.kind, joints=n, **self._values(arm, n))
 
     def evaluate(self, t, arm=None, n: int | None = None) -> np.ndarray:
         """Array (len(t), 3n): q_d (n), dq_d (n), ddq_d (n) at times ``t``."""
         rp = self.pack(arm, n)
-        n = int(rp[1])
+        n = int(rp[JOINTS_AT])
         out = np.empty((np.size(t), 3 * n))
         for k, tk in enumerate(np.atleast_1d(t)):
             reference(rp, float(tk), out[k])
@@ -187,6 +228,7 @@ class Sinusoid(Reference):
     """q_d,i = offset_i + amplitude_i sin(frequency_i t + phase_i); rad, rad/s."""
 
     kind: ClassVar[int] = SINUSOID
+    BLOCKS: ClassVar[tuple] = SINUSOID_BLOCKS
     amplitude: float | tuple[float, ...] = v.per_joint_field((0.5, 0.3))
     frequency: float | tuple[float, ...] = v.per_joint_field(1.0)
     phase: float | tuple[float, ...] = v.per_joint_field(0.0)
@@ -201,9 +243,8 @@ class Sinusoid(Reference):
         """q_d1 = 0.5 sin t, q_d2 = 0.3 sin t (thesis §5.3)."""
         return cls()
 
-    def _params(self, arm, n):
-        return [x for name in ("amplitude", "frequency", "phase", "offset")
-                for x in self._broadcast(name, n)]
+    def _values(self, arm, n):
+        return {name: self._broadcast(name, n) for name, *_ in self.BLOCKS}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -211,6 +252,7 @@ class Step(Reference):
     """q_d = initial before ``time``, final from ``time`` on (s)."""
 
     kind: ClassVar[int] = STEP
+    BLOCKS: ClassVar[tuple] = STEP_BLOCKS
     initial: float | tuple[float, ...] = v.per_joint_field(0.0)
     final: float | tuple[float, ...] = v.per_joint_field((0.5, 0.3))
     time: float = 0.0
@@ -220,8 +262,9 @@ class Step(Reference):
         object.__setattr__(self, "final", v.per_joint("final", self.final))
         object.__setattr__(self, "time", v.nonnegative("time", self.time))
 
-    def _params(self, arm, n):
-        return [*self._broadcast("initial", n), *self._broadcast("final", n), self.time]
+    def _values(self, arm, n):
+        return dict(initial=self._broadcast("initial", n), final=self._broadcast("final", n),
+                    time=self.time)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -230,6 +273,7 @@ class Quintic(Reference):
     [``t0``, ``t0 + duration``] (s); zero velocity and acceleration at both ends."""
 
     kind: ClassVar[int] = QUINTIC
+    BLOCKS: ClassVar[tuple] = QUINTIC_BLOCKS
     start: float | tuple[float, ...] = v.per_joint_field(0.0)
     end: float | tuple[float, ...] = v.per_joint_field((0.5, 0.3))
     t0: float = 0.0
@@ -241,17 +285,18 @@ class Quintic(Reference):
         object.__setattr__(self, "t0", v.nonnegative("t0", self.t0))
         object.__setattr__(self, "duration", v.positive("duration", self.duration))
 
-    def _params(self, arm, n):
-        return [*self._broadcast("start", n), *self._broadcast("end", n), self.t0, self.duration]
+    def _values(self, arm, n):
+        return dict(start=self._broadcast("start", n), stop=self._broadcast("end", n),
+                    t0=self.t0, duration=self.duration)
 
 
 class Cartesian(Reference):
     """A task-space path followed through inverse kinematics on one elbow branch."""
 
-    def _path(self) -> list[float]:
+    def _path(self) -> dict:
         raise NotImplementedError
 
-    def _params(self, arm, n):
+    def _values(self, arm, n):
         if arm is None:
             raise ValueError(f"{type(self).__name__}.pack needs the arm (its link lengths)")
         if not arm.is_two_link_planar:
@@ -260,14 +305,13 @@ class Cartesian(Reference):
                              f"{arm.n_joints} joints: use a joint-space reference (sinusoid, "
                              f"step, quintic)")
         v.choice("elbow", self.elbow, tuple(ELBOWS))
-        params = self._path()
-        params += [0.0] * (ARM_AT - P - len(params)) + [*arm.lengths, ELBOWS[self.elbow]]
+        values = dict(self._path(), lengths=arm.lengths, elbow=ELBOWS[self.elbow])
         # check the whole path once, so that the compiled loop never meets a bad point
-        rp = np.array([self.kind, n, *params], dtype=float)
+        rp = pack(HEAD + self.BLOCKS, n, kind=self.kind, joints=n, **values)
         for t in np.linspace(0.0, self._check_span(), 2001):
             x, y, dx, dy, ddx, ddy = cartesian_path(rp, t)
             cartesian_to_joint(arm.lengths, (x, y), (dx, dy), (ddx, ddy), self.elbow)
-        return params
+        return values
 
     def _check_span(self) -> float:
         raise NotImplementedError
@@ -278,6 +322,7 @@ class CartesianCircle(Cartesian):
     """End effector on a circle: centre (m), radius (m), angular rate (rad/s), phase."""
 
     kind: ClassVar[int] = CIRCLE
+    BLOCKS: ClassVar[tuple] = CIRCLE_BLOCKS
     centre: tuple[float, float] = (1.0, 0.6)
     radius: float = 0.3
     rate: float = 1.0
@@ -292,7 +337,7 @@ class CartesianCircle(Cartesian):
         v.choice("elbow", self.elbow, tuple(ELBOWS))
 
     def _path(self):
-        return [*self.centre, self.radius, self.rate, self.phase]
+        return dict(centre=self.centre, radius=self.radius, rate=self.rate, phase=self.phase)
 
     def _check_span(self):
         return 2.0 * math.pi / abs(self.rate) if self.rate else 0.0
@@ -304,6 +349,7 @@ class CartesianLine(Cartesian):
     [``t0``, ``t0 + duration``] (s), with a quintic time law."""
 
     kind: ClassVar[int] = LINE
+    BLOCKS: ClassVar[tuple] = LINE_BLOCKS
     start: tuple[float, float] = (1.2, 0.3)
     end: tuple[float, float] = (0.6, 1.0)
     t0: float = 0.0
@@ -318,7 +364,7 @@ class CartesianLine(Cartesian):
         v.choice("elbow", self.elbow, tuple(ELBOWS))
 
     def _path(self):
-        return [*self.start, *self.end, self.t0, self.duration]
+        return dict(start=self.start, stop=self.end, t0=self.t0, duration=self.duration)
 
     def _check_span(self):
         return self.t0 + self.duration
@@ -333,20 +379,19 @@ class Trajectory(Reference):
     after it ends."""
 
     kind: ClassVar[int] = PIECEWISE
+    BLOCKS: ClassVar[tuple] = PIECEWISE_BLOCKS
     trajectory: object
 
-    def _params(self, arm, n):
-        return list(self.pack(arm, n)[2:])
-
     def pack(self, arm=None, n: int | None = None) -> np.ndarray:
-        """(kind, n, segments, degree, breaks, coefficients): the layout `_params`
-        describes, joined as arrays (a planned task has thousands of coefficients)."""
-        n = n if n is not None else (arm.n_joints if arm is not None else 2)
+        """`HEAD` and `PIECEWISE_BLOCKS`, then the breaks and the coefficients (sized
+        by the trajectory: a planned task has thousands of coefficients)."""
         tr = self.trajectory
+        n = n if n is not None else (arm.n_joints if arm is not None else tr.n_joints)
         if tr.n_joints != n:
             raise ValueError(f"reference: the trajectory has {tr.n_joints} joints, the arm {n}")
-        return np.concatenate([np.array([self.kind, n, tr.segments, tr.degree], dtype=float),
-                               np.asarray(tr.breaks, dtype=float).ravel(),
+        head = pack(HEAD + self.BLOCKS, n, kind=self.kind, joints=n, segments=tr.segments,
+                    degree=tr.degree)
+        return np.concatenate([head, np.asarray(tr.breaks, dtype=float).ravel(),
                                np.asarray(tr.coefficients, dtype=float).ravel()])
 
 

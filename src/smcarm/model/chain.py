@@ -49,6 +49,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from smcarm._packing import starts
 from smcarm import _checks as v
 
 #: Joint types and their codes in a packed joint block.
@@ -65,11 +66,9 @@ JOINT_FIELDS = (("type", 1), ("rotation", 9), ("translation", 3), ("mass", 1),
 
 
 def _offsets(fields) -> tuple[dict[str, int], int]:
-    at, offsets = 0, {}
-    for name, size in fields:
-        offsets[name] = at
-        at += size
-    return offsets, at
+    """Plain indices of a fixed-size declaration (`smcarm._packing.starts`), and its size."""
+    where = {name: at for name, (at,) in starts(fields, width=1).items()}
+    return where, where.pop("end")
 
 
 _HEADER, HEADER_SIZE = _offsets(HEADER_FIELDS)

@@ -20,44 +20,31 @@ import numpy as np
 
 from smcarm import _checks as v
 from smcarm._jit import kernel
+from smcarm._packing import joint_at, pack, starts
 
 KINDS = {"none": 0, "constant": 1, "sinusoid": 2, "step": 3, "noise": 4}
 NONE, CONSTANT, SINUSOID, STEP, NOISE = range(5)
 NOISE_TERMS = 16
-#: Packed layout: kind, n, frequency, phase-or-t0, amplitude[n]; for noise then the
-#: parts of `noise_layout`.
-HEAD = 4
 #: The noise's phasors are kept on a grid of GRID_PER_PERIOD points per period of the
 #: band edge, restarted from sin and cos every ANCHOR points.
 GRID_PER_PERIOD = 64
 ANCHOR = 64
-
-
-def noise_layout(n):
-    """Offsets of the noise's parts in the packed vector, for n joints (plain Python:
-    `pack` calls it, and the kernels compile the same function as `_noise_at`):
-
-    ``frequency`` (NOISE_TERMS, Hz), ``phase`` (n × NOISE_TERMS, joint-major),
-    ``spacing`` (the grid's Δ, s), ``omega`` (2π frequency), ``rotation`` (cos, sin
-    of omega Δ per term), then the cache: ``grid`` (the index g whose phasors are
-    held), ``time`` (the t whose offsets are held), ``offset`` (cos, sin of omega
-    (t - gΔ) per term), ``phasor`` (cos, sin of the phase at gΔ, per joint and term),
-    and ``end``."""
-    m = NOISE_TERMS
-    frequency = HEAD + n
-    phase = frequency + m
-    spacing = phase + n * m
-    omega = spacing + 1
-    rotation = omega + m
-    grid = rotation + 2 * m
-    time = grid + 1
-    offset = time + 1
-    phasor = offset + 2 * m
-    end = phasor + 2 * n * m
-    return frequency, phase, spacing, omega, rotation, grid, time, offset, phasor, end
-
-
-_noise_at = kernel(inline="always")(noise_layout)
+#: The packed parameters' blocks, as (name, entries per joint, scalar entries): the
+#: kind, n, the frequency (Hz), the phase (sinusoid) or start (step), the amplitudes.
+PACK = (("kind", 0, 1), ("joints", 0, 1), ("frequency", 0, 1), ("phase_or_start", 0, 1),
+        ("amplitude", 1, 0))
+#: For noise, then: the terms' frequencies (Hz), their phases (joint-major), the
+#: grid's spacing Δ (s), 2π × the frequencies, the rotation (cos, sin of omega Δ per
+#: term); then the cache: the grid index g whose phasors are held, the time t whose
+#: offsets are held, the offsets (cos, sin of omega (t - gΔ) per term), the phasors
+#: (cos, sin of the phase at gΔ, per joint and term).
+NOISE = (("terms_frequency", 0, NOISE_TERMS), ("terms_phase", NOISE_TERMS, 0),
+         ("spacing", 0, 1), ("omega", 0, NOISE_TERMS), ("rotation", 0, 2 * NOISE_TERMS),
+         ("grid", 0, 1), ("time", 0, 1), ("offset", 0, 2 * NOISE_TERMS),
+         ("phasor", 2 * NOISE_TERMS, 0))
+(D_KIND, D_JOINTS, D_FREQUENCY, D_PHASE, D_AMPLITUDE, D_TERMS_FREQUENCY, D_TERMS_PHASE,
+ D_SPACING, D_OMEGA, D_ROTATION, D_GRID, D_TIME, D_OFFSET, D_PHASOR,
+ D_END) = starts(PACK + NOISE).values()
 
 
 @kernel  # not inlined: called once per grid point, and inlined at every call site of
@@ -68,7 +55,9 @@ def _move_phasors(dp, g, n):
     time, so they are one function of g whichever point was held before (from a
     held point of the same block the same rotations continue)."""
     m = NOISE_TERMS
-    _, po, so, oo, ro, go, _, _, zo, _ = _noise_at(n)
+    po, so, oo, ro = (joint_at(D_TERMS_PHASE, n), joint_at(D_SPACING, n), joint_at(D_OMEGA, n),
+                      joint_at(D_ROTATION, n))
+    go, zo = joint_at(D_GRID, n), joint_at(D_PHASOR, n)
     a = ANCHOR * math.floor(g / ANCHOR)
     held = dp[go]
     if held == held and a <= held <= g:  # not NaN: the chain of this block goes on
@@ -99,9 +88,10 @@ def _noise_mean(dp, t, n, j):
     |omega_k δ| <= π / GRID_PER_PERIOD, where e^(i x) is its Taylor series to x^10 (a
     truncation below 1e-22: exact to rounding). The offsets are held for the last t
     (every joint of one stage reads them) and the phasors for the last g, in the
-    packed vector itself (`noise_layout`); both are caches of a function of t."""
+    packed vector itself (`NOISE`); both are caches of a function of t."""
     m = NOISE_TERMS
-    _, _, so, oo, _, go, to, wo, zo, _ = _noise_at(n)
+    so, oo, go, to = joint_at(D_SPACING, n), joint_at(D_OMEGA, n), joint_at(D_GRID, n), joint_at(D_TIME, n)
+    wo, zo = joint_at(D_OFFSET, n), joint_at(D_PHASOR, n)
     if t != dp[to]:
         spacing = dp[so]
         g = math.floor(t / spacing + 0.5)
@@ -127,16 +117,18 @@ def _noise_mean(dp, t, n, j):
 def joint_disturbance(dp, t, n, j):
     """tau_d of joint j of n at time t, for packed ``dp`` (`Disturbance.pack`). For
     noise, ``dp`` holds a cache that this call updates (`_noise_mean`)."""
-    kind = int(dp[0])
+    kind = int(dp[joint_at(D_KIND, n)])
     if kind == NONE:
         return 0.0
+    a = dp[joint_at(D_AMPLITUDE, n) + j]
     if kind == CONSTANT:
-        return dp[HEAD + j]
+        return a
     if kind == SINUSOID:
-        return dp[HEAD + j] * math.sin(2.0 * math.pi * dp[2] * t + dp[3])
+        return a * math.sin(2.0 * math.pi * dp[joint_at(D_FREQUENCY, n)] * t
+                            + dp[joint_at(D_PHASE, n)])
     if kind == STEP:
-        return dp[HEAD + j] if t >= dp[3] else 0.0
-    return dp[HEAD + j] * _noise_mean(dp, t, n, j)
+        return a if t >= dp[joint_at(D_PHASE, n)] else 0.0
+    return a * _noise_mean(dp, t, n, j)
 
 
 @kernel(inline="always")
@@ -170,26 +162,24 @@ class Disturbance:
         """The packed parameter vector of the compiled kernel, for n joints. For noise
         it ends in a cache the kernel writes: one vector per run (or thread)."""
         amplitude = v.broadcast("disturbance.amplitude", self.amplitude, n)
-        layout = noise_layout(n)
-        out = np.zeros(layout[-1] if self.kind == "noise" else HEAD + n)
-        out[:HEAD + n] = (KINDS[self.kind], n, self.frequency,
-                          self.start if self.kind == "step" else self.phase, *amplitude)
-        if self.kind == "noise":  # a generator costs ~50 µs: only where it is used
-            fo, po, so, oo, ro, go, to, _, _, _ = layout
-            m = NOISE_TERMS
-            # joint j's phases are drawn as they were for two joints, so the thesis
-            # arm's noise is unchanged
-            rng = np.random.default_rng(self.seed)
-            f = self.frequency * (np.arange(m) + rng.random(m)) / m
-            out[fo:fo + m] = f
-            out[po:po + n * m] = rng.uniform(0.0, 2.0 * math.pi, n * m)
-            spacing = 1.0 / (GRID_PER_PERIOD * self.frequency)
-            out[so] = spacing
-            out[oo:oo + m] = 2.0 * math.pi * f
-            out[ro:ro + 2 * m:2] = np.cos(out[oo:oo + m] * spacing)
-            out[ro + 1:ro + 2 * m:2] = np.sin(out[oo:oo + m] * spacing)
-            out[go] = out[to] = np.nan  # nothing held yet
-        return out
+        head = dict(kind=KINDS[self.kind], joints=n, frequency=self.frequency,
+                    phase_or_start=self.start if self.kind == "step" else self.phase,
+                    amplitude=amplitude)
+        if self.kind != "noise":  # a generator costs ~50 µs: only where it is used
+            return pack(PACK, n, **head)
+        m = NOISE_TERMS
+        # joint j's phases are drawn as they were for two joints, so the thesis
+        # arm's noise is unchanged
+        rng = np.random.default_rng(self.seed)
+        f = self.frequency * (np.arange(m) + rng.random(m)) / m
+        phase = rng.uniform(0.0, 2.0 * math.pi, n * m)
+        spacing = 1.0 / (GRID_PER_PERIOD * self.frequency)
+        omega = 2.0 * math.pi * f
+        rotation = np.column_stack([np.cos(omega * spacing), np.sin(omega * spacing)])
+        return pack(PACK + NOISE, n, **head, terms_frequency=f, terms_phase=phase,
+                    spacing=spacing, omega=omega, rotation=rotation,
+                    grid=np.nan, time=np.nan,  # nothing held yet
+                    offset=np.zeros(2 * m), phasor=np.zeros(2 * n * m))
 
     def torque(self, t: float, n: int) -> np.ndarray:
         """tau_d(t), shape (n,)."""

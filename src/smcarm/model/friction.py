@@ -16,6 +16,7 @@ import numpy as np
 
 from smcarm import _checks as v
 from smcarm._jit import kernel
+from smcarm._packing import joint_at, pack, starts
 
 LAWS = {"sgn": 0, "sin": 1, "tanh": 2}
 SGN, SIN, TANH = 0, 1, 2
@@ -40,14 +41,17 @@ def coulomb_shape(law, epsilon, dq):
     return math.tanh(dq / epsilon)
 
 
-#: Layout of the packed parameters: law, epsilon, n, then viscous[n], coulomb[n].
-HEAD = 3
+#: The packed parameters' blocks, as (name, entries per joint, scalar entries).
+PACK = (("law", 0, 1), ("epsilon", 0, 1), ("joints", 0, 1), ("viscous", 1, 0),
+        ("coulomb", 1, 0))
+F_LAW, F_EPSILON, F_JOINTS, F_VISCOUS, F_COULOMB, F_END = starts(PACK).values()
 
 
 @kernel(inline="always")
 def joint_friction(fp, n, j, dq):
     """Friction torque F_j(dq) of joint j of n, for packed ``fp`` (`Friction.pack`)."""
-    return fp[HEAD + j] * dq + fp[HEAD + n + j] * coulomb_shape(int(fp[0]), fp[1], dq)
+    return (fp[joint_at(F_VISCOUS, n) + j] * dq + fp[joint_at(F_COULOMB, n) + j]
+            * coulomb_shape(int(fp[joint_at(F_LAW, n)]), fp[joint_at(F_EPSILON, n)], dq))
 
 
 @kernel(inline="always")
@@ -80,10 +84,10 @@ class Friction:
         return cls(viscous=(15.0, 15.0), coulomb=(6.0, 6.0), law=law)
 
     def pack(self, n: int) -> np.ndarray:
-        """The packed parameter vector of the compiled kernel, for n joints."""
-        return np.array([LAWS[self.law], self.epsilon, n,
-                         *v.broadcast("friction.viscous", self.viscous, n),
-                         *v.broadcast("friction.coulomb", self.coulomb, n)])
+        """The packed parameter vector of the compiled kernel, for n joints (`PACK`)."""
+        return pack(PACK, n, law=LAWS[self.law], epsilon=self.epsilon, joints=n,
+                    viscous=v.broadcast("friction.viscous", self.viscous, n),
+                    coulomb=v.broadcast("friction.coulomb", self.coulomb, n))
 
     def torque(self, dq) -> np.ndarray:
         """Friction torque (n,) at joint velocity ``dq`` (n,)."""

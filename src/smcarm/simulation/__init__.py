@@ -26,10 +26,13 @@ never counted by hand). Their argument names keep one meaning throughout:
 | ``u`` | the controller's output: joint vectors tau, F̂, s (3n) | `smcarm.control.base` |
 | ``z``, ``dz`` | the controller state and its derivative | the controller's `state_size` |
 
-A pack cut into blocks declares their names in order, with a kernel giving their
-sizes, and takes its views with `blocks.block` at named indices (e.g.
-``block(sw, scratch_sizes(n, nc), SW_REF)``). One whose blocks start at a n + b
-(per-joint and scalar entries) declares (name, per joint, scalar) triples and reads
-the starts as constants (`layout.joint_starts`, `blocks.joint_at`; `blocks.at` adds
-the controller-state count, for the state and the row).
+Every layout comes from `smcarm._packing`, the one place where starts are counted. A
+pack whose blocks start at a n + b (per-joint and scalar entries) declares (name, per
+joint, scalar) triples and reads the starts as constants (`starts`; the index with
+`joint_at`, or `at`, which adds the controller-state count, for the state and the
+row), and is built by `pack`: the controllers' gains, the friction, disturbance,
+reference and EKF packs, the arm's chain. A work array whose block sizes are known
+at run time declares their names in order, with a kernel giving their sizes, and
+takes its views with `block` at named indices (e.g. ``block(sw, scratch_sizes(n, nc),
+SW_REF)``).
 """

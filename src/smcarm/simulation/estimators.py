@@ -64,8 +64,7 @@ from smcarm.control.base import model_of
 from smcarm.model import arm_dynamics
 from smcarm.model.cholesky import cholesky
 from smcarm.simulation import rk
-from smcarm.simulation.blocks import block, joint_at, total
-from smcarm.simulation.layout import joint_starts
+from smcarm._packing import block, joint_at, starts, total
 from smcarm.simulation.tableaux import RK4
 
 NONE, DIFFERENCE, EKF_KIND = 0, 1, 2
@@ -79,10 +78,10 @@ ALPHA_AT = HEAD
 #: m, with disturbance, σ_y², q_a, q_d per joint, the initial variances of dq and d.
 EKF_PACK = (("m", 0, 1), ("disturbance", 0, 1), ("r", 1, 0), ("qa", 1, 0), ("qd", 1, 0),
             ("var_dq0", 0, 1), ("var_d0", 0, 1))
-#: Where each starts, as (a, b): entry a n + b (`blocks.joint_at`); E_M, E_DIST, E_R
+#: Where each starts, as (a, b): entry a n + b (`smcarm._packing.joint_at`); E_M, E_DIST, E_R
 #: are the plain indices of the ones with no per-joint entry before them.
 E_M_AT, E_DIST_AT, E_R_AT, E_QA_AT, E_QD_AT, E_VAR_DQ0_AT, E_VAR_D0_AT = (
-    joint_starts(EKF_PACK, HEAD)[name] for name, *_ in EKF_PACK)
+    starts(EKF_PACK, HEAD)[name] for name, *_ in EKF_PACK)
 E_M, E_DIST, E_R = E_M_AT[1], E_DIST_AT[1], E_R_AT[1]
 
 #: The state (and scratch) of each kind, in order. Both start with the flag "started"

@@ -39,14 +39,14 @@ from smcarm.model import two_link
 from smcarm.model.disturbance import joint_disturbance
 from smcarm.model.friction import friction_torque, joint_friction
 from smcarm.simulation import drive, rk, sensors
-from smcarm.simulation.blocks import at, block, total
+from smcarm._packing import at, block, joint_at, starts, total
 from smcarm.simulation.rk import stage_time
 from smcarm.simulation.sample import advance, reference_at, sample, seed
 from smcarm.simulation.layout import (NQ, NS, QUAD, ROW_AT, ROW_END, SIGNALS, STATE_AT,  # noqa: F401
-                                      row_layout, row_size, starts, state_layout, state_size)
+                                      row_layout, row_size, state_layout, state_size)
 
 #: Where the state's blocks and the row's columns start (`layout.STATE`, `layout.ROW`):
-#: (a, c, b) triples, entry a n + c nc + b (`blocks.at`), constants of the compiled code.
+#: (a, c, b) triples, entry a n + c nc + b (`smcarm._packing.at`), constants of the compiled code.
 X_Q, X_DQ, X_Z, X_INTS, X_DRIVE = (STATE_AT[name] for name in
                                    ("q", "dq", "controller", "integrals", "drive"))
 (COL_T, COL_Q, COL_DQ, COL_QD, COL_DQD, COL_TAU, COL_FHAT, COL_FRICTION, COL_S, COL_INTS,
@@ -81,13 +81,14 @@ FIXED_TABLEAU = ("C", "A", "B")
 #: joints, the net joint torque, the supply and copper integrands, and the RK state
 #: (q, dq, currents) of `held_step_motors`.
 MOTOR_WORK = (("motor_torque", 1), ("joint_torque", 1), ("energy_rates", 2), ("state", 3))
-W_EM, W_TQ, W_EACC, W_STATE, MOTOR_WORK_SIZE = starts(MOTOR_WORK)
+W_EM, W_TQ, W_EACC, W_STATE, W_END = starts(MOTOR_WORK).values()
+MOTOR_WORK_SIZE = W_END[0]  # per joint
 
 
 @kernel(inline="always")
 def _motor_work(dw, n):
-    return (dw[W_EM * n:W_TQ * n], dw[W_TQ * n:W_EACC * n], dw[W_EACC * n:W_STATE * n],
-            dw[W_STATE * n:MOTOR_WORK_SIZE * n])
+    return (dw[joint_at(W_EM, n):joint_at(W_TQ, n)], dw[joint_at(W_TQ, n):joint_at(W_EACC, n)],
+            dw[joint_at(W_EACC, n):joint_at(W_STATE, n)], dw[joint_at(W_STATE, n):joint_at(W_END, n)])
 
 
 #: The per-run scratch, in order: the reference (3n), the controller's output u (3n:
@@ -403,10 +404,8 @@ def _norm(v, m):
 def run_continuous(x0, dims, solver, plant, control, tableau, out, stats):
     """Adaptive Dormand–Prince 5(4) with scipy's RK45 step control and dense output.
     ``dims`` = (n, nc); the packs as `SOLVER`, `PLANT`, `CONTROL`, `TABLEAU` name them."""
-    n, nc = dims
-    B = tableau[2]
     size = x0.shape[0]
-    work = np.zeros(total(continuous_sizes(size, n, nc, B.shape[0])))
+    work = np.zeros(continuous_work_size(size, dims, tableau[2].shape[0]))
     work[:size] = x0
     continuous_loop(work, size, dims, solver, plant, control, tableau, out, stats)
 
@@ -646,12 +645,8 @@ def run_sampled(x0, dims, setting, plant, control, tableau, out, stats):
     then the measurement chain (`smcarm.simulation.sensors`; its state follows the
     scratch). ``dv``: the motors and their drive (`smcarm.simulation.drive`;
     `drive.OFF` for none), whose state ends x0."""
-    n, nc = dims
-    dv = plant[3]
-    noise = control[3]
-    B = tableau[2]
     size = x0.shape[0]
-    work = np.zeros(total(sampled_sizes(size, n, nc, B.shape[0], drive.active(dv), noise)))
+    work = np.zeros(sampled_work_size(size, dims, plant, control, tableau[2].shape[0]))
     work[:size] = x0
     sampled_loop(work, size, dims, setting, plant, control, tableau, out, stats)
 

@@ -5,6 +5,8 @@ importing the kernels."""
 
 from __future__ import annotations
 
+from smcarm._packing import index, starts
+
 #: Index integrals carried in the state, per joint.
 QUAD = ("IAE", "ITAE", "ISE", "ITSE", "work", "effort")
 NQ = len(QUAD)
@@ -35,50 +37,40 @@ ROW = (("t", 0, 0, 1), *((name, 1, 0, 0) for name in SIGNALS), ("integrals", NQ,
        ("controller", 0, 1, 0))
 
 
-def _coefficients(blocks):
-    """Each block's start and size as (per joint, per controller state, scalar) triples
-    (a block with two coefficients has no scalar part)."""
-    out, at = {}, (0, 0, 0)
-    for name, *size in blocks:
-        size = (*size, 0)[:3]
-        out[name] = (at, size)
-        at = tuple(a + b for a, b in zip(at, size))
-    return out, at
-
-
-_STATE_AT, _STATE_END = _coefficients(STATE[:-1])
-_STATE_AT["drive"] = (_STATE_END, (len(DRIVE_STATE), 0, 0))
-_ROW_AT, ROW_END = _coefficients(ROW)
+_STATE = starts(STATE, width=3)
+_ROW = starts(ROW, width=3)
 #: Where each block starts, as (a, c, b): entry a n + c nc + b for n joints and nc
-#: controller states (`at`); the compiled loop reads these constants, so a new block
-#: changes its declaration only.
-STATE_AT = {name: start for name, (start, _) in _STATE_AT.items()}
-ROW_AT = {name: start for name, (start, _) in _ROW_AT.items()}
+#: controller states (`smcarm._packing.at`); the compiled loop reads these constants,
+#: so a new block changes its declaration only.
+STATE_AT = {name: _STATE[name] for name, *_ in STATE}
+ROW_AT = {name: _ROW[name] for name, *_ in ROW}
+ROW_END = _ROW["end"]
 
 
 def at(where, n: int, nc: int) -> int:
     """The index a n + c nc + b of a start (a, c, b) of `STATE_AT` or `ROW_AT` (the
-    kernels' copy is `smcarm.simulation.kernel.at`)."""
-    return where[0] * n + where[1] * nc + where[2]
+    kernels' copy is `smcarm._packing.at`)."""
+    return index(where, n, nc)
 
 
-def _layout(table, n, nc, names):
-    return {name: slice(at(table[name][0], n, nc), at(table[name][0], n, nc)
-                        + at(table[name][1], n, nc)) for name in names}
+def _layout(blocks, table, n, nc, names):
+    ends = {name: table[following] for (name, *_), following in
+            zip(blocks, [name for name, *_ in blocks[1:]] + ["end"])}
+    return {name: slice(at(table[name], n, nc), at(ends[name], n, nc)) for name in names}
 
 
 def state_layout(n: int, nc: int, motors: bool = False) -> dict[str, slice]:
     """Where each part of the state vector lives, for n joints and nc controller states."""
-    return _layout(_STATE_AT, n, nc, [name for name, *_ in STATE if motors or name != "drive"])
+    return _layout(STATE, _STATE, n, nc, [name for name, *_ in STATE if motors or name != "drive"])
 
 
 def state_size(n: int, nc: int, motors: bool = False) -> int:
-    return at(_STATE_END, n, nc) + (len(DRIVE_STATE) * n if motors else 0)
+    return at(_STATE["end" if motors else "drive"], n, nc)
 
 
 def row_layout(n: int, nc: int) -> dict[str, slice]:
     """Where each signal lives in an output row."""
-    return _layout(_ROW_AT, n, nc, [name for name, *_ in ROW])
+    return _layout(ROW, _ROW, n, nc, [name for name, *_ in ROW])
 
 
 def row_size(n: int, nc: int) -> int:
@@ -89,25 +81,5 @@ def extra_layout(n: int, nc: int, sensing: bool = False, motors: bool = False) -
     """Where the measurement chain's and the motors' signals live, after the row of
     `row_layout` (the compiled loop writes them there)."""
     names = (SENSOR_SIGNALS if sensing else ()) + (MOTOR_SIGNALS if motors else ())
-    at = row_size(n, nc)
-    return {name: slice(at + k * n, at + (k + 1) * n) for k, name in enumerate(names)}
-
-
-def joint_starts(blocks, head: int = 0) -> dict[str, tuple[int, int]]:
-    """Where each block of ``blocks`` ((name, entries per joint, scalar entries), in
-    order, after ``head`` scalars) starts, as (a, b): entry a n + b for n joints."""
-    out, a, b = {}, 0, head
-    for name, per_joint, scalar in blocks:
-        out[name] = (a, b)
-        a, b = a + per_joint, b + scalar
-    return out
-
-
-def starts(blocks) -> tuple[int, ...]:
-    """The start of each block of ``blocks`` ((name, size) pairs, in order), then the
-    total size: the offsets of a packed array from its one declaration."""
-    out, at = [], 0
-    for _, size in blocks:
-        out.append(at)
-        at += size
-    return (*out, at)
+    where = starts([(name, 1) for name in names], head=row_size(n, nc))
+    return {name: slice(index(where[name], n), index(where[name], n) + n) for name in names}

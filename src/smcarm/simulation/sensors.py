@@ -39,7 +39,7 @@ import numpy as np
 from smcarm import _checks as v
 from smcarm._jit import kernel
 from smcarm.simulation import estimators as est
-from smcarm.simulation.blocks import block, total
+from smcarm._packing import block, total
 from smcarm.simulation.settings import NOISE_PACK
 
 VELOCITY = ("exact", "difference", "ekf")
