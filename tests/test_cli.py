@@ -119,8 +119,11 @@ def test_controllers_lists_the_registry_and_a_class_declaration(capsys):
     assert cli.main(["controllers", "ismc"]) == 0
     out = capsys.readouterr().out.splitlines()
     assert out[0] == "ismc: ISMC (built-in)"
-    gains = [line.split()[0] for line in out[2:] if not line.startswith("presets:")]
+    gains = [line.split()[0] for line in out[2:] if not line.startswith(("presets:", "state:"))]
     assert gains == [g.name for g in CONTROLLERS["ismc"].gains()]
+    assert out[-1] == "state: z1 … zn"  # ISMC's declared state
+    assert cli.main(["controllers", "afsmc"]) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == "state: theta (5 per joint)"
     assert any(line.startswith("rho ") and "rad/s²" in line and "≥ 0" in line for line in out)
     assert cli.main(["controllers", "smcc"]) == 2
     assert "controller 'smcc' is not registered" in capsys.readouterr().err

@@ -336,6 +336,13 @@ def cmd_controllers(args) -> int:
         print("  ".join(x.ljust(w) for x, w in zip(r[:5], widths)) + "  " + r[5])
     if cls.presets:
         print(f"presets: {', '.join(cls.presets)}")
+    try:  # with its default fields (the fuzzy laws' blocks follow their basis)
+        blocks = cls().state_blocks()
+    except Exception:  # noqa: BLE001 -- a plugin whose fields have no defaults
+        blocks = cls.states
+    if blocks:
+        print("state: " + ", ".join(f"{name} ({k} per joint)" if k != 1 else f"{name}1 … {name}n"
+                                    for name, k in blocks))
     return 0
 
 

@@ -151,3 +151,25 @@ def test_an_annotated_declaration_keeps_its_annotation_and_field_order():
     assert Mixed.offsets("a", "b", "end") == ((0, 0), (1, 0), (1, 1))
     with pytest.raises(ValueError, match="^b must be a number"):
         Mixed(b="x")
+
+
+def test_state_names_and_size_come_from_the_declared_blocks():
+    """`states` declares the internal state's blocks: state_size and state_labels are
+    read from it, for every built-in and for a block of several entries per joint."""
+    from dataclasses import dataclass
+    from typing import ClassVar
+
+    from smcarm.control.pid import PID
+
+    @dataclass(frozen=True, kw_only=True)
+    class TwoBlocks(PID):
+        name: ClassVar[str] = "two-blocks-test"
+        states = (("a", 1), ("b", 2))
+
+    c = TwoBlocks()
+    assert c.state_size(3) == 9
+    assert c.state_labels(3) == ["a1", "a2", "a3", "b1_1", "b1_2", "b2_1", "b2_2", "b3_1", "b3_2"]
+    for name, cls in CONTROLLERS.items():
+        law = cls()
+        assert len(law.state_labels(4)) == law.state_size(4) == law.initial_state(4).size, name
+    assert CONTROLLERS["afstsmc"]().state_labels(2)[:3] == ["z1", "z2", "theta1_1"]

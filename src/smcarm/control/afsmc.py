@@ -30,27 +30,21 @@ THETA0 = gain(0.1, "N·m", "every initial weight θ(0) of the joint", inertia=1,
 
 class AdaptiveFuzzy:
     """Fields, state and kernel pieces shared by the two adaptive-fuzzy controllers:
-    the state is (z: `twisting_states` per joint, then θ_1 … θ_n, each basis.size)."""
-
-    twisting_states = 0
+    the state is the class's `states` (AF-STSMC's z, n entries), then θ_1 … θ_n, each
+    basis.size."""
 
     def __post_init__(self):
         super().__post_init__()
         if not isinstance(self.basis, FuzzyBasis):
             raise ValueError(f"basis must be an smcarm FuzzyBasis, got {type(self.basis).__name__}")
 
-    def state_size(self, n):
-        return (self.twisting_states + self.basis.size) * n
-
-    def state_labels(self, n):
-        nb = self.basis.size
-        return ([f"z{j + 1}" for j in range(self.twisting_states * n)]
-                + [f"theta{j + 1}_{l + 1}" for j in range(n) for l in range(nb)])
+    def state_blocks(self):
+        return (*self.states, ("theta", self.basis.size))
 
     def initial_state(self, n):
         x = np.zeros(self.state_size(n))
         # each joint's weights start at its theta0
-        x[self.twisting_states * n:] = np.repeat(self._joint("theta0", n), self.basis.size)
+        x[self.state_size(n) - self.basis.size * n:] = np.repeat(self._joint("theta0", n), self.basis.size)
         return x
 
     def _gains(self, n):

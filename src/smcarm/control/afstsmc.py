@@ -33,7 +33,7 @@ class AFSTSMC(AdaptiveFuzzy, Controller):
     colour: ClassVar[str] = "C3"
     sliding: ClassVar[bool] = True
     code: ClassVar[int] = CODE
-    twisting_states = 1
+    states = (("z", 1),)
     presets: ClassVar[dict] = {
         # Table 5.3 read as eq. 4.7 does: k1 = 0.5 the sqrt gain, k2 = 2 the integral gain
         "table-5.3": dict(c=10.0, k_sqrt=0.5, k_int=2.0),

@@ -109,11 +109,7 @@ class AGSTA(api.Controller):
     phi = api.gain(0.0, "rad/s", "boundary layer of sat(σ/φ) in v̇; 0: sgn, as published",
                    check="nonnegative", per_joint=False)
 
-    def state_size(self, n):
-        return 2 * n
-
-    def state_labels(self, n):
-        return [f"v{j + 1}" for j in range(n)] + [f"alpha{j + 1}" for j in range(n)]
+    states = (("v", 1), ("alpha", 1))
 
     def initial_state(self, n):
         return np.array([0.0] * n + list(self._joint("alpha0", n)))

@@ -15,9 +15,11 @@ A controller is a frozen, keyword-only dataclass subclassing `Controller`, with
 * (the older way, still accepted: plain dataclass fields, `per_joint_field` for a
   per-joint one, checked in ``__post_init__``, and ``_gains(n)`` listing the numbers
   the step reads from ``cp[gains_at(cp):]``; tune then needs its ranges given);
-* ``state_size(n)``, ``state_labels(n)``, ``initial_state(n)`` for a law with
-  internal dynamics (integrated with the plant); ``initial_state_at(n, q0, dq0)``
-  where that state depends on where the arm starts (integral sliding mode);
+* ``states`` for a law with internal dynamics (integrated with the plant): its
+  blocks as (name, entries per joint), e.g. ``states = (("z", 1),)``, from which
+  ``state_size(n)`` and the names ``state_labels(n)`` (z1 … zn) come;
+  ``initial_state(n)`` where it does not start at 0, ``initial_state_at(n, q0, dq0)``
+  where it depends on where the arm starts (integral sliding mode);
 * ``law``: its step ``step(cp, t, q, dq, ref, z, dz, u, w)``, plain Python in numba's
   subset, compiled when the class is made (see `smcarm.control.base` for the
   contract: torque into ``u[0:n]``, F̂ into ``u[n:2n]``, s into ``u[2n:3n]``, the state

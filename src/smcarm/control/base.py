@@ -129,6 +129,11 @@ class Controller:
     #: a sliding-mode law: its ``s`` is a sliding variable, and reports show its reaching
     #: and phase portrait (`smcarm.lyapunov`)
     sliding: ClassVar[bool] = False
+    #: the internal state's blocks, in order, as (name, entries per joint): ("z", 1)
+    #: is z1 … zn, ("theta", 5) is theta1_1 … theta1_5, theta2_1 …; `state_size` and
+    #: `state_labels` come from it (a class whose blocks depend on its fields
+    #: overrides `state_blocks`)
+    states: ClassVar[tuple[tuple[str, int], ...]] = ()
     #: the declared gains, in packing order (`gains`)
     _declared: ClassVar[tuple[Gain, ...]] = ()
 
@@ -254,12 +259,20 @@ class Controller:
             scaled[name] = tuple((value * m if power > 0 else value / m).tolist())
         return replace(self, units="torque", pose=None, **scaled)
 
+    def state_blocks(self) -> tuple[tuple[str, int], ...]:
+        """The internal state's blocks (`states`)."""
+        return self.states
+
     def state_size(self, n: int) -> int:
-        """Entries of the internal state for an n-joint arm."""
-        return 0
+        """Entries of the internal state for an n-joint arm (`state_blocks`)."""
+        return sum(per_joint * n for _, per_joint in self.state_blocks())
 
     def state_labels(self, n: int) -> list[str]:
-        return []
+        """One name per entry of the internal state (`state_blocks`): the block's name
+        and the joint (1-based), then the entry within the joint where it has several."""
+        return [f"{name}{j + 1}" if per_joint == 1 else f"{name}{j + 1}_{k + 1}"
+                for name, per_joint in self.state_blocks()
+                for j in range(n) for k in range(per_joint)]
 
     def initial_state(self, n: int) -> np.ndarray:
         return np.zeros(self.state_size(n))

@@ -89,11 +89,7 @@ class ISMC(api.Controller):
     phi = api.gain(0.01, "rad/s", "boundary layer of sat(s/φ); 0: sgn", check="nonnegative",
                    per_joint=False)
 
-    def state_size(self, n):
-        return n
-
-    def state_labels(self, n):
-        return [f"z{j + 1}" for j in range(n)]
+    states = (("z", 1),)
 
     def initial_state_at(self, n, q0, dq0):
         """z(0) = −σ0(x(0)) = −q̇(0): s(0) = 0 (Utkin & Shi 1996)."""

@@ -38,11 +38,7 @@ class PID(Controller):
     gravity_compensation = gain(True, "", "add G(q) of the controller's model",
                                 check="boolean", per_joint=False)
 
-    def state_size(self, n):
-        return n
-
-    def state_labels(self, n):
-        return [f"int_e{j + 1}" for j in range(n)]
+    states = (("int_e", 1),)
 
 
 

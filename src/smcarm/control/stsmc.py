@@ -85,11 +85,7 @@ class STSMC(Controller):
         super().__post_init__()
         twisting_gains(self)
 
-    def state_size(self, n):
-        return n
-
-    def state_labels(self, n):
-        return [f"z{j + 1}" for j in range(n)]
+    states = (("z", 1),)
 
     @classmethod
     def suggested_gains(cls, *, bandwidth=10.0, disturbance=None):
