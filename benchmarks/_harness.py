@@ -29,8 +29,8 @@ TARGET_CONTINUOUS_RATIO = 100.0
 
 def smcarm_setup():
     import smcarm
-    arm = smcarm.Arm.thesis("thesis-code")
-    friction = smcarm.Friction.thesis()
+    arm = smcarm.thesis.arm("thesis-code")
+    friction = smcarm.thesis.friction()
     ctrls = {
         "smc": smcarm.SMC.preset("table-5.4"),
         "stsmc": smcarm.STSMC.preset("table-5.4"),
@@ -218,7 +218,7 @@ import json, sys, time, warnings
 t0 = time.perf_counter()
 import smcarm
 t1 = time.perf_counter()
-arm, fr = smcarm.Arm.thesis("thesis-code"), smcarm.Friction.thesis()
+arm, fr = smcarm.thesis.arm("thesis-code"), smcarm.thesis.friction()
 c = smcarm.SMC.preset("table-5.4")
 warnings.simplefilter("ignore")
 smcarm.simulate(arm, c, friction=fr, settings=smcarm.Sampled(rate=1000), t_final=0.05)

@@ -67,7 +67,7 @@ def print_report(out: dict, *, baseline_style: str, repeat: int, budget: float, 
           f"{info['numpy']}, scipy {info['scipy']}, numba {info['numba']} "
           f"({info['numba_threads']} threads), {info['cpus']} CPUs, load average "
           f"{info['load_avg_start'][0]:.2f} at start, {info['load_avg_end'][0]:.2f} at end")
-    print("plant Arm.thesis('thesis-code'), Friction.thesis() (15 dq + 6 sgn dq); reference "
+    print("plant smcarm.thesis.arm('thesis-code'), smcarm.thesis.friction() (15 dq + 6 sgn dq); reference "
           "0.5 sin t, 0.3 sin t; controllers SMC/STSMC table-5.4, AFSMC table-5.4 + code basis, "
           "AFSTSMC appendix; no quirks")
     print(f"baseline: plain Python ({baseline_style} style); continuous vs "

@@ -29,7 +29,7 @@ import time
 import numpy as np
 
 import smcarm
-from smcarm import Arm, DiscreteController, Sampled, simulate
+from smcarm import DiscreteController, Sampled, simulate
 from smcarm.simulation.drive import Motors
 from smcarm.simulation.estimators import EKF
 from smcarm.simulation.sensors import Sensors
@@ -49,7 +49,7 @@ def deploy_table(repeats):
     print("\n1. DiscreteController: Python call vs compiled loop (us)")
     print(f"{'arm':8s} {'controller':10s} {'estimator':10s} {'step':>8s} {'step_many/sample':>17s} "
           f"{'overhead':>9s} {'target':>7s}")
-    cases = [("thesis", Arm.thesis(), smcarm.Sinusoid.thesis())]
+    cases = [("thesis", smcarm.thesis.arm(), smcarm.thesis.reference())]
     panda = smcarm.load_scenario("panda")
     cases.append(("panda", panda.plant, panda.reference))
     for arm_name, arm, ref in cases:

@@ -213,7 +213,7 @@ def checks_overhead(repeat):
 COLD = """
 import time; t0 = time.perf_counter()
 import smcarm
-arm = smcarm.Arm.thesis()
+arm = smcarm.thesis.arm()
 smcarm.simulate(arm, smcarm.AFSTSMC(), t_final=0.01)
 t1 = time.perf_counter()
 smcarm.simulate_scenario(smcarm.load_scenario("panda", ["simulation.t_final=0.01"]), "afstsmc")

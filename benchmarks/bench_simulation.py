@@ -2,7 +2,7 @@
 """Benchmark the compiled simulator against a plain-Python transcription of the same loop.
 
 The four thesis controllers (SMC, ST-SMC, AF-SMC, AF-STSMC) on the appendix code's
-plant (``Arm.thesis("thesis-code")``, friction 15 dq + 6 sgn dq), with the code's
+plant (``smcarm.thesis.arm("thesis-code")``, friction 15 dq + 6 sgn dq), with the code's
 controller quirks fixed, tracking the thesis sinusoid from rest:
 
 * continuous mode (Dormand–Prince 5(4), rtol 1e-3 and 1e-6, atol 1e-6) against

@@ -14,14 +14,14 @@ import smcarm
 
 @pytest.fixture(scope="session")
 def thesis_arm() -> smcarm.Arm:
-    """Table 5.2's arm on the physical model, `smcarm.Arm.thesis()` (frozen: safe to share)."""
-    return smcarm.Arm.thesis()
+    """Table 5.2's arm on the physical model, `smcarm.thesis.arm()` (frozen: safe to share)."""
+    return smcarm.thesis.arm()
 
 
 @pytest.fixture(scope="session")
 def thesis_friction() -> smcarm.Friction:
-    """The appendix code's friction, 15 dq + 6 sgn(dq) per joint, `smcarm.Friction.thesis()`."""
-    return smcarm.Friction.thesis()
+    """The appendix code's friction, 15 dq + 6 sgn(dq) per joint, `smcarm.thesis.friction()`."""
+    return smcarm.thesis.friction()
 
 
 @pytest.fixture

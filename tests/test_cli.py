@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from cli_helpers import call, one_line_error
 
+import smcarm
 from smcarm import cli
 from smcarm.control.registry import CONTROLLERS
 from smcarm.report.run_report import RECORD_KEYS
@@ -130,7 +131,6 @@ def test_controllers_lists_the_registry_and_a_class_declaration(capsys):
 
 
 def test_version(capsys):
-    import smcarm
     with pytest.raises(SystemExit) as exc:
         cli.main(["--version"])
     assert exc.value.code == 0
@@ -720,11 +720,10 @@ def test_cold_kernel_cache_is_announced_before_the_first_simulation(tmp_path, mo
 
 
 def test_needs_compiling_reads_the_cache_index():
-    import smcarm
     from smcarm import _cache
     from smcarm.experiment import needs_compiling, plan
     from smcarm.simulation import kernel
-    smcarm.simulate(smcarm.Arm.thesis(), smcarm.SMC(), t_final=0.01)  # compiled now
+    smcarm.simulate(smcarm.thesis.arm(), smcarm.SMC(), t_final=0.01)  # compiled now
     assert _cache.compiled(kernel.sampled_loop)  # every variant of the loop: one index
     assert not needs_compiling([plan(load(PRESET), "smc")])
 

@@ -9,23 +9,23 @@ import numpy as np
 import pytest
 
 import smcarm
-from smcarm import Arm, DiscreteController, Sampled, load_scenario, simulate
+from smcarm import DiscreteController, Sampled, load_scenario, simulate
 from smcarm.control.registry import CONTROLLERS
 
 RATE = 1000.0
 
 
 def _thesis_runs():
-    arm = Arm.thesis()
+    arm = smcarm.thesis.arm()
     for name, cls in CONTROLLERS.items():
         # a torque limit that binds in the transient, so the saturation is exercised
-        yield name, arm, cls(torque_limit=(60.0, 40.0)), smcarm.Sinusoid.thesis()
+        yield name, arm, cls(torque_limit=(60.0, 40.0)), smcarm.thesis.reference()
 
 
 @pytest.mark.parametrize("name,arm,controller,reference", list(_thesis_runs()),
                          ids=[n for n in CONTROLLERS])
 def test_thesis_arm_torques_bit_for_bit(name, arm, controller, reference):
-    run = simulate(arm, controller, reference=reference, friction=smcarm.Friction.thesis(),
+    run = simulate(arm, controller, reference=reference, friction=smcarm.thesis.friction(),
                    settings=Sampled(rate=RATE), t_final=1.0, x0=[0.2, -0.1, 0.0, 0.0])
     assert run.ok
     dc = DiscreteController(controller, arm, rate=RATE, reference=reference)
@@ -39,9 +39,9 @@ def test_thesis_arm_torques_bit_for_bit(name, arm, controller, reference):
 
 def test_controller_state_follows_the_simulator():
     """After sample k the controller's state is the simulator's state at sample k + 1."""
-    arm, c = Arm.thesis(), smcarm.AFSTSMC()
-    run = simulate(arm, c, friction=smcarm.Friction.thesis(), settings=Sampled(rate=RATE), t_final=0.2)
-    dc = DiscreteController(c, arm, rate=RATE, reference=smcarm.Sinusoid.thesis())
+    arm, c = smcarm.thesis.arm(), smcarm.AFSTSMC()
+    run = simulate(arm, c, friction=smcarm.thesis.friction(), settings=Sampled(rate=RATE), t_final=0.2)
+    dc = DiscreteController(c, arm, rate=RATE, reference=smcarm.thesis.reference())
     np.testing.assert_array_equal(dc.state, run.controller_state[0])
     for k in range(len(run.t) - 1):
         dc.step(run.t[k], run.q[k], run.dq[k])
@@ -67,8 +67,8 @@ def test_panda_torques_bit_for_bit(panda, label):
 
 
 def test_streamed_reference_equals_the_evaluated_one():
-    arm, c = Arm.thesis(), smcarm.STSMC()
-    ref = smcarm.Sinusoid.thesis()
+    arm, c = smcarm.thesis.arm(), smcarm.STSMC()
+    ref = smcarm.thesis.reference()
     a = DiscreteController(c, arm, rate=RATE, reference=ref)
     b = DiscreteController(c, arm, rate=RATE)
     rng = np.random.default_rng(1)
@@ -81,7 +81,7 @@ def test_streamed_reference_equals_the_evaluated_one():
 
 
 def test_reset_holds_the_start_pose_and_repeats():
-    arm, c = Arm.thesis(), smcarm.PID()
+    arm, c = smcarm.thesis.arm(), smcarm.PID()
     dc = DiscreteController(c, arm, rate=RATE)
     dc.reset(q0=[0.3, -0.2])
     # at the held pose the PD torque is the gravity compensation alone
@@ -95,7 +95,7 @@ def test_reset_holds_the_start_pose_and_repeats():
 
 
 def test_returned_torque_is_a_read_only_view():
-    dc = DiscreteController(smcarm.SMC(), Arm.thesis(), rate=RATE, reference=smcarm.Sinusoid.thesis())
+    dc = DiscreteController(smcarm.SMC(), smcarm.thesis.arm(), rate=RATE, reference=smcarm.thesis.reference())
     tau = dc.step(0.0, np.zeros(2), np.zeros(2))
     with pytest.raises(ValueError):
         tau[0] = 1.0
@@ -111,7 +111,7 @@ def test_returned_torque_is_a_read_only_view():
     (lambda dc: dc.set_reference([0.0, 0.0]), r"set_reference"),
 ])
 def test_bad_calls_name_the_argument(call, match):
-    dc = DiscreteController(smcarm.SMC(), Arm.thesis(), rate=RATE, reference=smcarm.Sinusoid.thesis())
+    dc = DiscreteController(smcarm.SMC(), smcarm.thesis.arm(), rate=RATE, reference=smcarm.thesis.reference())
     with pytest.raises(ValueError, match=match):
         call(dc)
 
@@ -124,16 +124,16 @@ def test_bad_calls_name_the_argument(call, match):
 ])
 def test_bad_construction_names_the_field(kwargs, match):
     with pytest.raises(ValueError, match=match):
-        DiscreteController(smcarm.SMC(), Arm.thesis(), **kwargs)
+        DiscreteController(smcarm.SMC(), smcarm.thesis.arm(), **kwargs)
 
 
 def test_controller_model_mismatch_is_carried():
     """The controller's own model (not the arm) drives its equivalent control."""
-    arm = Arm.thesis()
+    arm = smcarm.thesis.arm()
     model = arm.scaled(mass=1.2)
     c = dataclasses.replace(smcarm.SMC(), model=model)
-    a = DiscreteController(c, arm, rate=RATE, reference=smcarm.Sinusoid.thesis())
-    b = DiscreteController(smcarm.SMC(), arm, rate=RATE, reference=smcarm.Sinusoid.thesis())
+    a = DiscreteController(c, arm, rate=RATE, reference=smcarm.thesis.reference())
+    b = DiscreteController(smcarm.SMC(), arm, rate=RATE, reference=smcarm.thesis.reference())
     q, dq = np.array([0.1, 0.2]), np.array([0.3, -0.1])
     assert not np.array_equal(a.step(0.01, q, dq), b.step(0.01, q, dq))
 
@@ -167,7 +167,7 @@ def test_the_calls_the_errors_suggest_work():
     """The missing-dq error and the bare "ekf" error name the same calls, and they run."""
     from smcarm.simulation.estimators import EKF
 
-    arm, ref = Arm.thesis(), smcarm.Sinusoid.thesis()
+    arm, ref = smcarm.thesis.arm(), smcarm.thesis.reference()
     plain = DiscreteController(smcarm.SMC(), arm, rate=RATE, reference=ref)
     with pytest.raises(ValueError) as no_dq:
         plain.step(0.0, np.zeros(2))

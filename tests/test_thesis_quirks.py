@@ -24,7 +24,7 @@ from smcarm.scenario.schema import ScenarioError, load
 from smcarm.thesis.quirks import (CODE_VARIANTS, QUIRKS, CodeAFSMC, CodeAFSTSMC, CodeSMC,
                                   CodeSTSMC, with_quirks)
 
-ARM = smcarm.Arm.thesis("thesis-code")
+ARM = smcarm.thesis.arm("thesis-code")
 N = 2
 RNG = np.random.default_rng(15)
 

@@ -27,7 +27,7 @@ def _value(ctrl, g, n):
 def test_every_declared_gain_is_packed_where_its_offset_says(name, arm):
     """For each built-in, with gains that differ from one another, the packed vector
     holds each declared gain at gains_at + a n + b -- what the step reads."""
-    plant = smcarm.Arm.thesis() if arm == "two-link" else smcarm.load_scenario("panda").plant
+    plant = smcarm.thesis.arm() if arm == "two-link" else smcarm.load_scenario("panda").plant
     n = plant.n_joints
     cls = CONTROLLERS[name]
     rng = np.random.default_rng(7)
@@ -123,7 +123,7 @@ class OldStyle(api.Controller):
 def test_an_old_style_plugin_packs_as_a_declared_one():
     """Plain fields and _gains still work; the two write the same vector, and the
     declared one's offsets follow its declaration order (scalar bias first)."""
-    plant = smcarm.Arm.thesis()
+    plant = smcarm.thesis.arm()
     assert OldStyle.gains() == () and [g.name for g in Declared.gains()] == ["bias", "kp"]
     assert BIAS_AT == (0, 0) and KP_AT == (0, 1)
     new = Declared(kp=(2.0, 4.0)).pack(plant, law=False)

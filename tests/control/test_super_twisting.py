@@ -111,7 +111,7 @@ def test_without_the_square_root_term_there_is_no_convergence():
 
 # -- on the arm --------------------------------------------------------------------------
 
-ARM = smcarm.Arm.thesis()
+ARM = smcarm.thesis.arm()
 
 
 def _inertia_range():
@@ -131,7 +131,7 @@ def test_arm_sliding_variable_reaches_zero_before_the_derived_bound():
     k1, k2 = 100.0, 50.0
     ctrl = smcarm.STSMC(k_sqrt=(k1, k1), k_int=(k2, k2))
     lo, hi = _inertia_range()
-    s0 = -np.array(smcarm.Sinusoid.thesis().evaluate(0.0)[0][2:4])
+    s0 = -np.array(smcarm.thesis.reference().evaluate(0.0)[0][2:4])
     T = max(lyapunov_bound(k1 / m, k2 / m, 0.0, s, 0.0)[0]
             for m in np.geomspace(lo, hi, 9) for s in s0)
     t_final = math.ceil(T) + 1.0

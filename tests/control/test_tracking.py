@@ -43,9 +43,9 @@ import pytest
 
 import smcarm
 
-ARM = smcarm.Arm.thesis()
-FRICTION = smcarm.Friction.thesis()
-REF = smcarm.Sinusoid.thesis()
+ARM = smcarm.thesis.arm()
+FRICTION = smcarm.thesis.friction()
+REF = smcarm.thesis.reference()
 AMPLITUDE = np.array(REF.amplitude)          # (0.5, 0.3) rad
 DQD0 = AMPLITUDE * np.array(REF.frequency)   # q_d(0) = 0, dq_d(0) = amplitude × ω
 V_MAX = 0.8                                  # premise on |dq|, checked on every run

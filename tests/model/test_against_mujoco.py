@@ -16,6 +16,7 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
+import smcarm  # noqa: E402
 from smcarm import Arm  # noqa: E402
 from smcarm.backends.mujoco import MujocoArm, arm_mjcf  # noqa: E402
 
@@ -23,7 +24,7 @@ RTOL = 1e-10
 N_STATES = 64
 
 POINT_MASS = Arm(masses=(1.0, 1.5), lengths=(1.0, 0.8), inertias=(0.0, 0.0), gravity=9.8)
-TABLE_5_2 = Arm.thesis()
+TABLE_5_2 = smcarm.thesis.arm()
 # Unequal, non-unit parameters, so a swapped index or a missing factor shows.
 ODD = Arm(masses=(0.7, 2.3), lengths=(1.3, 0.45), inertias=(0.05, 0.4), gravity=3.7)
 ARMS = {"I=0": POINT_MASS, "Table 5.2": TABLE_5_2, "odd": ODD}
@@ -132,7 +133,7 @@ def test_physical_model_matches_mujoco(name):
 
 
 def test_thesis_printed_lacks_exactly_the_inertia_terms():
-    printed = Arm.thesis(model="thesis-printed")
+    printed = smcarm.thesis.arm(model="thesis-printed")
     plant = MujocoArm(printed)  # the physical arm, Table 5.2
     i1, i2 = printed.inertias
     missing = np.array([[i1 + i2, i2], [i2, 0.0]])
@@ -175,8 +176,8 @@ def test_thesis_code_mass_matrix_lacks_every_inertia(code_arm):
     for q, _, _ in states():
         assert_close(plant.mass_matrix(q) - code_arm.mass_matrix(q), missing,
                      "physical M - code M")
-    # Arm.thesis("thesis-code") carries no inertia at all: its M is the point-mass arm's.
-    shipped, point = Arm.thesis(model="thesis-code"), MujocoArm(POINT_MASS)
+    # smcarm.thesis.arm("thesis-code") carries no inertia at all: its M is the point-mass arm's.
+    shipped, point = smcarm.thesis.arm(model="thesis-code"), MujocoArm(POINT_MASS)
     for q, _, _ in states():
         assert_close(shipped.mass_matrix(q), point.mass_matrix(q), "shipped code M")
 

@@ -17,6 +17,7 @@ import pytest
 
 from _rigid_body import Ours, assert_close, chain_named, rel, states
 
+import smcarm
 from smcarm import Arm
 from smcarm.model.chain import Chain
 from smcarm.model.robots import PLANAR3
@@ -36,7 +37,7 @@ def armature_for(chain: Chain, seed: int) -> np.ndarray:
 def with_armature(name: str):
     """(bare chain, the chain with armature, the armature): "thesis" is Table 5.2's
     two-link arm as a chain (`Arm.as_chain`)."""
-    bare = Arm.thesis().as_chain() if name == "thesis" else chain_named(name)
+    bare = smcarm.thesis.arm().as_chain() if name == "thesis" else chain_named(name)
     a = armature_for(bare, seed=len(name))
     return bare, bare._replace(armature=a), a
 
@@ -166,7 +167,7 @@ def test_mujoco_backend_writes_the_armature(name):
     from smcarm.backends.mujoco import MujocoArm, arm_mjcf
 
     bare, _, a = with_armature(name)
-    arm = Arm.thesis() if name == "thesis" else Arm(robot=name)
+    arm = smcarm.thesis.arm() if name == "thesis" else Arm(robot=name)
     arm = dataclasses.replace(arm, armature=tuple(a))
     text = arm_mjcf(arm)
     assert text.count(" armature=") == arm.n_joints
@@ -208,7 +209,7 @@ def test_closed_form_equals_the_chain(params):
 def test_zero_armature_leaves_the_closed_form_bits_alone():
     """a = 0 adds 0.0, which changes no float: same M, ddq and torque to the bit as
     the arm without the field set."""
-    arm, zero = Arm.thesis(), dataclasses.replace(Arm.thesis(), armature=(0.0, 0.0))
+    arm, zero = smcarm.thesis.arm(), dataclasses.replace(smcarm.thesis.arm(), armature=(0.0, 0.0))
     assert zero.armature == (0.0, 0.0)
     for q, dq, tau in states(arm.as_chain(), 50, n=16):
         assert np.array_equal(arm.mass_matrix(q), zero.mass_matrix(q))
@@ -339,8 +340,8 @@ def test_bad_armature(kwargs, pattern):
 
 def test_zero_armature_is_fine_on_the_thesis_models():
     for model in ("thesis-printed", "thesis-code"):
-        assert Arm.thesis(model).armature == 0.0
-        assert dataclasses.replace(Arm.thesis(model), armature=(0.0, 0.0)).model == model
+        assert smcarm.thesis.arm(model).armature == 0.0
+        assert dataclasses.replace(smcarm.thesis.arm(model), armature=(0.0, 0.0)).model == model
 
 
 @pytest.mark.parametrize("armature, pattern", [

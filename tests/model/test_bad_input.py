@@ -8,6 +8,7 @@ import re
 import numpy as np
 import pytest
 
+import smcarm
 from smcarm import Arm, Disturbance, Friction
 
 NAN, INF = math.nan, math.inf
@@ -68,7 +69,7 @@ def test_bad_arm_parameters(case):
 
 def test_unknown_model_in_thesis_preset():
     with pytest.raises(ValueError, match=msg("model", f"must be one of {MODELS}, got 'code'")):
-        Arm.thesis(model="code")
+        smcarm.thesis.arm(model="code")
 
 
 def test_ragged_pair_names_the_field():
@@ -173,7 +174,7 @@ def test_bad_friction(case):
 
 def test_bad_friction_law_in_thesis_preset():
     with pytest.raises(ValueError, match=msg("law", "must be one of")):
-        Friction.thesis(law="sign")
+        smcarm.thesis.friction(law="sign")
 
 
 def test_per_joint_lists_must_match_the_arm():
@@ -186,9 +187,9 @@ def test_per_joint_lists_must_match_the_arm():
 def test_bad_friction_velocity():
     # thesis friction has two joints' coefficients: a velocity of three joints is refused
     with pytest.raises(ValueError, match=msg("friction.viscous", COUNT.format(n=3, got=2))):
-        Friction.thesis().torque([0.0, 0.0, 0.0])
+        smcarm.thesis.friction().torque([0.0, 0.0, 0.0])
     with pytest.raises(ValueError, match=msg("dq", r"must be finite")):
-        Friction.thesis().torque([NAN, 0.0])
+        smcarm.thesis.friction().torque([NAN, 0.0])
 
 
 # -- disturbance -----------------------------------------------------------------------

@@ -16,11 +16,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
+import smcarm
 from smcarm import Arm, Disturbance, Friction
 
 MODELS = ("physical", "thesis-printed", "thesis-code")
 POINT_MASS = Arm(masses=(1.0, 1.5), lengths=(1.0, 0.8), inertias=(0.0, 0.0), gravity=9.8)
-TABLE_5_2 = Arm.thesis()
+TABLE_5_2 = smcarm.thesis.arm()
 
 angle = st.floats(-2 * math.pi, 2 * math.pi)
 rate = st.floats(-10.0, 10.0)
@@ -105,7 +106,7 @@ def test_skew_check_holds_on_a_grid(arm):
 def test_skew_check_detects_the_thesis_code_coriolis():
     # thesis-code's C lacks l2 while its M has it: the property must fail there,
     # or the check above proves nothing.
-    arm = Arm.thesis(model="thesis-code")
+    arm = smcarm.thesis.arm(model="thesis-code")
     assert skew_defect(arm, np.array([0.1, 0.7]), np.array([1.3, -2.1])) > 1e-2
 
 
@@ -173,7 +174,7 @@ def test_kinetic_energy_is_half_dq_m_dq(arm, q, dq):
                          ids=["potential", "total"])
 def test_thesis_code_has_no_potential_energy(call):
     with pytest.raises(ValueError, match="thesis-code.*no potential energy"):
-        call(Arm.thesis(model="thesis-code"))
+        call(smcarm.thesis.arm(model="thesis-code"))
 
 
 # -- forward and inverse dynamics ------------------------------------------------------
@@ -227,15 +228,15 @@ def test_friction_laws_match_hand_formulas(law, dq):
 
 
 def test_sgn_of_zero_is_zero():
-    f = Friction.thesis()
+    f = smcarm.thesis.friction()
     np.testing.assert_array_equal(f.torque([0.0, 0.0]), [0.0, 0.0])
     np.testing.assert_array_equal(f.torque([0.0, -0.0]), [0.0, 0.0])
     np.testing.assert_array_equal(f.torque([1e-300, -1e-300]), [6.0, -6.0])
 
 
 def test_thesis_friction_is_15_dq_plus_6_sgn():
-    np.testing.assert_allclose(Friction.thesis().torque([0.2, -0.1]), [15 * 0.2 + 6, -15 * 0.1 - 6])
-    np.testing.assert_allclose(Friction.thesis(law="sin").torque([0.2, -0.1]),
+    np.testing.assert_allclose(smcarm.thesis.friction().torque([0.2, -0.1]), [15 * 0.2 + 6, -15 * 0.1 - 6])
+    np.testing.assert_allclose(smcarm.thesis.friction(law="sin").torque([0.2, -0.1]),
                                [15 * 0.2 + 6 * math.sin(0.2), -15 * 0.1 + 6 * math.sin(-0.1)])
 
 
@@ -247,7 +248,7 @@ def test_tanh_law_tends_to_sgn():
 @FAST
 @given(q=q_st, dq=dq_st, tau=tau_st)
 def test_friction_enters_forward_dynamics_as_a_torque(q, dq, tau):
-    f = Friction.thesis(law="sin")
+    f = smcarm.thesis.friction(law="sin")
     arm = TABLE_5_2
     np.testing.assert_allclose(arm.forward_dynamics(q, dq, tau, friction=f),
                                arm.forward_dynamics(q, dq, tau - hand_friction(

@@ -1,5 +1,6 @@
 """PMDC motor: transfer function against 3.79–3.81, state space, kernels and validation."""
 
+import smcarm
 import dataclasses
 import math
 import re
@@ -28,7 +29,7 @@ def coeffs(tf):
 
 
 def test_thesis_defaults_are_table_3_3():
-    m = Motor.thesis()
+    m = smcarm.thesis.motor()
     assert (m.inertia, m.resistance, m.inductance, m.damping) == (J, R, L, B)
     assert (m.torque_constant, m.back_emf_constant, m.gear_ratio) == (K, K, 1.0)
     assert m.voltage_limit == math.inf
@@ -36,7 +37,7 @@ def test_thesis_defaults_are_table_3_3():
 
 
 def test_transfer_function_is_equation_3_81():
-    num, den = coeffs(Motor.thesis().transfer_function())
+    num, den = coeffs(smcarm.thesis.motor().transfer_function())
     assert num.tolist() == [1.25]
     # 3.81 prints 4 decimals; 0.00384 and 0.18268 are rounded, 1.58566 truncated,
     # so each printed value is within one unit of its last digit.
@@ -68,7 +69,7 @@ def test_dc_gain_equals_state_space_steady_state(m):
 
 
 def test_state_space_step_matches_transfer_function_step():
-    m = Motor.thesis()
+    m = smcarm.thesis.motor()
     t = np.linspace(0.0, 2.0, 801)
     ss_step = control.step_response(m.state_space(), timepts=t, input_indices=0, output_indices=0)
     tf_step = m.step_response(t)
@@ -80,7 +81,7 @@ def test_state_space_step_matches_transfer_function_step():
 
 
 def test_step_response_matches_integrated_kernel():
-    m = Motor.thesis()
+    m = smcarm.thesis.motor()
     mp = m.pack()
     t = np.linspace(0.0, 1.0, 201)
 
@@ -101,7 +102,7 @@ def test_kernel_derivatives_equal_state_space(m, i, w, va, tl):
 
 
 def test_state_space_signals_are_named():
-    sys = Motor.thesis().state_space()
+    sys = smcarm.thesis.motor().state_space()
     assert sys.state_labels == ["i", "w"]
     assert sys.input_labels == ["Va", "T_L"]
     assert sys.output_labels == ["w", "i"]
@@ -110,7 +111,7 @@ def test_state_space_signals_are_named():
 
 
 def test_first_order_transfer_function_neglects_inductance():
-    m = Motor.thesis()
+    m = smcarm.thesis.motor()
     num, den = coeffs(m.first_order_transfer_function())
     assert num.tolist() == [K]
     np.testing.assert_allclose(den, [R * J, R * B + K * K], rtol=1e-15)

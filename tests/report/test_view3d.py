@@ -16,6 +16,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+import smcarm
 from smcarm import Arm
 from smcarm.report import view3d
 
@@ -31,7 +32,7 @@ def fake_run(arm, duration=2.0, rate=200.0, controller="ctc"):
 
 
 ARMS = {"panda": lambda: Arm(robot="panda"), "ur5": lambda: Arm(robot="ur5"),
-        "planar3": lambda: Arm(robot="planar3"), "two-link": Arm.thesis,
+        "planar3": lambda: Arm(robot="planar3"), "two-link": smcarm.thesis.arm,
         "mounted": lambda: Arm(robot="ur5", mount=(np.pi, 0.0, 0.0))}
 
 
@@ -59,7 +60,7 @@ def test_a_prismatic_joint_slides_its_frame_along_z():
 
 
 def test_the_world_stands_a_planar_arm_up_and_turns_a_mounted_one():
-    W = view3d.world_rotation(Arm.thesis())
+    W = view3d.world_rotation(smcarm.thesis.arm())
     np.testing.assert_allclose(W @ [0, 1, 0], [0, 0, 1])  # the planar arm's up (-g) is +z
     np.testing.assert_allclose(view3d.world_rotation(Arm(robot="panda")), np.eye(3))
     np.testing.assert_allclose(view3d.world_rotation(Arm(robot="ur5", mount=(np.pi, 0, 0))) @ [0, 0, 1],
@@ -104,7 +105,7 @@ def test_a_run_is_decimated_to_30_frames_per_second_and_its_paths_are_fk():
 
 
 def test_a_long_run_keeps_at_most_max_frames():
-    arm = Arm.thesis()
+    arm = smcarm.thesis.arm()
     run = fake_run(arm, duration=400.0, rate=50.0)
     r = view3d.page_data([("smc", run)], arm, "t")["runs"][0]
     assert len(r["t"]) <= view3d.MAX_FRAMES

@@ -16,7 +16,7 @@ from scipy.integrate import solve_ivp
 
 import smcarm
 
-ARM = smcarm.Arm.thesis()
+ARM = smcarm.thesis.arm()
 VISCOUS, COULOMB, EPS = 15.0, 6.0, 0.05
 FRICTION = smcarm.Friction(viscous=(VISCOUS, VISCOUS), coulomb=(COULOMB, COULOMB), law="tanh",
                            epsilon=EPS)

@@ -14,10 +14,10 @@ import smcarm
 from smcarm.simulation.kernel import QUAD
 from smcarm.simulation.tableaux import FIXED_STEP
 
-ARM = smcarm.Arm.thesis()
+ARM = smcarm.thesis.arm()
 PLANTS = [ARM,
           smcarm.Arm(masses=(2.0, 0.7), lengths=(0.9, 0.6), inertias=(3.0, 1.0), gravity=9.81),
-          smcarm.Arm.thesis("thesis-printed")]
+          smcarm.thesis.arm("thesis-printed")]
 SMOOTH = smcarm.Friction(viscous=(15.0, 15.0), coulomb=(6.0, 6.0), law="tanh", epsilon=0.05)
 
 ARRAYS = ("t", "q", "dq", "qd", "dqd", "tau", "fhat", "friction", "s", "integrals",
@@ -38,7 +38,7 @@ def _assert_same_run(a, b):
 
 def test_sampled_batch_of_three_plants_equals_three_single_runs():
     ctrl = smcarm.AFSTSMC.preset("table-5.3")
-    frictions = [smcarm.Friction.thesis(), smcarm.Friction.thesis("sin"), SMOOTH]
+    frictions = [smcarm.thesis.friction(), smcarm.thesis.friction("sin"), SMOOTH]
     settings = smcarm.Sampled(rate=1000)
     batch = smcarm.simulate_batch(PLANTS, ctrl, friction=frictions, settings=settings,
                                   t_final=2.0)
@@ -85,14 +85,14 @@ def test_measurement_noise_reaches_the_controller_with_its_std_and_repeats_by_se
 
 
 FAST_CASES = {
-    "afstsmc, thesis-code, sgn friction": (smcarm.Arm.thesis("thesis-code"),
+    "afstsmc, thesis-code, sgn friction": (smcarm.thesis.arm("thesis-code"),
                                             smcarm.AFSTSMC.preset("appendix"),
-                                            smcarm.Friction.thesis(), smcarm.Disturbance(), 1),
+                                            smcarm.thesis.friction(), smcarm.Disturbance(), 1),
     "afsmc, physical, sin friction, noise disturbance, 3 substeps": (
-        ARM, smcarm.AFSMC(), smcarm.Friction.thesis(law="sin"),
+        ARM, smcarm.AFSMC(), smcarm.thesis.friction(law="sin"),
         smcarm.Disturbance(kind="noise", amplitude=(2.0, -1.0), frequency=5.0), 3),
     "stsmc, thesis-printed, tanh friction, step disturbance": (
-        smcarm.Arm.thesis("thesis-printed"), smcarm.STSMC(), SMOOTH,
+        smcarm.thesis.arm("thesis-printed"), smcarm.STSMC(), SMOOTH,
         smcarm.Disturbance(kind="step", amplitude=(1.0, 1.0), start=0.3), 1),
     "pid, diverging": (ARM, smcarm.PID(Kp=1e5, Kd=0.0), smcarm.Friction(), smcarm.Disturbance(), 1),
 }
@@ -114,14 +114,14 @@ def test_two_link_fast_path_gives_the_generic_steps_numbers_bit_for_bit(case, mo
 
 
 PATH_CASES = {
-    "afstsmc, sgn friction": (smcarm.AFSTSMC.preset("appendix"), smcarm.Friction.thesis(),
+    "afstsmc, sgn friction": (smcarm.AFSTSMC.preset("appendix"), smcarm.thesis.friction(),
                               smcarm.Disturbance(), 1),
     "afsmc, sin friction, noise disturbance, 3 substeps": (
-        smcarm.AFSMC(), smcarm.Friction.thesis(law="sin"),
+        smcarm.AFSMC(), smcarm.thesis.friction(law="sin"),
         smcarm.Disturbance(kind="noise", amplitude=(2.0, -1.0), frequency=5.0), 3),
     "stsmc, tanh friction, step disturbance": (
         smcarm.STSMC(), SMOOTH, smcarm.Disturbance(kind="step", amplitude=(1.0, 1.0), start=0.3), 1),
-    "ctc": (smcarm.CTC(), smcarm.Friction.thesis(), smcarm.Disturbance(), 1),
+    "ctc": (smcarm.CTC(), smcarm.thesis.friction(), smcarm.Disturbance(), 1),
 }
 
 
@@ -131,7 +131,7 @@ def test_two_link_closed_form_and_chain_algorithms_give_the_same_runs(case):
     recursive algorithms. The closed loop amplifies rounding (sgn switching), so the
     comparison is over 0.3 s, where the two agree to far below the state's size."""
     ctrl, friction, disturbance, substeps = PATH_CASES[case]
-    closed = smcarm.Arm.thesis()
+    closed = smcarm.thesis.arm()
     chain = smcarm.Arm(chain=closed.as_chain())
     assert closed.is_two_link_planar and not chain.is_two_link_planar
     settings = smcarm.Sampled(rate=2000, substeps=substeps)
@@ -223,7 +223,7 @@ def test_continuous_horizon_shorter_than_output_spacing_still_reaches_t_final():
 
 
 def test_step_budget_ends_the_run_with_its_status():
-    r = smcarm.simulate(ARM, smcarm.SMC(), friction=smcarm.Friction.thesis(), t_final=2.0,
+    r = smcarm.simulate(ARM, smcarm.SMC(), friction=smcarm.thesis.friction(), t_final=2.0,
                         settings=smcarm.Continuous(max_steps=50))
     assert r.status == "step-budget" and not r.ok
     assert r.stats["steps"] == 50

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import smcarm
-from smcarm import Arm, Sampled, simulate
+from smcarm import Sampled, simulate
 from smcarm.simulation import estimators as est
 from smcarm.simulation.sensors import Sensors
 
@@ -21,10 +21,10 @@ SC = smcarm.load_scenario("physical")
 def test_ekf_converges_on_a_noise_free_model():
     """Exact model, no friction, exact angles: the velocity error, 0.8 rad/s at the start,
     goes to zero."""
-    arm = Arm.thesis()
+    arm = smcarm.thesis.arm()
     c = smcarm.CTC(Kp=100.0, Kd=20.0)
     s = Sensors(velocity="ekf", ekf_measurement_std=1e-6)
-    r = simulate(arm, c, reference=smcarm.Sinusoid.thesis(), settings=Sampled(rate=RATE, substeps=4),
+    r = simulate(arm, c, reference=smcarm.thesis.reference(), settings=Sampled(rate=RATE, substeps=4),
                  t_final=2.0, x0=[0.0, 0.0, 0.8, -0.5], sensors=s)
     err = np.abs(r.dq_measured - r.dq).max(axis=1)
     assert err[0] == pytest.approx(0.8)
@@ -58,7 +58,7 @@ def test_ekf_step_is_filterpys_kalman_filter_step():
     from filterpy.kalman import KalmanFilter
     del filterpy
 
-    arm = Arm.thesis()
+    arm = smcarm.thesis.arm()
     cp = smcarm.SMC().pack(arm)
     T = 1e-3
     ekf = est.EKF(measurement_std=(2e-3, 3e-3), bandwidth=15.0, disturbance=True)
@@ -102,7 +102,7 @@ def test_ekf_step_is_filterpys_kalman_filter_step():
 @pytest.mark.parametrize("disturbance", [False, True])
 def test_ekf_jacobian_is_the_model_derivative(disturbance):
     """F = I + T df/dx against central differences of Arm.forward_dynamics."""
-    arm = Arm.thesis()
+    arm = smcarm.thesis.arm()
     cp = smcarm.SMC().pack(arm)
     T, n = 1e-3, 2
     ep = est.EKF(measurement_std=1e-3, disturbance=disturbance).pack(n, T)

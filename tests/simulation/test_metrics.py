@@ -238,7 +238,7 @@ def test_grid_indices_are_the_trapezoid_of_the_closed_form(ctc_run, joint):
 def test_dense_work_is_the_energy_change(ctc_run):
     """With no friction and no disturbance, Σ ∫ tau_i dq_i dt = ΔE (kinetic + potential)."""
     r = ctc_run
-    arm = smcarm.Arm.thesis()
+    arm = smcarm.thesis.arm()
     dE = arm.total_energy(r.q[-1], r.dq[-1]) - arm.total_energy(r.q[0], r.dq[0])
     work = r.metric("energy", 1, "dense") + r.metric("energy", 2, "dense")
     scale = max(abs(dE), np.max(np.abs(r.integrals[:, 8:10])))
@@ -317,8 +317,8 @@ def test_torque_spectrum_on_uneven_samples_interpolates():
 
 
 def test_result_metrics_carry_the_spectrum_beside_tv():
-    arm = smcarm.Arm.thesis()
-    r = smcarm.simulate(arm, smcarm.SMC.preset("table-5.4"), friction=smcarm.Friction.thesis(),
+    arm = smcarm.thesis.arm()
+    r = smcarm.simulate(arm, smcarm.SMC.preset("table-5.4"), friction=smcarm.thesis.friction(),
                         settings=smcarm.Sampled(rate=1000.0), t_final=4.0)
     for j in (1, 2):
         freq, amp = mx.torque_spectrum(r.t, r.tau[:, j - 1], 2.0)
@@ -384,8 +384,8 @@ def test_a_harmonic_comb_falling_with_frequency_has_no_peak():
 
 
 def test_result_chatter_is_per_joint():
-    arm = smcarm.Arm.thesis()
-    r = smcarm.simulate(arm, smcarm.SMC.preset("table-5.4"), friction=smcarm.Friction.thesis(),
+    arm = smcarm.thesis.arm()
+    r = smcarm.simulate(arm, smcarm.SMC.preset("table-5.4"), friction=smcarm.thesis.friction(),
                         settings=smcarm.Sampled(rate=1000.0), t_final=4.0)
     freq, amp = r.chatter(2.0)
     assert freq.shape == amp.shape == (2,)

@@ -14,7 +14,6 @@ import pytest
 import smcarm
 from smcarm.control.pid import PID
 from smcarm.control.references import Step
-from smcarm.model.motor import Motor
 from smcarm.scenario import ScenarioError
 from smcarm.simulation.drive import Motors
 
@@ -47,11 +46,11 @@ def test_step_response_equals_the_motor_transfer_function():
     r = _step_run(_single_joint(0.0), motors)
     assert r.ok, r.message
     assert np.all(r.voltage[:, 0] == 1.0)
-    resp = control.step_response(Motor.thesis().transfer_function(), timepts=r.t)
+    resp = control.step_response(smcarm.thesis.motor().transfer_function(), timepts=r.t)
     w = np.asarray(resp.outputs).reshape(-1)
     assert np.max(np.abs(r.dq[:, 0] - w)) < 1e-6 * np.max(np.abs(w))
     # the current too: i/Va = (J s + B) / ((Ra + La s)(J s + B) + kt kv)
-    m = Motor.thesis()
+    m = smcarm.thesis.motor()
     den = m.transfer_function().den[0][0]
     i_tf = control.tf([m.inertia, m.damping], den)
     i = np.asarray(control.step_response(i_tf, timepts=r.t).outputs).reshape(-1)
@@ -67,7 +66,7 @@ def test_reflected_inertia_and_damping(gear):
     motors = Motors(voltage_limit=1.0, gear_ratio=gear)
     r = _step_run(_single_joint(link), motors)
     assert r.ok, r.message
-    m = Motor.thesis()
+    m = smcarm.thesis.motor()
     loaded = dataclasses.replace(m, inertia=m.inertia + link / gear ** 2)
     w = np.asarray(control.step_response(loaded.transfer_function(), timepts=r.t).outputs)
     predicted = w.reshape(-1) / gear
@@ -82,7 +81,7 @@ def test_the_plant_gets_the_rotors_and_the_acceleration_they_predict():
     """The reflected inertia in the two-link arm: the plant's armature is N² J, and the
     simulated acceleration equals (M + diag N² J)⁻¹ (N kt i − N² B dq − F − C dq − G)
     at the state and currents the run logged -- not M⁻¹ (...)."""
-    arm = smcarm.Arm.thesis()
+    arm = smcarm.thesis.arm()
     motors = Motors(gear_ratio=[20.0, 10.0], drive="current")
     plant = motors.with_rotors(arm)
     np.testing.assert_allclose(plant.armature, [400 * 0.0236, 100 * 0.0236], rtol=1e-15)
@@ -208,7 +207,7 @@ def test_bad_motors_values_name_the_field(key, value, field):
 
 def test_continuous_mode_is_refused():
     with pytest.raises(ValueError, match="motors need sampled-data"):
-        smcarm.simulate(smcarm.Arm.thesis(), _pushing_pid(), motors=Motors(),
+        smcarm.simulate(smcarm.thesis.arm(), _pushing_pid(), motors=Motors(),
                         settings=smcarm.Continuous())
 
 
@@ -226,7 +225,7 @@ def test_a_controller_without_a_model_knows_the_rotors(monkeypatch):
     """model None means the exact plant: with motors, the rotors are part of it (the
     packed controller the kernel receives carries the plant with its armature)."""
     from smcarm.simulation import kernel
-    arm = smcarm.Arm.thesis()
+    arm = smcarm.thesis.arm()
     motors = Motors(gear_ratio=20.0)
     captured = {}
     real = kernel.run_sampled_one  # a single run's entry point
@@ -246,7 +245,7 @@ def test_motor_work_becomes_the_arms_energy(drive):
     """The mechanical side: without friction and rotor damping, the motors' work at the
     joints ∫N kt i dq dt is the change of the arm's energy, rotors included
     (½ dqᵀ (M + diag N² J) dq + P), and not of the arm's alone."""
-    arm = smcarm.Arm.thesis()
+    arm = smcarm.thesis.arm()
     motors = Motors(gear_ratio=[20.0, 10.0], damping=0.0, drive=drive)
     pd = PID(Kp=[900.0, 500.0], Kd=[120.0, 70.0], Ki=0.0, gravity_compensation=True)
     r = smcarm.simulate(arm, pd, motors=motors, settings=smcarm.Sampled(rate=10_000.0),

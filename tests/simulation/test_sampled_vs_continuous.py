@@ -13,7 +13,7 @@ import pytest
 
 import smcarm
 
-ARM = smcarm.Arm.thesis()
+ARM = smcarm.thesis.arm()
 SMOOTH_FRICTION = smcarm.Friction(viscous=(15.0, 15.0), coulomb=(6.0, 6.0), law="tanh",
                                   epsilon=0.05)
 T_FINAL = 2.0

@@ -107,7 +107,7 @@ def test_physical_arm_with_a_5_Nm_limit_falls_and_is_lost_and_saturated():
 @pytest.fixture(scope="module")
 def base():
     """A 3 s thesis run (1 kHz output), tracking well: |e| < 0.05 rad."""
-    r = smcarm.simulate(smcarm.Arm.thesis(), smcarm.AFSTSMC.preset("appendix"), t_final=3.0)
+    r = smcarm.simulate(smcarm.thesis.arm(), smcarm.AFSTSMC.preset("appendix"), t_final=3.0)
     assert r.ok and np.abs(r.e).max() < 0.05
     return r
 
@@ -202,7 +202,7 @@ def test_saturation_is_the_share_of_samples_after_the_transient_at_the_limit(bas
 
 
 def test_simulate_records_the_controllers_limit(base):
-    r = smcarm.simulate(smcarm.Arm.thesis(), smcarm.AFSTSMC.preset("appendix", torque_limit=[50, 20]),
+    r = smcarm.simulate(smcarm.thesis.arm(), smcarm.AFSTSMC.preset("appendix", torque_limit=[50, 20]),
                         t_final=3.0)
     assert r.torque_limit == (50.0, 20.0) and r.joint_types == ("revolute", "revolute")
     assert np.all(np.abs(r.tau) <= [50.0, 20.0])

@@ -185,9 +185,9 @@ def test_dp5_dense_output_reproduces_b_at_theta_one_and_has_order_four():
 
 # -- measured order in the kernel -----------------------------------------------------------
 
-ARM = smcarm.Arm.thesis()
+ARM = smcarm.thesis.arm()
 CTC = smcarm.CTC()
-REF = smcarm.Sinusoid.thesis()
+REF = smcarm.thesis.reference()
 X0 = np.array([0.2, -0.2, 1.0, -1.0])
 RATE, T_FINAL = 10.0, 1.0
 

@@ -77,4 +77,4 @@ def test_payload_in_model_is_checked():
     with pytest.raises(ValueError, match=r"task\.payload_in_model: must be true or false"):
         smcarm.load_scenario(PRESET, ["task.payload_in_model=1"])
     with pytest.raises(ValueError, match="payloads_in_model goes with payloads"):
-        smcarm.simulate(smcarm.Arm.thesis(), smcarm.SMC(), t_final=0.01, payloads_in_model=True)
+        smcarm.simulate(smcarm.thesis.arm(), smcarm.SMC(), t_final=0.01, payloads_in_model=True)

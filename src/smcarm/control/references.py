@@ -238,11 +238,6 @@ class Sinusoid(Reference):
         for name in ("amplitude", "frequency", "phase", "offset"):
             object.__setattr__(self, name, v.per_joint(name, getattr(self, name)))
 
-    @classmethod
-    def thesis(cls) -> "Sinusoid":
-        """q_d1 = 0.5 sin t, q_d2 = 0.3 sin t (thesis §5.3)."""
-        return cls()
-
     def _values(self, arm, n):
         return {name: self._broadcast(name, n) for name, *_ in self.BLOCKS}
 

@@ -5,9 +5,10 @@ Three ways to describe an arm, each giving the same methods on joint vectors of
 length ``n_joints``:
 
 * planar parameters (``masses``, ``lengths``, ``inertias``): point masses at the
-  link ends in a vertical plane, as the thesis's (``Arm(...)``, `Arm.planar`,
-  `Arm.thesis`); a two-link planar arm runs on the closed-form equations of
-  `smcarm.model.two_link`, which also carry the thesis's printed and code models;
+  link ends in a vertical plane (``Arm(...)``, `Arm.planar`); a two-link planar arm
+  runs on the closed-form equations of `smcarm.model.two_link`, which also carry the
+  thesis's printed and code models (``model``; the thesis's arm itself:
+  `smcarm.thesis.arm`);
 * a URDF file (`Arm.from_urdf`, ``urdf``/``base``/``tip``): the chain from link
   ``base`` to link ``tip``; with mimic joints, the arm's joints are the independent
   ones and the rest follow them (`smcarm.model.coupled`: ``n_joints``, names, limits
@@ -165,18 +166,6 @@ class Arm:
     # -- constructors -------------------------------------------------------------------
 
     @classmethod
-    def thesis(cls, model: str = "physical") -> "Arm":
-        """Table 5.2: m = (1, 1.5) kg, l = (1, 0.8) m, I = (12, 26) kg·m², g = 9.8.
-
-        For ``model="thesis-code"`` the inertias are set to zero (the code has none);
-        g is kept at 9.8 but unused, since the code's gravity vector omits it.
-        """
-        v.choice("model", model, tuple(dyn.MODELS))
-        inertias = (0.0, 0.0) if model == "thesis-code" else (12.0, 26.0)
-        return cls(masses=(1.0, 1.5), lengths=(1.0, 0.8), inertias=inertias, gravity=9.8,
-                   model=model)
-
-    @classmethod
     def planar(cls, *, masses, lengths, inertias=0.0, gravity: float = 9.81,
                armature=0.0) -> "Arm":
         """The n-link planar arm in a vertical plane: point masses at the link ends."""
@@ -200,8 +189,9 @@ class Arm:
         """A shipped model: "thesis", "planar3", "ur5" or "panda", or an arm of the
         example-robot-data catalogue ("ur10", "kinova", ...: `smcarm.model.catalogue`,
         the ``smcarm[robots]`` extra)."""
-        if name == "thesis":
-            return cls.thesis()
+        if name == "thesis":  # the closed form, as its planar parameters give it
+            from smcarm.model.robots import THESIS
+            return cls.planar(**THESIS)
         return cls(robot=name)
 
     @property

@@ -78,11 +78,6 @@ class Friction:
         v.choice("law", self.law, tuple(LAWS))
         object.__setattr__(self, "epsilon", v.positive("epsilon", self.epsilon))
 
-    @classmethod
-    def thesis(cls, law: str = "sgn") -> "Friction":
-        """15 dq + 6 sgn(dq) per joint (appendix code); ``law="sin"`` for the text's."""
-        return cls(viscous=(15.0, 15.0), coulomb=(6.0, 6.0), law=law)
-
     def pack(self, n: int) -> np.ndarray:
         """The packed parameter vector of the compiled kernel, for n joints (`PACK`)."""
         return pack(PACK, n, law=LAWS[self.law], epsilon=self.epsilon, joints=n,

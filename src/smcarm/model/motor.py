@@ -152,11 +152,6 @@ class Motor:
         object.__setattr__(self, "damping", v.nonnegative("damping", self.damping))
         object.__setattr__(self, "voltage_limit", _limit("voltage_limit", self.voltage_limit))
 
-    @classmethod
-    def thesis(cls) -> "Motor":
-        """Table 3.3: J = 0.0236, Ra = 7.72, La = 0.16273, B = 0.003, k = 1.25, direct drive."""
-        return cls()
-
     def pack(self) -> np.ndarray:
         """The packed parameter vector used by the compiled kernels (layout `MOTOR_FIELDS`)."""
         return np.array([getattr(self, name) for name in MOTOR_FIELDS], dtype=float)

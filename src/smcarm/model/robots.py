@@ -36,9 +36,12 @@ DATA = Path(__file__).parent / "data"
 PLANAR3 = dict(masses=(2.0, 1.5, 1.0), lengths=(0.5, 0.4, 0.3), inertias=(0.05, 0.03, 0.01),
                gravity=9.81)
 
+#: The two-link arm of the 2022 thesis smcarm began by reproducing (its Table 5.2):
+#: masses (kg), lengths (m), inertias about the mass points (kg m^2), gravity (m/s^2).
+THESIS = dict(masses=(1.0, 1.5), lengths=(1.0, 0.8), inertias=(12.0, 26.0), gravity=9.8)
+
 _BUILDERS = {
-    "thesis": lambda: Chain.planar(masses=(1.0, 1.5), lengths=(1.0, 0.8), inertias=(12.0, 26.0),
-                                   gravity=9.8),
+    "thesis": lambda: Chain.planar(**THESIS),
     "planar3": lambda: Chain.planar(**PLANAR3),
     "ur5": lambda: _urdf(DATA / "ur5.urdf", base="base_link", tip="tool0"),
     "panda": lambda: _urdf(DATA / "panda.urdf", base="panda_link0", tip="panda_link8"),

@@ -44,7 +44,7 @@ def state_names(n: int) -> list[str]:
     return [f"q{j + 1}" for j in range(n)] + [f"dq{j + 1}" for j in range(n)]
 
 # what an omitted argument means; built once (frozen), since short runs feel the cost
-_DEFAULTS = dict(reference=Sinusoid.thesis(), friction=Friction(), disturbance=Disturbance(),
+_DEFAULTS = dict(reference=Sinusoid(), friction=Friction(), disturbance=Disturbance(),
                  noise=MeasurementNoise())
 
 

@@ -3,6 +3,8 @@
 the commands (`smcarm.cli`), never by the core (`smcarm.plugins` imports
 `smcarm.thesis.quirks` by the name the package root gives it, as it loads an entry point).
 
+* `smcarm.thesis.system` -- its system from the core's classes: `arm` (Table 5.2,
+  and the printed and code models), `friction`, `reference`, `motor`;
 * `smcarm.thesis.tables` -- what the thesis printed: Tables 5.5-5.6 and its textual
   bounds (data only);
 * `smcarm.thesis.quirks` -- the published code's errors as thesis variants of the four
@@ -20,3 +22,5 @@ the commands (`smcarm.cli`), never by the core (`smcarm.plugins` imports
 * `smcarm.thesis.report` -- the reproduction report (Markdown and HTML, figures,
   metrics.json, explanations.json).
 """
+
+from smcarm.thesis.system import arm, friction, motor, reference  # noqa: E402,F401
