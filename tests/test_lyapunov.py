@@ -185,7 +185,7 @@ def test_the_report_shows_the_reaching_view(tmp_path):
     assert (out / "figures" / "phase_portrait.png").stat().st_size > 10_000
 
 
-def test_the_thesis_lyapunov_function_decreases_where_its_proof_holds(tmp_path):
+def test_the_composite_lyapunov_function_decreases_where_its_proof_holds(tmp_path):
     """AF-SMC with a boundary layer on a constant-inertia joint without friction or
     disturbance: θ* = 0 represents the friction exactly (ω = 0), and 4.28 gives
     V̇ = −K s sat(s/φ) <= 0 along the continuous-time solution."""
@@ -201,7 +201,7 @@ def test_the_thesis_lyapunov_function_decreases_where_its_proof_holds(tmp_path):
     sc = smcarm.load_scenario(path, ["simulation.mode=continuous", "simulation.rtol=1e-10",
                                      "simulation.atol=1e-12"])
     result = smcarm.simulate_scenario(sc, "afsmc")
-    tr = lyapunov.thesis_lyapunov(sc, "afsmc", result)
+    tr = lyapunov.composite_lyapunov(sc, "afsmc", result)
     assert np.all(tr.theta_star == 0.0) and np.all(tr.residual == 0.0)
     assert tr.V_theta[0] == pytest.approx(0.5 * 0.1 * 5 * 0.3 ** 2)
     assert tr.V_s[-1] < 1e-3 * tr.V_s[0]      # s reaches its boundary layer and stays
@@ -210,10 +210,10 @@ def test_the_thesis_lyapunov_function_decreases_where_its_proof_holds(tmp_path):
     assert np.max(np.diff(tr.V_s)) > 1e-6 * tr.V[0]
 
 
-def test_the_thesis_lyapunov_function_is_only_for_adaptive_fuzzy_laws():
+def test_the_composite_lyapunov_function_is_only_for_adaptive_fuzzy_laws():
     sc = smcarm.load_scenario("physical")
     result = smcarm.simulate_scenario(sc, "stsmc")
-    assert lyapunov.thesis_lyapunov(sc, "stsmc", result) is None
+    assert lyapunov.composite_lyapunov(sc, "stsmc", result) is None
     view = lyapunov.reaching(sc, "stsmc", result)   # no perturbation bound: no bound
     assert [v.bound for v in view] == [None, None]
     assert [v.time for v in view] == [result.metric("reaching_time", j) for j in (1, 2)]

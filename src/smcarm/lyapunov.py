@@ -29,7 +29,7 @@
   plant's at the initial pose, x2(0) = ṡ_j(0) + k1 |s_j(0)|^½ sgn(s_j(0)) from the run's
   first two samples. Where the arm couples its joints or its inertia changes along the
   run, the assumptions hold only approximately, and the bound is an estimate.
-- **The thesis's Lyapunov function** (`thesis_lyapunov`, thesis 4.17):
+- **The adaptive laws' composite Lyapunov function** (`composite_lyapunov`; thesis 4.17):
   V = ½ sᵀ M(q) s + ½ Σ_i Γ_i |θ̃_i|², θ̃_i = θ_i − θ*_i, along an AF-STSMC or AF-SMC run,
   with θ*_i the weights that best represent (least squares of minimum norm over the
   run's samples, `IDEAL_RCOND`) the friction the plant applied, 4.26's ideal weights.
@@ -254,7 +254,8 @@ IDEAL_RCOND = 1e-2
 
 @dataclass(frozen=True)
 class LyapunovTrace:
-    """The thesis's Lyapunov function along a run (`thesis_lyapunov`)."""
+    """The composite Lyapunov function of an adaptive fuzzy law along a run
+    (`composite_lyapunov`)."""
 
     t: np.ndarray
     #: V = V_s + V_theta
@@ -275,8 +276,9 @@ class LyapunovTrace:
     since: float
 
 
-def thesis_lyapunov(scenario, label: str, result, since: float = 0.0) -> LyapunovTrace | None:
-    """V = ½ sᵀ M(q) s + ½ Σ Γ_i |θ̃_i|² (thesis 4.17) along ``result``, a run of an
+def composite_lyapunov(scenario, label: str, result, since: float = 0.0) -> LyapunovTrace | None:
+    """The composite Lyapunov function V = ½ sᵀ M(q) s + ½ Σ Γ_i |θ̃_i|² (the thesis's
+    4.17) along ``result``, a run of an
     adaptive fuzzy law (fields ``basis`` and ``gamma``); None for any other law or a
     plant that is not an `smcarm.Arm`. M is the plant's; θ̃ against the least-squares
     weights of the friction the run met (module docstring). ``rising``: the share of
@@ -290,9 +292,9 @@ def thesis_lyapunov(scenario, label: str, result, since: float = 0.0) -> Lyapuno
         return None
     # V along the run is the same for every `since`: computed once per result, plant
     # and controller (a report draws it and tabulates it)
-    key = ("thesis lyapunov", plant.pack().tobytes(), repr(controller))
+    key = ("composite lyapunov", plant.pack().tobytes(), repr(controller))
     if key not in result._metrics:
-        got = _thesis_lyapunov(controller, plant, result)
+        got = _composite_lyapunov(controller, plant, result)
         if got is None:
             return None
         for a in got:
@@ -309,8 +311,8 @@ def thesis_lyapunov(scenario, label: str, result, since: float = 0.0) -> Lyapuno
                          float(dV[k]), float(result.t[k + 1]), since)
 
 
-def _thesis_lyapunov(controller, plant, result):
-    """(V, V_s, V_theta, θ*, residual) of `thesis_lyapunov`; None where the run's state
+def _composite_lyapunov(controller, plant, result):
+    """(V, V_s, V_theta, θ*, residual) of `composite_lyapunov`; None where the run's state
     does not hold the weights θ."""
     n = result.n_joints
     torque = controller.in_torque_units(plant)

@@ -143,7 +143,7 @@ def figure_jobs(scenario, runs, folder: Path, saved: dict, formats=("png",), nam
                       tuple(formats), cost=len(sliding) * n)]
     traces = {}
     for run in sliding:
-        tr = lyapunov.thesis_lyapunov(scenario, run.label, run.result)
+        tr = lyapunov.composite_lyapunov(scenario, run.label, run.result)
         if tr is not None:
             traces[run.label] = {"t": tr.t, "V": tr.V, "V_s": tr.V_s,
                                  "controller": run.controller}
@@ -202,7 +202,7 @@ def add_section(doc, scenario, runs) -> None:
         doc.p(line + ".")
     checks = []
     for run in sliding:
-        tr = lyapunov.thesis_lyapunov(scenario, run.label, run.result,
+        tr = lyapunov.composite_lyapunov(scenario, run.label, run.result,
                                       since=scenario.metrics.transient)
         if tr is not None:
             rose = tr.rising > 0
