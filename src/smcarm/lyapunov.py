@@ -319,14 +319,10 @@ def _composite_lyapunov(controller, plant, result):
     gamma = np.asarray(v.broadcast("gamma", torque.gamma, n), dtype=float)
     basis = controller.basis
     size = basis.size
-    labels = result.state_labels
-    theta = np.empty((result.t.size, n, size))
-    for j in range(n):
-        for k in range(size):
-            name = f"theta{j + 1}_{k + 1}"
-            if name not in labels:
-                return None
-            theta[:, j, k] = result.controller_state[:, labels.index(name)]
+    block = controller.state_slices(n).get("theta")
+    if block is None or result.controller_state.shape[1] != controller.state_size(n):
+        return None
+    theta = result.controller_state[:, block].reshape(result.t.size, n, size)
     V_s = np.empty(result.t.size)
     for i in range(result.t.size):
         s = result.s[i]

@@ -44,7 +44,7 @@ class AdaptiveFuzzy:
     def initial_state(self, n):
         x = np.zeros(self.state_size(n))
         # each joint's weights start at its theta0
-        x[self.state_size(n) - self.basis.size * n:] = np.repeat(self._joint("theta0", n), self.basis.size)
+        x[self.state_slices(n)["theta"]] = np.repeat(self._joint("theta0", n), self.basis.size)
         return x
 
     def _gains(self, n):

@@ -47,6 +47,7 @@ import numpy as np
 
 from smcarm import _checks as v
 from smcarm._jit import kernel
+from smcarm._packing import index, starts
 from smcarm.control import gains as declared
 from smcarm.control.gains import Gain
 from smcarm.model import arm_dynamics
@@ -266,6 +267,13 @@ class Controller:
     def state_size(self, n: int) -> int:
         """Entries of the internal state for an n-joint arm (`state_blocks`)."""
         return sum(per_joint * n for _, per_joint in self.state_blocks())
+
+    def state_slices(self, n: int) -> dict[str, slice]:
+        """Where each block of the internal state lives, for an n-joint arm: a block
+        of k entries per joint holds joint j's at k j … k j + k − 1 of its slice."""
+        where = starts(self.state_blocks())
+        return {name: slice(index(where[name], n), index(where[name], n) + k * n)
+                for name, k in self.state_blocks()}
 
     def state_labels(self, n: int) -> list[str]:
         """One name per entry of the internal state (`state_blocks`): the block's name
