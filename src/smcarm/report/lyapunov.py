@@ -1,7 +1,7 @@
 """The reaching and Lyapunov section of a run's or a comparison's report, and its two
 figures: the sliding surface's phase portrait (e against ė, the surface ė = −c e) and
-the thesis's Lyapunov function along each adaptive fuzzy run. The numbers come from
-`smcarm.lyapunov`; nothing is computed here but what is drawn.
+the composite Lyapunov function (the thesis's 4.17) along each adaptive fuzzy run.
+The numbers come from `smcarm.lyapunov`; nothing is computed here but what is drawn.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ CAPTIONS = {
     PHASE: "Phase portrait of each sliding-mode run: the error e against its rate ė from "
            "t = 0 (a dot) on, and each law's sliding surface ė = −c e (dashed), one panel "
            "per joint.",
-    LYAPUNOV: "The thesis's Lyapunov function V = ½ sᵀ M s + ½ Σ Γ |θ − θ*|² (4.17, solid) "
+    LYAPUNOV: "The composite Lyapunov function V = ½ sᵀ M s + ½ Σ Γ |θ − θ*|² (4.17, solid) "
               "and its part ½ sᵀ M s (dashed) along each adaptive fuzzy run, log scale.",
 }
 
@@ -112,7 +112,7 @@ def lyapunov_figure(traces: Mapping[str, dict], *, title: str | None = None, col
                     linestyle="--", label=f"{display_label(label, tr['controller'])}: ½ sᵀMs")
     ax.set_xlabel("time $t$ (s)")
     ax.set_ylabel("V (J)")
-    ax.set_title(title or "Thesis's Lyapunov function (4.17)")
+    ax.set_title(title or "Composite Lyapunov function (4.17)")
     ax.grid(True, linewidth=0.4, alpha=0.6)
     ax.legend(loc="best", fontsize="small")
     return fig
@@ -150,7 +150,7 @@ def figure_jobs(scenario, runs, folder: Path, saved: dict, formats=("png",), nam
     if traces:
         jobs.append(FigureJob(folder / LYAPUNOV, "smcarm.report.lyapunov:lyapunov_figure", None,
                               {"traces": traces,
-                               "title": f"Thesis's Lyapunov function (4.17) — {scenario.name}",
+                               "title": f"Composite Lyapunov function (4.17) — {scenario.name}",
                                "colours": colours},
                               tuple(formats), cost=len(traces)))
     return jobs
