@@ -450,7 +450,7 @@ class Arm:
         """M(q), shape (n, n), symmetric positive definite."""
         q = self._q(q)
         M = np.empty((self.n_joints, self.n_joints))
-        ad.mass_matrix(self._kernel_pack, q, M, self._work())
+        ad.mass_matrix_kernel(self._kernel_pack[0])(self._kernel_pack, q, M, self._work())
         return M
 
     def coriolis_matrix(self, q, dq) -> np.ndarray:

@@ -132,16 +132,28 @@ def gravity(mp, q, g, work):
         rbda.gravity(mp, q, g, work)
 
 
+@kernel(inline="always")
+def _two_link_mass_matrix(mp, q, M, work):
+    m11, m12, m22 = tl.mass_matrix(_p(mp), q[1])
+    M[0, 0], M[0, 1], M[1, 0], M[1, 1] = m11, m12, m12, m22
+
+
 @kernel
 def mass_matrix(mp, q, M, work):
     """M(q) into the (n, n) array M."""
     if mp[0] == TWO_LINK:
-        m11, m12, m22 = tl.mass_matrix(_p(mp), q[1])
-        M[0, 0], M[0, 1], M[1, 0], M[1, 1] = m11, m12, m12, m22
+        _two_link_mass_matrix(mp, q, M, work)
     elif mp[0] == COUPLED:
         cp.mass_matrix(mp, q, M, work)
     else:
         rbda.mass_matrix(mp, q, M, work)
+
+
+def mass_matrix_kernel(kind: float):
+    """`mass_matrix`'s branch for one kind, for a caller in Python (`smcarm.Arm`): its
+    first call compiles that kind's kernels only, not every kind's (about 2 s of a
+    first run, where the gains' units are mapped with the model's inertia)."""
+    return {TWO_LINK: _two_link_mass_matrix, COUPLED: cp.mass_matrix}.get(kind, rbda.mass_matrix)
 
 
 @kernel
