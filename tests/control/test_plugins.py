@@ -245,3 +245,37 @@ def test_an_installed_entry_point_adds_its_controllers(tmp_path):
     assert p.returncode == 0, p.stderr
     records = json.loads((out / "metrics.json").read_text())
     assert {r["controller"] for r in records} == {"smc-installed"}
+
+
+def test_a_law_is_compiled_once_when_threads_ask_for_it_together():
+    """Runs share a process's threads (`experiment.run_many`), and a pack holds only the
+    law's machine-code address: every thread must get the one compiled law, or a second
+    compile replacing the first frees code that another thread's loop is calling."""
+    import threading
+    from dataclasses import dataclass
+    from typing import ClassVar
+
+    from smcarm.control import api
+
+    def zero_torque(cp, t, q, dq, ref, z, dz, u, w):
+        for j in range(q.shape[0]):
+            u[j] = 0.0 * t
+
+    @dataclass(frozen=True, kw_only=True)
+    class ZeroTorque(api.Controller):
+        name: ClassVar[str] = "zero-torque-threads-test"
+        law: ClassVar = zero_torque
+
+    start, got = threading.Barrier(4), []
+
+    def ask():
+        start.wait()
+        got.append(ZeroTorque.compiled_law())
+
+    threads = [threading.Thread(target=ask) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(got) == 4 and all(c is got[0] for c in got)
+    assert ZeroTorque.compiled_law() is got[0]

@@ -40,6 +40,7 @@ the derivative of ``z`` to ``dz``; ``w`` is scratch of `work_size(n)` entries.
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass, replace
 from typing import ClassVar
 
@@ -100,6 +101,9 @@ def refresh_model(cp, t):
 def gains_at(cp):
     return int(cp[GAINS_AT])
 
+
+#: One compile of a plugin law at a time (`Controller.compiled_law`).
+_LAW_LOCK = threading.Lock()
 
 @dataclass(frozen=True, kw_only=True)
 class Controller:
@@ -175,10 +179,18 @@ class Controller:
         once per class; `smcarm.control.law.LawError` if it does not compile."""
         if cls.law is None:
             raise TypeError(f"{cls.__qualname__} has no law: it is a built-in branch of the dispatch")
-        if cls.__dict__.get("_compiled") is None:
-            from smcarm.control.law import compile_law
-            cls._compiled = compile_law(cls.law, f"{cls.__qualname__}.law")
-        return cls._compiled
+        compiled = cls.__dict__.get("_compiled")
+        if compiled is None:
+            # under a lock: runs share a process's threads, and a pack holds only the
+            # machine-code address, so a second compile replacing the first would free
+            # code that another thread's loop is calling
+            with _LAW_LOCK:
+                compiled = cls.__dict__.get("_compiled")
+                if compiled is None:
+                    from smcarm.control.law import compile_law
+                    compiled = compile_law(cls.law, f"{cls.__qualname__}.law")
+                    cls._compiled = compiled
+        return compiled
 
     #: gains whose unit is a torque in ``units = "torque"``: field → +1 (multiplied by
     #: the joint's model inertia in ``units = "acceleration"``) or −1 (divided by it);
