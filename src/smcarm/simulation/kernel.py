@@ -27,6 +27,7 @@ stage s at ``K[s*m:(s+1)*m]``.
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 from numba import njit, prange
@@ -762,6 +763,7 @@ def _sampled_loop(CHAIN: bool, MOTORS: bool, FAST: bool, GENERIC: bool):
 
 sampled_loop = _sampled_loop(True, True, True, True)
 _SAMPLED_LOOPS = {(True, True, True, True): sampled_loop}
+_LOOPS_LOCK = threading.Lock()
 
 
 def sampled_variant(n, setting, plant, control, tableau) -> tuple[bool, bool, bool, bool]:
@@ -788,7 +790,10 @@ def run_sampled_one(x0, dims, setting, plant, control, tableau, out, stats):
     flags = sampled_variant(dims[0], setting, plant, control, tableau)
     loop = _SAMPLED_LOOPS.get(flags)
     if loop is None:
-        loop = _SAMPLED_LOOPS[flags] = _sampled_loop(*flags)
+        with _LOOPS_LOCK:  # runs on several threads make one loop per set of blocks
+            loop = _SAMPLED_LOOPS.get(flags)
+            if loop is None:
+                loop = _SAMPLED_LOOPS[flags] = _sampled_loop(*flags)
     size = x0.shape[0]
     work = np.zeros(sampled_work_size(size, dims, plant, control, tableau[2].shape[0]))
     work[:size] = x0
