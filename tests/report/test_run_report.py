@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -15,6 +16,8 @@ from smcarm.experiment import run_scenario
 from smcarm.report import run_report
 from smcarm.report.document import fmt
 from smcarm.scenario import load
+
+ROOT = Path(__file__).resolve().parents[2]
 
 T = 1.0
 
@@ -108,8 +111,11 @@ def test_report_has_one_table_per_joint_with_controllers_as_rows(scenario, runs,
                     continue
                 want = recs[(m, j, g)]
                 assert cell == want or (np.isnan(cell) and np.isnan(want)), (m, j)
-    # the thesis's errata are pointed at in the project's own docs
-    assert "docs/thesis.md" in md and "SPEC" not in md
+    # the thesis's errata are pointed at in the project's own docs, and every document
+    # the report cites is a page of them
+    cited = set(re.findall(r"[\w./-]+\.md\b", md))
+    assert "docs/thesis.md" in cited
+    assert all(path.startswith("docs/") and (ROOT / path).is_file() for path in cited), cited
 
 
 def test_report_lists_the_figures_with_captions(scenario, runs, tmp_path):
