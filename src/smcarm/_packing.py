@@ -62,7 +62,7 @@ def pack(blocks, n: int, **values) -> np.ndarray:
     for name, *size in blocks:
         if name not in values:
             raise ValueError(f"pack: no value for block {name!r}")
-        want = index(starts(((name, *size),))["end"], n)
+        want = index(tuple(size), n)
         got = np.atleast_1d(np.asarray(values.pop(name), dtype=float)).ravel()
         if got.size != want:
             raise ValueError(f"pack: block {name!r} has {got.size} entries, its "

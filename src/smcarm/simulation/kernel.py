@@ -417,14 +417,10 @@ def continuous_work_size(size, dims, ns):
     return total(continuous_sizes(size, dims[0], dims[1], ns))
 
 
-def run_continuous_one(x0, dims, solver, plant, control, tableau, out, stats):
-    """`run_continuous` for one run: its work array allocated here, so that a first
-    run compiles no entry point above `continuous_loop` (one would generate machine
-    code for the whole call tree again)."""
-    size = x0.shape[0]
-    work = np.zeros(continuous_work_size(size, dims, tableau[2].shape[0]))
-    work[:size] = x0
-    continuous_loop(work, size, dims, solver, plant, control, tableau, out, stats)
+#: `run_continuous` for one run: the same body run by Python, which allocates the work
+#: array and calls `continuous_loop`, so that a first run compiles no entry point above
+#: the loop (one would generate machine code for the whole call tree again).
+run_continuous_one = run_continuous.py_func
 
 
 @kernel
@@ -652,6 +648,13 @@ def run_sampled(x0, dims, setting, plant, control, tableau, out, stats):
     sampled_loop(work, size, dims, setting, plant, control, tableau, out, stats)
 
 
+@kernel(inline="always")
+def takes_two_link_step(two_link_fast, n, pp, ns, motors):
+    """Whether the sampled loop takes `held_step_two_link`: asked for (``two_link_fast``),
+    a two-link closed-form plant, a 4-stage tableau and no motors."""
+    return two_link_fast and n == 2 and pp[0] == arm_dynamics.TWO_LINK and ns == 4 and not motors
+
+
 def _sampled_loop(CHAIN: bool, MOTORS: bool, FAST: bool, GENERIC: bool):
     """The sampled loop compiled with only the blocks a run may use (constants of the
     compiled code: numba drops the code of a block that is off before it types it,
@@ -700,7 +703,7 @@ def _sampled_loop(CHAIN: bool, MOTORS: bool, FAST: bool, GENERIC: bool):
         oz = at(X_Z, n, nc)
         z = x[oz:oz + nc]
         work_k = (K, xs, ref, net, acc, aw)  # what the held steps work in
-        fast = two_link_fast and n == 2 and pp[0] == arm_dynamics.TWO_LINK and ns == 4 and not motors
+        fast = takes_two_link_step(two_link_fast, n, pp, ns, motors)
         at_sensors = at(ROW_END, n, nc)  # the measurement chain's columns, then the drive's
         at_drive = at_sensors + (2 * n if sensing else 0)
         for k in range(samples + 1):
@@ -708,8 +711,8 @@ def _sampled_loop(CHAIN: bool, MOTORS: bool, FAST: bool, GENERIC: bool):
             if CHAIN and sensing:
                 t = sensors.sample_time(noise, k, samples, period)
             for j in range(n):
-                mq[j] = x[j]
-                mdq[j] = x[n + j]
+                mq[j] = x[at(X_Q, n, nc) + j]
+                mdq[j] = x[at(X_DQ, n, nc) + j]
             known, t_ref = sample(control, sense, (dv, ds), t, t_ref, period, (mq, mdq),
                                   (ref, z, dz, u, cw), CHAIN, MOTORS)
             if not known:
@@ -771,8 +774,7 @@ def sampled_variant(n, setting, plant, control, tableau) -> tuple[bool, bool, bo
     as the loop reads them."""
     pp, dv, noise = plant[0], plant[3], control[3]
     motors = bool(drive.active.py_func(dv))
-    fast = bool(setting[6] and n == 2 and pp[0] == arm_dynamics.TWO_LINK
-                and tableau[2].shape[0] == 4 and not motors)
+    fast = bool(takes_two_link_step.py_func(setting[6], n, pp, tableau[2].shape[0], motors))
     return bool(sensors.active.py_func(noise)), motors, fast, not fast
 
 
